@@ -1,0 +1,232 @@
+//! Cauchy coordinates of a cage (Weber et al. 2009; Eqs. (11)-(12) of the paper).
+//!
+//! For cage vertices `z_1..z_n` (indices cyclic) and a point `z` not on the cage, with
+//! `B_j = z_j - z` and `A_j = z_j - z_{j-1}`:
+//!
+//! - `C_j(z)   = 1/(2πi) [ (B_{j+1}/A_{j+1}) log(B_{j+1}/B_j) - (B_{j-1}/A_j) log(B_j/B_{j-1}) ]`
+//! - `C'_j(z)  = 1/(2πi) [ log(B_j/B_{j-1}) / A_j - log(B_{j+1}/B_j) / A_{j+1} ]`
+//! - `C''_j(z) = 1/(2πi) [ 1/(B_{j-1} B_j) - 1/(B_j B_{j+1}) ]`
+//!
+//! `log` is the principal logarithm of the ratio (the angle an edge subtends from `z` is in
+//! `(-π, π)`), never a difference of logarithms. Inside the cage `Σ_j C_j = 1` and
+//! `Σ_j C_j z_j = z`; outside, the Cauchy integral of a polynomial vanishes and so does `Σ_j C_j`.
+//! A holomorphic function in this basis is `Φ(z) = Σ_j C_j(z) φ_j` (Eq. (11)) with derivatives
+//! `Φ'(z) = Σ_j C'_j(z) φ_j` (Eq. (12)) and `Φ''(z) = Σ_j C''_j(z) φ_j`.
+
+use std::f64::consts::PI;
+
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Which function of the basis to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Order {
+    /// `C_j`
+    Value,
+    /// `C'_j`
+    First,
+    /// `C''_j`
+    Second,
+}
+
+/// `1 / (2πi)`.
+const INV_2PI_I: Complex64 = Complex64::new(0.0, -1.0 / (2.0 * PI));
+
+/// Writes `C_j(z)`, `C'_j(z)` or `C''_j(z)` for all `j` into `out` (length n).
+///
+/// `z` must not lie on the cage; there the coordinates are singular and the result is not finite.
+pub fn row(cage: &[Complex64], z: Complex64, order: Order, out: &mut [Complex64]) {
+    let n = cage.len();
+    debug_assert_eq!(out.len(), n);
+    let b = |j: usize| cage[j % n] - z;
+    let a = |j: usize| cage[j % n] - cage[(j + n - 1) % n];
+    match order {
+        Order::Value | Order::First => {
+            // log_j = log(B_j / B_{j-1}), the edge from z_{j-1} to z_j seen from z.
+            let mut log_prev = (b(0) / b(n - 1)).ln();
+            for (j, o) in out.iter_mut().enumerate() {
+                let log_next = (b(j + 1) / b(j)).ln();
+                *o = INV_2PI_I
+                    * match order {
+                        Order::Value => {
+                            b(j + 1) / a(j + 1) * log_next - b(j + n - 1) / a(j) * log_prev
+                        }
+                        _ => log_prev / a(j) - log_next / a(j + 1),
+                    };
+                log_prev = log_next;
+            }
+        }
+        Order::Second => {
+            for (j, o) in out.iter_mut().enumerate() {
+                let bj = b(j);
+                *o = INV_2PI_I * (1.0 / (b(j + n - 1) * bj) - 1.0 / (bj * b(j + 1)));
+            }
+        }
+    }
+}
+
+/// The dense |points| × n matrix of `C_j`, `C'_j` or `C''_j` at each point (complex).
+pub fn matrix(cage: &[Complex64], points: &[Complex64], order: Order) -> DMatrix<Complex64> {
+    let n = cage.len();
+    let mut m = DMatrix::zeros(points.len(), n);
+    let mut buf = vec![Complex64::new(0.0, 0.0); n];
+    for (i, &z) in points.iter().enumerate() {
+        row(cage, z, order, &mut buf);
+        for j in 0..n {
+            m[(i, j)] = buf[j];
+        }
+    }
+    m
+}
+
+/// `Σ_j basis_j(z) coeffs_j` for one point.
+pub fn eval(cage: &[Complex64], coeffs: &[Complex64], z: Complex64, order: Order) -> Complex64 {
+    let mut buf = vec![Complex64::new(0.0, 0.0); cage.len()];
+    row(cage, z, order, &mut buf);
+    buf.iter().zip(coeffs).map(|(c, f)| c * f).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::c;
+    use rand::{Rng, SeedableRng};
+
+    /// A few cages: convex, star-shaped with reflex corners, and a thin U.
+    fn cages() -> Vec<Vec<Complex64>> {
+        let circle: Vec<Complex64> = (0..40)
+            .map(|k| Complex64::from_polar(1.0, std::f64::consts::TAU * k as f64 / 40.0))
+            .collect();
+        let star: Vec<Complex64> = (0..14)
+            .map(|k| {
+                let r = if k % 2 == 0 { 1.0 } else { 0.45 };
+                Complex64::from_polar(r, std::f64::consts::TAU * k as f64 / 14.0 + 0.1)
+            })
+            .collect();
+        let u = vec![
+            c(0.0, 0.0),
+            c(3.0, 0.0),
+            c(3.0, 2.0),
+            c(2.0, 2.0),
+            c(2.0, 0.5),
+            c(1.0, 0.5),
+            c(1.0, 2.0),
+            c(0.0, 2.0),
+        ];
+        vec![circle, star, u]
+    }
+
+    fn random_inside(cage: &[Complex64], rng: &mut impl Rng, count: usize) -> Vec<Complex64> {
+        let (lo, hi) = crate::polygon::bounding_box(cage);
+        let edges = crate::polygon::loop_edges(cage);
+        let mut out = Vec::new();
+        while out.len() < count {
+            let z = c(
+                rng.random_range(lo.re..hi.re),
+                rng.random_range(lo.im..hi.im),
+            );
+            let dist = edges
+                .iter()
+                .map(|e| crate::polygon::point_segment_distance(z, e.0, e.1))
+                .fold(f64::INFINITY, f64::min);
+            if crate::polygon::point_in_polygon(cage, z) && dist > 1e-3 {
+                out.push(z);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn reproduces_constants_and_linear_functions() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        for cage in cages() {
+            let m = matrix(&cage, &random_inside(&cage, &mut rng, 200), Order::Value);
+            let points = random_inside(&cage, &mut rng, 200);
+            let m2 = matrix(&cage, &points, Order::Value);
+            for (i, &z) in points.iter().enumerate() {
+                let row = m2.row(i);
+                let sum: Complex64 = row.iter().sum();
+                let lin: Complex64 = row.iter().zip(&cage).map(|(c, zj)| c * zj).sum();
+                assert!((sum - 1.0).norm() < 1e-12, "Σ C_j = {sum} at {z}");
+                assert!((lin - z).norm() < 1e-12, "Σ C_j z_j = {lin} at {z}");
+            }
+            assert_eq!(m.ncols(), cage.len());
+        }
+    }
+
+    #[test]
+    fn vanishes_outside() {
+        for cage in cages() {
+            for z in [c(5.0, 5.0), c(-4.0, 0.3), c(0.0, -7.0)] {
+                let mut out = vec![Complex64::new(0.0, 0.0); cage.len()];
+                row(&cage, z, Order::Value, &mut out);
+                assert!(out.iter().sum::<Complex64>().norm() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_central_differences() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(2);
+        let h = 1e-5;
+        for cage in cages() {
+            let n = cage.len();
+            let buf = |z: Complex64, o: Order| {
+                let mut out = vec![Complex64::new(0.0, 0.0); n];
+                row(&cage, z, o, &mut out);
+                out
+            };
+            for z in random_inside(&cage, &mut rng, 50) {
+                let d1 = buf(z, Order::First);
+                let d2 = buf(z, Order::Second);
+                // Holomorphic: the derivative along x equals the complex derivative, and along y
+                // it is i times it.
+                for (dir, factor) in [(c(h, 0.0), c(1.0, 0.0)), (c(0.0, h), c(0.0, 1.0))] {
+                    let (cp, cm) = (buf(z + dir, Order::Value), buf(z - dir, Order::Value));
+                    let (dp, dm) = (buf(z + dir, Order::First), buf(z - dir, Order::First));
+                    for j in 0..n {
+                        let fd1 = (cp[j] - cm[j]) / (2.0 * h);
+                        let fd2 = (dp[j] - dm[j]) / (2.0 * h);
+                        let scale1 = 1.0 + d1[j].norm();
+                        let scale2 = 1.0 + d2[j].norm();
+                        assert!(
+                            (fd1 - factor * d1[j]).norm() < 1e-6 * scale1,
+                            "C'_{j} at {z}"
+                        );
+                        assert!(
+                            (fd2 - factor * d2[j]).norm() < 1e-5 * scale2,
+                            "C''_{j} at {z}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_of_affine_is_its_slope() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let (a, b) = (c(0.7, -1.3), c(2.0, 0.5));
+        for cage in cages() {
+            let coeffs: Vec<Complex64> = cage.iter().map(|z| a * z + b).collect();
+            for z in random_inside(&cage, &mut rng, 50) {
+                assert!((eval(&cage, &coeffs, z, Order::First) - a).norm() < 1e-11);
+                assert!(eval(&cage, &coeffs, z, Order::Second).norm() < 1e-9);
+                assert!((eval(&cage, &coeffs, z, Order::Value) - (a * z + b)).norm() < 1e-11);
+            }
+        }
+    }
+
+    #[test]
+    fn quadratic_is_reproduced_only_approximately_but_its_derivatives_converge() {
+        // z² is not in the span, but on a fine circle cage C and C' approach it.
+        let cage: Vec<Complex64> = (0..400)
+            .map(|k| Complex64::from_polar(1.0, std::f64::consts::TAU * k as f64 / 400.0))
+            .collect();
+        let coeffs: Vec<Complex64> = cage.iter().map(|z| z * z).collect();
+        let z = c(0.2, -0.1);
+        assert!((eval(&cage, &coeffs, z, Order::Value) - z * z).norm() < 1e-3);
+        assert!((eval(&cage, &coeffs, z, Order::First) - 2.0 * z).norm() < 1e-3);
+        assert!((eval(&cage, &coeffs, z, Order::Second) - 2.0).norm() < 1e-3);
+    }
+}

@@ -1,0 +1,48 @@
+//! # bdh-core
+//!
+//! The mathematics of Levi & Weber, "On the Convexity and Feasibility of the Bounded Distortion
+//! Harmonic Mapping Problem" (SIGGRAPH 2016): planar harmonic maps `f = Φ + conj(Ψ)` on a simply
+//! connected polygon, expressed in Cauchy coordinates of a cage slightly offset outside it, and
+//! their distortion.
+//!
+//! One module per concept of the paper:
+//!
+//! - [`polygon`]: the domain boundary P (parsed, validated, counterclockwise).
+//! - [`cage`]: the Cauchy cage P̂, an outward offset of P (Section 5.1).
+//! - [`mesh`]: the constrained Delaunay triangulation M of P, its adjacency and spanning tree.
+//! - [`samples`]: the boundary samples A and interior samples B (Section 5.1).
+//! - [`cauchy`]: Cauchy coordinates `C_j`, `C'_j`, `C''_j` (Eqs. (11)-(12)).
+//! - [`harmonic_map`]: `f = Φ + conj(Ψ)` from coefficients `φ, ψ`, or from `l = log Φ'` and `ψ`.
+//! - [`distortion`]: `k_f, σ_f, Σ_f, τ_f` (Eqs. (4)-(5), Definition 1) and piecewise-linear checks.
+//! - [`obj`]: Wavefront OBJ output of meshes and their deformations.
+//!
+//! Points of the plane are complex numbers `z = x + iy` ([`num_complex::Complex64`]) throughout.
+
+pub mod cage;
+pub mod cauchy;
+pub mod distortion;
+pub mod harmonic_map;
+pub mod mesh;
+pub mod obj;
+pub mod polygon;
+pub mod samples;
+
+pub use num_complex::Complex64;
+
+/// Shorthand for `Complex64::new(x, y)`.
+#[inline]
+pub fn c(x: f64, y: f64) -> Complex64 {
+    Complex64::new(x, y)
+}
+
+/// `cross(a, b) = Im(conj(a) b)`: the z component of the 2D cross product.
+#[inline]
+pub(crate) fn cross(a: Complex64, b: Complex64) -> f64 {
+    a.re * b.im - a.im * b.re
+}
+
+/// `dot(a, b) = Re(conj(a) b)`.
+#[inline]
+pub(crate) fn dot(a: Complex64, b: Complex64) -> f64 {
+    a.re * b.re + a.im * b.im
+}
