@@ -1,15 +1,21 @@
 //! `bdh`: the command-line tool of bounded-distortion harmonic deformation.
 //!
-//! Exit codes: 0 success, 2 bad input (the message names the problem).
+//! Exit codes: 0 success; 1 solved, but the certificate finds the bounds violated; 2 bad input
+//! (the message names the problem); 3 the solver ended without a usable solution.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use bdh_core::Complex64;
 use bdh_core::cage::{Cage, CageOffset, CageParams};
+use bdh_core::certificate::Certificate;
+use bdh_core::conic::Clarabel;
 use bdh_core::mesh::{Mesh, MeshParams};
 use bdh_core::obj;
 use bdh_core::polygon::Polygon;
+use bdh_core::scene::Scene;
+use bdh_core::spaces::{self, ProjectionSettings, Space};
 use clap::{Args, Parser, Subcommand};
 
 #[derive(Parser)]
@@ -27,6 +33,8 @@ struct Cli {
 enum Command {
     /// Triangulate a shape and build its Cauchy cage; optionally write the mesh as OBJ.
     Mesh(MeshArgs),
+    /// Project a scene's reference map onto bounded-distortion harmonic maps and certify it.
+    Project(ProjectArgs),
     /// Print a shape's vertex count, area, perimeter, orientation and bounding box.
     Info {
         /// Shape file: `.json` (`[[x, y], ...]`) or `.obj` (one `f` loop or `l` elements).
@@ -52,6 +60,50 @@ struct MeshArgs {
     cage_min_vertices: usize,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SpaceArg {
+    None,
+    H,
+    Lnu,
+    Lpsi,
+}
+
+#[derive(Args)]
+struct ProjectArgs {
+    /// Scene file in the `bdh-scene/1` format.
+    scene: PathBuf,
+    /// Space to project through (overrides the scene).
+    #[arg(long, value_enum)]
+    space: Option<SpaceArg>,
+    /// Lower bound σ on the smaller singular value.
+    #[arg(long)]
+    sigma_min: Option<f64>,
+    /// Upper bound Σ on the larger singular value.
+    #[arg(long)]
+    sigma_max: Option<f64>,
+    /// Upper bound k on the conformal distortion |f_z̄|/|f_z|.
+    #[arg(long)]
+    k: Option<f64>,
+    /// Number of boundary samples |A|.
+    #[arg(long)]
+    boundary_samples: Option<usize>,
+    /// Target triangle count of the mesh.
+    #[arg(long)]
+    triangles: Option<usize>,
+    /// Write the deformed mesh here (OBJ with `vt` = source positions normalised to the bounding box).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write the reference map applied to the same mesh here.
+    #[arg(long)]
+    reference_out: Option<PathBuf>,
+    /// Write the undeformed mesh here.
+    #[arg(long)]
+    source_out: Option<PathBuf>,
+    /// Write a JSON report here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
 /// A failure to report: its message and exit code.
 struct Failure {
     code: u8,
@@ -69,10 +121,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Mesh(args) => mesh(&args),
+        Command::Project(args) => project(&args),
         Command::Info { shape } => info(&shape),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(f) if f.message.is_empty() => ExitCode::from(f.code),
         Err(f) => {
             eprintln!("error: {}", f.message);
             ExitCode::from(f.code)
@@ -166,4 +220,266 @@ fn info(path: &Path) -> Result<(), Failure> {
         lo.re, hi.re, lo.im, hi.im
     );
     Ok(())
+}
+
+fn certificate_json(c: &Certificate) -> serde_json::Value {
+    let summary = |s: &bdh_core::distortion::DistortionSummary| {
+        serde_json::json!({
+            "count": s.count, "sigma_min": s.sigma_min, "sigma_max": s.sigma_max,
+            "k_max": s.k_max, "tau_max": s.tau_max, "non_injective": s.non_injective,
+        })
+    };
+    serde_json::json!({
+        "sigma_min": c.sigma_min,
+        "sigma_max": c.sigma_max,
+        "k_max": c.k_max,
+        "tau_max": c.tau_max,
+        "flipped_triangles": c.flipped_triangles,
+        "bad_angle_vertices": c.bad_angle_vertices,
+        "bounds_hold": c.bounds_hold,
+        "tolerance": c.tolerance,
+        "worst": c.worst.as_ref().map(|w| serde_json::json!({
+            "quantity": w.quantity, "value": w.value, "bound": w.bound, "set": w.set, "index": w.index,
+        })),
+        "violated_dense_samples": c.violated_dense.len(),
+        "summary": c.describe(),
+        "boundary": summary(&c.boundary),
+        "interior": summary(&c.interior),
+        "vertices": summary(&c.vertices),
+    })
+}
+
+fn write_mesh(
+    path: &Path,
+    comment: &str,
+    vertices: &[Complex64],
+    tc: &[[f64; 2]],
+    tris: &[[u32; 3]],
+) -> Result<(), Failure> {
+    obj::write_obj_file(path, comment, vertices, Some(tc), tris)
+        .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))
+}
+
+fn progress(message: &str) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(message.to_owned());
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    Some(bar)
+}
+
+fn project(args: &ProjectArgs) -> Result<(), Failure> {
+    let total = Instant::now();
+    let mut scene = Scene::from_file(&args.scene)
+        .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
+    if let Some(space) = args.space {
+        scene.space = match space {
+            SpaceArg::None => Space::None,
+            SpaceArg::H => Space::H,
+            SpaceArg::Lnu => Space::Lnu,
+            SpaceArg::Lpsi => Space::Lpsi,
+        };
+    }
+    if let Some(v) = args.sigma_min {
+        scene.bounds.sigma_min = v;
+    }
+    if let Some(v) = args.sigma_max {
+        scene.bounds.sigma_max = v;
+    }
+    if let Some(v) = args.k {
+        scene.bounds.k = v;
+    }
+    if let Some(n) = args.boundary_samples {
+        scene.samples = Some(bdh_core::scene::SamplesSpec { boundary: n });
+    }
+    if let Some(n) = args.triangles {
+        scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: n });
+    }
+    if matches!(scene.space, Space::Lnu | Space::Lpsi) {
+        return Err(bad_input(format!(
+            "space '{}' is not implemented yet; use --space h or --space none",
+            scene.space.name()
+        )));
+    }
+    let base = args.scene.parent().unwrap_or(Path::new("."));
+    let bar = progress("meshing and precomputing");
+    let t = Instant::now();
+    let mut setup = scene
+        .setup(base, ProjectionSettings::default())
+        .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let disc_a0 = setup.discretization.a.len();
+    if let Some(b) = &bar {
+        b.set_message("certifying the reference");
+    }
+    let t = Instant::now();
+    let reference_cert = setup
+        .discretization
+        .certify_reference(setup.reference.as_ref(), &setup.bounds);
+    let reference_cert_ms = t.elapsed().as_secs_f64() * 1e3;
+    if let Some(b) = &bar {
+        b.set_message(format!("projecting via {}", scene.space.name()));
+    }
+    let projection = match scene.space {
+        Space::H => Some(spaces::h::project(
+            &mut setup.discretization,
+            setup.reference.as_ref(),
+            &setup.bounds,
+            &Clarabel::default(),
+        )),
+        _ => None,
+    };
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let disc = &setup.discretization;
+    let mesh = &disc.mesh;
+    let (lo, hi) = disc.polygon.bounding_box();
+    let tc = obj::normalized_texcoords(mesh.vertices(), lo, hi);
+    let name = if scene.name.is_empty() {
+        args.scene.display().to_string()
+    } else {
+        scene.name.clone()
+    };
+    let reference_vertices = setup.reference.eval_many(mesh.vertices());
+    let (result_vertices, certificate, status) = match &projection {
+        None => (
+            reference_vertices.clone(),
+            reference_cert.clone(),
+            "reference".to_owned(),
+        ),
+        Some(p) => match &p.result {
+            Some(r) => (
+                r.vertices.clone(),
+                r.certificate.clone(),
+                p.status.name().to_owned(),
+            ),
+            None => {
+                eprintln!(
+                    "error: the {} solver ended with status {}",
+                    p.space.name(),
+                    p.status.name()
+                );
+                return Err(Failure {
+                    code: 3,
+                    message: String::new(),
+                });
+            }
+        },
+    };
+    if let Some(path) = &args.out {
+        write_mesh(
+            path,
+            &format!("bdh project {name}: space {}", scene.space.name()),
+            &result_vertices,
+            &tc,
+            mesh.triangles(),
+        )?;
+    }
+    if let Some(path) = &args.reference_out {
+        write_mesh(
+            path,
+            &format!("bdh project {name}: reference"),
+            &reference_vertices,
+            &tc,
+            mesh.triangles(),
+        )?;
+    }
+    if let Some(path) = &args.source_out {
+        write_mesh(
+            path,
+            &format!("bdh project {name}: source"),
+            mesh.vertices(),
+            &tc,
+            mesh.triangles(),
+        )?;
+    }
+    let timings = projection.as_ref().map(|p| p.timings).unwrap_or_default();
+    let total_ms = total.elapsed().as_secs_f64() * 1e3;
+    if let Some(path) = &args.report {
+        let report = serde_json::json!({
+            "scene": name,
+            "space": scene.space.name(),
+            "reference_kind": scene.reference.kind(),
+            "bounds": {"sigma_min": setup.bounds.sigma, "sigma_max": setup.bounds.big_sigma, "k": setup.bounds.k},
+            "sizes": {
+                "cage_vertices": disc.cage_len(),
+                "boundary_samples": disc_a0,
+                "boundary_samples_final": disc.a.len(),
+                "dense_boundary_samples": disc.dense.len(),
+                "interior_samples": disc.b.len(),
+                "mesh_vertices": mesh.vertices().len(),
+                "mesh_triangles": mesh.triangles().len(),
+            },
+            "timings_ms": {
+                "setup": setup_ms,
+                "reference_certificate": reference_cert_ms,
+                "reference": timings.reference,
+                "solve": timings.solve,
+                "integrate": timings.integrate,
+                "certificate": timings.certificate,
+                "projection": timings.total,
+                "total": total_ms,
+            },
+            "solver": {
+                "backend": "clarabel",
+                "status": status,
+                "iterations": projection.as_ref().map_or(0, |p| p.iterations()),
+                "solves": projection.as_ref().map_or(vec![], |p| p.solves.iter().map(|s| serde_json::json!({
+                    "name": s.name, "status": s.status.name(), "iterations": s.iterations, "ms": s.ms,
+                })).collect()),
+            },
+            "resampling_rounds": projection.as_ref().map_or(0, |p| p.resampling_rounds),
+            "margin": projection.as_ref().map_or(0.0, |p| p.margin),
+            "anchor": [disc.anchor.re, disc.anchor.im],
+            "reference_certificate": certificate_json(&reference_cert),
+            "certificate": certificate_json(&certificate),
+        });
+        std::fs::write(
+            path,
+            serde_json::to_string_pretty(&report).expect("report serializes"),
+        )
+        .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))?;
+    }
+    println!(
+        "{}: space {}, {} cage vertices, |A| {} -> {}, {} triangles",
+        name,
+        scene.space.name(),
+        disc.cage_len(),
+        disc_a0,
+        disc.a.len(),
+        mesh.triangles().len()
+    );
+    println!("reference: {}", reference_cert.describe());
+    if let Some(p) = &projection {
+        println!(
+            "solver: {} in {} iterations over {} solves, {} resampling rounds (margin {:.2}%)",
+            p.status.name(),
+            p.iterations(),
+            p.solves.len(),
+            p.resampling_rounds,
+            100.0 * p.margin
+        );
+        println!(
+            "time: reference {:.1} ms, solve {:.1} ms, integrate {:.1} ms, certificate {:.1} ms, projection {:.1} ms (setup {:.1} ms)",
+            timings.reference,
+            timings.solve,
+            timings.integrate,
+            timings.certificate,
+            timings.total,
+            setup_ms
+        );
+        println!("result: {}", certificate.describe());
+    }
+    if certificate.bounds_hold {
+        Ok(())
+    } else {
+        Err(Failure {
+            code: 1,
+            message: String::new(),
+        })
+    }
 }

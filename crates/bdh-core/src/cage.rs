@@ -52,6 +52,8 @@ pub enum CageError {
     Polygon(#[from] PolygonError),
     #[error("polygon vertex {vertex} is not strictly inside the cage")]
     VertexOutside { vertex: usize },
+    #[error("the cage winds {0} times around the polygon; it must wind once")]
+    Winding(i64),
     #[error("polygon edge {polygon_edge} meets cage edge {cage_edge}")]
     EdgesMeet {
         polygon_edge: usize,
@@ -102,6 +104,53 @@ impl Cage {
     pub fn explicit(points: &[[f64; 2]], polygon: &Polygon) -> Result<Self, CageError> {
         let vertices = points.iter().map(|p| Complex64::new(p[0], p[1])).collect();
         Self::containing(vertices, polygon)
+    }
+
+    /// The cage of a given harmonic map (e.g. a reference made elsewhere). It may self-intersect
+    /// away from the domain: what the Cauchy coordinates need is that no cage edge meets the
+    /// polygon and that the cage winds once around it (`Σ C_j = 1` inside). A cage that winds
+    /// once clockwise is reversed; `Ok((cage, reversed))`.
+    pub fn winding_once(points: &[[f64; 2]], polygon: &Polygon) -> Result<(Self, bool), CageError> {
+        let mut vertices: Vec<Complex64> =
+            points.iter().map(|p| Complex64::new(p[0], p[1])).collect();
+        if vertices.len() < 3 {
+            return Err(PolygonError::TooFewVertices {
+                count: vertices.len(),
+            }
+            .into());
+        }
+        if let Some(i) = vertices
+            .iter()
+            .position(|z| !(z.re.is_finite() && z.im.is_finite()))
+        {
+            return Err(PolygonError::NonFinite {
+                vertex: i,
+                x: vertices[i].re,
+                y: vertices[i].im,
+            }
+            .into());
+        }
+        let w = polygon.vertices()[0];
+        let n = vertices.len();
+        let turns: f64 = (0..n)
+            .map(|j| ((vertices[(j + 1) % n] - w) / (vertices[j] - w)).arg())
+            .sum::<f64>()
+            / std::f64::consts::TAU;
+        let winding = turns.round() as i64;
+        let reversed = winding == -1;
+        if reversed {
+            vertices.reverse();
+        } else if winding != 1 {
+            return Err(CageError::Winding(winding));
+        }
+        check_edges_apart(&vertices, polygon)?;
+        Ok((
+            Self {
+                vertices,
+                offset_distance: None,
+            },
+            reversed,
+        ))
     }
 
     /// A cage that is not checked against a domain, e.g. the cage a reference map was made with.
@@ -170,6 +219,11 @@ fn check_strictly_contains(cage: &[Complex64], polygon: &Polygon) -> Result<(), 
             });
         }
     }
+    check_edges_apart(cage, polygon)
+}
+
+/// No polygon edge meets a cage edge.
+fn check_edges_apart(cage: &[Complex64], polygon: &Polygon) -> Result<(), CageError> {
     let pe = loop_edges(polygon.vertices());
     let ce = loop_edges(cage);
     let mut hit = None;
@@ -369,6 +423,46 @@ mod tests {
         for w in p.vertices() {
             assert!(cage.distance(*w) > 0.0);
         }
+    }
+
+    #[test]
+    fn a_self_intersecting_reference_cage_that_winds_once() {
+        let p = poly(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        // A loop with a small twisted ear far from the square: winding 1 around it.
+        let pts = [
+            [-1.0, -1.0],
+            [2.0, -1.0],
+            [2.0, 2.0],
+            [3.0, 3.0],
+            [3.0, 2.5],
+            [2.5, 3.0],
+            [-1.0, 2.0],
+        ];
+        assert!(Cage::explicit(&pts, &p).is_err());
+        let (cage, reversed) = Cage::winding_once(&pts, &p).unwrap();
+        assert!(!reversed && cage.len() == 7);
+        let mut cw = pts;
+        cw.reverse();
+        assert!(Cage::winding_once(&cw, &p).unwrap().1);
+        // Reproduction still holds inside: Σ C_j z_j = z.
+        let z = crate::c(0.3, 0.6);
+        let coeffs = cage.vertices().to_vec();
+        let got = crate::cauchy::eval(cage.vertices(), &coeffs, z, crate::cauchy::Order::Value);
+        assert!((got - z).norm() < 1e-12);
+        let twice = [
+            [-1.0, -1.0],
+            [2.0, -1.0],
+            [2.0, 2.0],
+            [-1.0, 2.0],
+            [-1.5, -1.5],
+            [2.5, -1.5],
+            [2.5, 2.5],
+            [-1.5, 2.5],
+        ];
+        assert!(matches!(
+            Cage::winding_once(&twice, &p),
+            Err(CageError::Winding(2))
+        ));
     }
 
     #[test]

@@ -20,12 +20,18 @@
 
 pub mod cage;
 pub mod cauchy;
+pub mod certificate;
+pub mod conic;
 pub mod distortion;
 pub mod harmonic_map;
+pub mod integration;
 pub mod mesh;
 pub mod obj;
 pub mod polygon;
+pub mod reference;
 pub mod samples;
+pub mod scene;
+pub mod spaces;
 
 pub use num_complex::Complex64;
 

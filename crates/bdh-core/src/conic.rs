@@ -1,0 +1,343 @@
+//! The solver-neutral conic interface the spaces use, and its clarabel back end.
+//!
+//! A problem is `min ½ xᵀPx + qᵀx  s.t.  Gx + s = h,  s ∈ K` with `K` a product of cones in the
+//! order given. The spaces build a [`ConicProblem`] and hand it to any [`ConicSolver`]; how a solve
+//! ended is data ([`SolveStatus`]), never a panic.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// One cone of `K`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cone {
+    /// `{0}ⁿ`: equality rows.
+    Zero(usize),
+    /// `ℝⁿ₊`.
+    Nonnegative(usize),
+    /// `{(t, x) ∈ ℝⁿ : |x| <= t}`.
+    SecondOrder(usize),
+    /// `cl{(x, y, z) : y e^{x/y} <= z, y > 0}`.
+    Exponential,
+}
+
+impl Cone {
+    /// Number of rows of `G` the cone takes.
+    pub fn dim(&self) -> usize {
+        match *self {
+            Cone::Zero(n) | Cone::Nonnegative(n) | Cone::SecondOrder(n) => n,
+            Cone::Exponential => 3,
+        }
+    }
+}
+
+/// A sparse matrix as (row, column, value) triplets; repeated entries add up.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Triplets {
+    pub rows: usize,
+    pub cols: usize,
+    pub entries: Vec<(usize, usize, f64)>,
+}
+
+impl Triplets {
+    /// An empty `rows × cols` matrix.
+    pub fn new(rows: usize, cols: usize) -> Self {
+        Self {
+            rows,
+            cols,
+            entries: Vec::new(),
+        }
+    }
+
+    /// Adds `value` at `(row, col)`; zeros are skipped.
+    pub fn push(&mut self, row: usize, col: usize, value: f64) {
+        debug_assert!(row < self.rows && col < self.cols);
+        if value != 0.0 {
+            self.entries.push((row, col, value));
+        }
+    }
+
+    fn to_csc(&self) -> CscMatrix<f64> {
+        let (i, (j, v)): (Vec<usize>, (Vec<usize>, Vec<f64>)) =
+            self.entries.iter().map(|&(i, j, v)| (i, (j, v))).unzip();
+        CscMatrix::new_from_triplets(self.rows, self.cols, i, j, v)
+    }
+}
+
+/// `min ½ xᵀPx + qᵀx  s.t.  Gx + s = h,  s ∈ K`. `p` holds the upper triangle of P.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConicProblem {
+    pub p: Triplets,
+    pub q: Vec<f64>,
+    pub g: Triplets,
+    pub h: Vec<f64>,
+    pub cones: Vec<Cone>,
+}
+
+impl ConicProblem {
+    /// Number of variables.
+    pub fn num_vars(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Objective `½ xᵀPx + qᵀx` at `x` (P from its upper triangle).
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let mut quad = 0.0;
+        for &(i, j, v) in &self.p.entries {
+            quad += if i == j {
+                0.5 * v * x[i] * x[i]
+            } else {
+                v * x[i] * x[j]
+            };
+        }
+        quad + self.q.iter().zip(x).map(|(a, b)| a * b).sum::<f64>()
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveStatus {
+    Solved,
+    AlmostSolved,
+    PrimalInfeasible,
+    DualInfeasible,
+    MaxIterations,
+    NumericalError,
+    Cancelled,
+    Other,
+}
+
+impl SolveStatus {
+    /// `Solved` or `AlmostSolved`: the solution may be used.
+    pub fn is_usable(&self) -> bool {
+        matches!(self, SolveStatus::Solved | SolveStatus::AlmostSolved)
+    }
+
+    /// A short lowercase name for reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SolveStatus::Solved => "solved",
+            SolveStatus::AlmostSolved => "almost_solved",
+            SolveStatus::PrimalInfeasible => "primal_infeasible",
+            SolveStatus::DualInfeasible => "dual_infeasible",
+            SolveStatus::MaxIterations => "max_iterations",
+            SolveStatus::NumericalError => "numerical_error",
+            SolveStatus::Cancelled => "cancelled",
+            SolveStatus::Other => "other",
+        }
+    }
+}
+
+/// The outcome of a solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConicSolution {
+    pub status: SolveStatus,
+    /// Primal solution (meaningful when the status is usable).
+    pub x: Vec<f64>,
+    /// Dual variables of the rows of `G`.
+    pub z: Vec<f64>,
+    /// Slacks `s = h - Gx`.
+    pub s: Vec<f64>,
+    pub iterations: u32,
+    pub objective: f64,
+    pub seconds: f64,
+}
+
+/// A back end that solves [`ConicProblem`]s.
+pub trait ConicSolver {
+    fn solve(&self, problem: &ConicProblem) -> ConicSolution;
+}
+
+/// Clarabel 0.11 with presolve off (our problems have no redundant rows) and its default
+/// accuracy: gap and feasibility tolerances 1e-8.
+#[derive(Debug, Clone)]
+pub struct Clarabel {
+    pub max_iter: u32,
+    pub tol_gap: f64,
+    pub tol_feas: f64,
+    pub equilibrate: bool,
+    pub iterative_refinement: bool,
+}
+
+impl Default for Clarabel {
+    fn default() -> Self {
+        Self {
+            max_iter: 200,
+            tol_gap: 1e-8,
+            tol_feas: 1e-8,
+            equilibrate: true,
+            iterative_refinement: true,
+        }
+    }
+}
+
+impl ConicSolver for Clarabel {
+    fn solve(&self, problem: &ConicProblem) -> ConicSolution {
+        let n = problem.num_vars();
+        let failed = |status| ConicSolution {
+            status,
+            x: vec![0.0; n],
+            z: vec![],
+            s: vec![],
+            iterations: 0,
+            objective: f64::NAN,
+            seconds: 0.0,
+        };
+        let cones: Vec<SupportedConeT<f64>> = problem
+            .cones
+            .iter()
+            .map(|c| match *c {
+                Cone::Zero(k) => SupportedConeT::ZeroConeT(k),
+                Cone::Nonnegative(k) => SupportedConeT::NonnegativeConeT(k),
+                Cone::SecondOrder(k) => SupportedConeT::SecondOrderConeT(k),
+                Cone::Exponential => SupportedConeT::ExponentialConeT(),
+            })
+            .collect();
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(self.max_iter)
+            .tol_gap_abs(self.tol_gap)
+            .tol_gap_rel(self.tol_gap)
+            .tol_feas(self.tol_feas)
+            .equilibrate_enable(self.equilibrate)
+            .iterative_refinement_enable(self.iterative_refinement)
+            .presolve_enable(false)
+            .build()
+            .expect("valid clarabel settings");
+        let p = problem.p.to_csc();
+        let g = problem.g.to_csc();
+        let Ok(mut solver) = DefaultSolver::new(&p, &problem.q, &g, &problem.h, &cones, settings)
+        else {
+            return failed(SolveStatus::NumericalError);
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        ConicSolution {
+            status: match sol.status {
+                SolverStatus::Solved => SolveStatus::Solved,
+                SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    SolveStatus::PrimalInfeasible
+                }
+                SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                    SolveStatus::DualInfeasible
+                }
+                SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::MaxIterations,
+                SolverStatus::NumericalError | SolverStatus::InsufficientProgress => {
+                    SolveStatus::NumericalError
+                }
+                SolverStatus::CallbackTerminated => SolveStatus::Cancelled,
+                SolverStatus::Unsolved => SolveStatus::Other,
+            },
+            x: sol.x.clone(),
+            z: sol.z.clone(),
+            s: sol.s.clone(),
+            iterations: sol.iterations,
+            objective: sol.obj_val,
+            seconds: sol.solve_time,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// min (x - 3)² + (y - 4)² s.t. |(x, y)| <= 1: the projection of (3, 4) on the unit disk.
+    fn disk_projection() -> ConicProblem {
+        let mut p = Triplets::new(2, 2);
+        p.push(0, 0, 2.0);
+        p.push(1, 1, 2.0);
+        let mut g = Triplets::new(3, 2);
+        g.push(1, 0, -1.0);
+        g.push(2, 1, -1.0);
+        ConicProblem {
+            p,
+            q: vec![-6.0, -8.0],
+            g,
+            h: vec![1.0, 0.0, 0.0],
+            cones: vec![Cone::SecondOrder(3)],
+        }
+    }
+
+    #[test]
+    fn socp_projection_onto_disk() {
+        let sol = Clarabel::default().solve(&disk_projection());
+        assert_eq!(sol.status, SolveStatus::Solved);
+        assert!((sol.x[0] - 0.6).abs() < 1e-7 && (sol.x[1] - 0.8).abs() < 1e-7);
+        // ½xᵀPx + qᵀx = |x|² - 6x - 8y = 1 - 10 = -9 at the optimum.
+        assert!((sol.objective + 9.0).abs() < 1e-6);
+        assert!((disk_projection().objective(&sol.x) + 9.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn lp_with_equality() {
+        // min x + 2y s.t. x + y = 1, x, y >= 0 -> (1, 0).
+        let mut g = Triplets::new(3, 2);
+        g.push(0, 0, 1.0);
+        g.push(0, 1, 1.0);
+        g.push(1, 0, -1.0);
+        g.push(2, 1, -1.0);
+        let prob = ConicProblem {
+            p: Triplets::new(2, 2),
+            q: vec![1.0, 2.0],
+            g,
+            h: vec![1.0, 0.0, 0.0],
+            cones: vec![Cone::Zero(1), Cone::Nonnegative(2)],
+        };
+        let sol = Clarabel::default().solve(&prob);
+        assert_eq!(sol.status, SolveStatus::Solved);
+        assert!((sol.x[0] - 1.0).abs() < 1e-7 && sol.x[1].abs() < 1e-7);
+    }
+
+    #[test]
+    fn infeasible_and_unbounded_are_statuses() {
+        // x >= 1 and x <= 0.
+        let mut g = Triplets::new(2, 1);
+        g.push(0, 0, -1.0);
+        g.push(1, 0, 1.0);
+        let infeasible = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![1.0],
+            g,
+            h: vec![-1.0, 0.0],
+            cones: vec![Cone::Nonnegative(2)],
+        };
+        assert_eq!(
+            Clarabel::default().solve(&infeasible).status,
+            SolveStatus::PrimalInfeasible
+        );
+        // min -x s.t. x >= 0.
+        let mut g = Triplets::new(1, 1);
+        g.push(0, 0, -1.0);
+        let unbounded = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![-1.0],
+            g,
+            h: vec![0.0],
+            cones: vec![Cone::Nonnegative(1)],
+        };
+        assert_eq!(
+            Clarabel::default().solve(&unbounded).status,
+            SolveStatus::DualInfeasible
+        );
+    }
+
+    #[test]
+    fn exponential_cone() {
+        // max y s.t. (x=1... ) : min -x s.t. (x, 1, e) ∈ K_exp, i.e. e^{x} <= e -> x = 1.
+        let mut g = Triplets::new(3, 1);
+        g.push(0, 0, -1.0);
+        let prob = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![-1.0],
+            g,
+            h: vec![0.0, 1.0, std::f64::consts::E],
+            cones: vec![Cone::Exponential],
+        };
+        let sol = Clarabel::default().solve(&prob);
+        assert_eq!(sol.status, SolveStatus::Solved);
+        assert!((sol.x[0] - 1.0).abs() < 1e-6, "{}", sol.x[0]);
+    }
+}

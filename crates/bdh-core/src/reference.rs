@@ -1,0 +1,39 @@
+//! Reference maps g (Section 5.2): anything that reports `g(z)`, `g_z` and `g_z̄` at points of
+//! the domain. The projections read `|g_z|` on the boundary samples A, `conj(g_z̄)` on the
+//! interior samples B, and `g(z0)`, `Arg g_z(z0)` at the anchor.
+
+use num_complex::Complex64;
+
+use crate::harmonic_map::{HarmonicMap, Wirtinger};
+
+/// A map the projections can start from.
+pub trait ReferenceMap: Send + Sync {
+    /// `g(z)`.
+    fn eval(&self, z: Complex64) -> Complex64;
+    /// `(g_z, g_z̄)` at `z`.
+    fn derivatives(&self, z: Complex64) -> Wirtinger;
+    /// `g` at many points.
+    fn eval_many(&self, points: &[Complex64]) -> Vec<Complex64> {
+        points.iter().map(|&z| self.eval(z)).collect()
+    }
+    /// `(g_z, g_z̄)` at many points.
+    fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
+        points.iter().map(|&z| self.derivatives(z)).collect()
+    }
+}
+
+/// A harmonic map in Cauchy coordinates of its own cage: closed-form `g_z = Φ'`, `g_z̄ = conj(Ψ')`.
+impl ReferenceMap for HarmonicMap {
+    fn eval(&self, z: Complex64) -> Complex64 {
+        HarmonicMap::eval(self, z)
+    }
+    fn derivatives(&self, z: Complex64) -> Wirtinger {
+        HarmonicMap::derivatives(self, z)
+    }
+    fn eval_many(&self, points: &[Complex64]) -> Vec<Complex64> {
+        HarmonicMap::eval_many(self, points)
+    }
+    fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
+        HarmonicMap::derivatives_many(self, points)
+    }
+}

@@ -1,0 +1,461 @@
+//! The scene format `bdh-scene/1` (docs/scene-format.md): a shape, its cage and mesh settings, a
+//! reference map, positional constraints, distortion bounds and the space to project through.
+//! Unknown fields and kinds are errors that name them; paths are relative to the scene file.
+//!
+//! [`Scene::setup`] turns a scene into what a projection needs: the validated polygon, the cage,
+//! the mesh (with the anchor and handle sources as exact vertices), the [`Discretization`] and
+//! the reference map.
+
+use std::path::{Path, PathBuf};
+
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::cage::{Cage, CageError, CageOffset, CageParams};
+use crate::distortion::Bounds;
+use crate::harmonic_map::HarmonicMap;
+use crate::mesh::{Mesh, MeshError, MeshParams};
+use crate::polygon::{Polygon, ShapeError};
+use crate::reference::ReferenceMap;
+use crate::spaces::{Discretization, ProjectionSettings, Space};
+
+/// The format tag every scene carries.
+pub const FORMAT: &str = "bdh-scene/1";
+
+/// A scene, exactly as saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub format: String,
+    #[serde(default)]
+    pub name: String,
+    pub shape: ShapeSpec,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cage: Option<CageSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<MeshSpec>,
+    pub reference: ReferenceSpec,
+    #[serde(default)]
+    pub handles: Vec<Handle>,
+    pub bounds: BoundsSpec,
+    #[serde(default = "default_space")]
+    pub space: Space,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<SamplesSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<[f64; 2]>,
+}
+
+fn default_space() -> Space {
+    Space::H
+}
+
+/// `{"points": [[x, y], ...]}` or `{"file": "relative/path.obj|.json"}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 2]>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+}
+
+/// `{"offset": 0.001, "min_vertices": 25}` or `{"points": [[x, y], ...]}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CageSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_vertices: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 2]>>,
+}
+
+/// `{"triangles": 10000}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    pub triangles: usize,
+}
+
+/// `{"boundary": 1000}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplesSpec {
+    pub boundary: usize,
+}
+
+/// A positional constraint: the point `source` of the shape should go to `target`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Handle {
+    pub source: [f64; 2],
+    pub target: [f64; 2],
+}
+
+/// `{"sigma_min": σ, "sigma_max": Σ, "k": k}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsSpec {
+    pub sigma_min: f64,
+    pub sigma_max: f64,
+    pub k: f64,
+}
+
+impl BoundsSpec {
+    /// As [`Bounds`].
+    pub fn bounds(&self) -> Bounds {
+        Bounds {
+            sigma: self.sigma_min,
+            big_sigma: self.sigma_max,
+            k: self.k,
+        }
+    }
+}
+
+/// The reference map, by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// `f = Σ C_j φ_j + conj(Σ C_j ψ_j)` on its own cage; complex numbers as `[re, im]`.
+    Harmonic {
+        cage: Vec<[f64; 2]>,
+        phi: Vec<[f64; 2]>,
+        psi: Vec<[f64; 2]>,
+    },
+}
+
+impl ReferenceSpec {
+    /// The kind's name.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ReferenceSpec::Harmonic { .. } => "harmonic",
+        }
+    }
+}
+
+/// Why a scene could not be loaded or set up.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("invalid scene: {0}")]
+    Parse(String),
+    #[error("unsupported scene format '{0}' (expected '{FORMAT}')")]
+    Format(String),
+    #[error("shape: {0}")]
+    Shape(#[from] ShapeError),
+    #[error("shape: give exactly one of \"points\" and \"file\"")]
+    ShapeSpec,
+    #[error("shape file {0}: SVG shapes are not supported by bdh-core yet; use .json or .obj")]
+    SvgShape(PathBuf),
+    #[error("cage: give either \"points\" or \"offset\"/\"min_vertices\", not both")]
+    CageSpec,
+    #[error("cage: {0}")]
+    Cage(#[from] CageError),
+    #[error("mesh: {0}")]
+    Mesh(#[from] MeshError),
+    #[error(
+        "bounds: need 0 < sigma_min <= sigma_max < inf and 0 <= k < 1, got sigma_min {sigma_min}, sigma_max {sigma_max}, k {k}"
+    )]
+    Bounds {
+        sigma_min: f64,
+        sigma_max: f64,
+        k: f64,
+    },
+    #[error("samples: boundary needs at least 3 samples, got {0}")]
+    Samples(usize),
+    #[error("reference: {0}")]
+    Reference(String),
+    #[error("anchor ({x}, {y}) lies outside the shape")]
+    AnchorOutside { x: f64, y: f64 },
+    #[error("handle {index}: source ({x}, {y}) lies outside the shape")]
+    HandleOutside { index: usize, x: f64, y: f64 },
+}
+
+fn cx(p: [f64; 2]) -> Complex64 {
+    Complex64::new(p[0], p[1])
+}
+
+/// A scene made ready for projection.
+pub struct SceneSetup {
+    pub discretization: Discretization,
+    pub reference: Box<dyn ReferenceMap>,
+    pub bounds: Bounds,
+    pub space: Space,
+    /// Mesh vertex of each handle's source.
+    pub handle_vertices: Vec<u32>,
+}
+
+impl Scene {
+    /// Parses a scene from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Self, SceneError> {
+        let scene: Scene =
+            serde_json::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
+        if scene.format != FORMAT {
+            return Err(SceneError::Format(scene.format));
+        }
+        Ok(scene)
+    }
+
+    /// Reads a scene file.
+    pub fn from_file(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json_str(&text)
+    }
+
+    /// Writes the scene atomically (temporary file, then rename).
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("scenes serialize");
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path)
+    }
+
+    /// The polygon, reading `shape.file` relative to `base` (the scene's folder).
+    pub fn polygon(&self, base: &Path) -> Result<Polygon, SceneError> {
+        match (&self.shape.points, &self.shape.file) {
+            (Some(points), None) => Ok(Polygon::new(points).map_err(ShapeError::from)?),
+            (None, Some(file)) => {
+                let path = base.join(file);
+                if path
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
+                {
+                    return Err(SceneError::SvgShape(path));
+                }
+                Ok(Polygon::from_file(&path)?)
+            }
+            _ => Err(SceneError::ShapeSpec),
+        }
+    }
+
+    /// The validated bounds.
+    pub fn bounds(&self) -> Result<Bounds, SceneError> {
+        let b = self.bounds.bounds();
+        if !b.is_valid() {
+            return Err(SceneError::Bounds {
+                sigma_min: b.sigma,
+                sigma_max: b.big_sigma,
+                k: b.k,
+            });
+        }
+        Ok(b)
+    }
+
+    /// Builds the polygon, cage, mesh, discretization and reference. `settings` gives the defaults
+    /// that the scene's `samples` override.
+    pub fn setup(
+        &self,
+        base: &Path,
+        mut settings: ProjectionSettings,
+    ) -> Result<SceneSetup, SceneError> {
+        let bounds = self.bounds()?;
+        let polygon = self.polygon(base)?;
+        let cage = match &self.cage {
+            Some(CageSpec {
+                points: Some(points),
+                offset: None,
+                min_vertices: None,
+            }) => Cage::explicit(points, &polygon)?,
+            Some(CageSpec {
+                points: Some(_), ..
+            }) => return Err(SceneError::CageSpec),
+            spec => {
+                let defaults = CageParams::default();
+                Cage::offset(
+                    &polygon,
+                    &CageParams {
+                        offset: spec
+                            .as_ref()
+                            .and_then(|s| s.offset)
+                            .map_or(defaults.offset, CageOffset::Fraction),
+                        min_vertices: spec
+                            .as_ref()
+                            .and_then(|s| s.min_vertices)
+                            .unwrap_or(defaults.min_vertices),
+                        ..defaults
+                    },
+                )?
+            }
+        };
+        if let Some(s) = &self.samples {
+            if s.boundary < 3 {
+                return Err(SceneError::Samples(s.boundary));
+            }
+            settings.boundary_samples = s.boundary;
+        }
+        let inside = |z: Complex64| polygon.contains(z) || polygon.distance_to_boundary(z) == 0.0;
+        let mut extra = Vec::new();
+        if let Some(a) = self.anchor {
+            if !polygon.contains(cx(a)) {
+                return Err(SceneError::AnchorOutside { x: a[0], y: a[1] });
+            }
+            extra.push(cx(a));
+        }
+        for (index, h) in self.handles.iter().enumerate() {
+            if !inside(cx(h.source)) {
+                return Err(SceneError::HandleOutside {
+                    index,
+                    x: h.source[0],
+                    y: h.source[1],
+                });
+            }
+            extra.push(cx(h.source));
+        }
+        let mesh = Mesh::build(
+            &polygon,
+            &MeshParams {
+                triangles: self.mesh.as_ref().map_or(10_000, |m| m.triangles),
+                extra_vertices: extra,
+                ..Default::default()
+            },
+        )?;
+        let offset = usize::from(self.anchor.is_some());
+        let handle_vertices = mesh.extra_vertices()[offset..].to_vec();
+        let anchor_vertex = match self.anchor {
+            Some(_) => mesh.extra_vertices()[0],
+            None => deepest_vertex(&mesh, &polygon),
+        };
+        let reference = self.reference_map(&polygon)?;
+        Ok(SceneSetup {
+            discretization: Discretization::new(polygon, cage, mesh, anchor_vertex, settings),
+            reference,
+            bounds,
+            space: self.space,
+            handle_vertices,
+        })
+    }
+
+    /// The reference map of the scene.
+    pub fn reference_map(&self, polygon: &Polygon) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        match &self.reference {
+            ReferenceSpec::Harmonic { cage, phi, psi } => {
+                if phi.len() != cage.len() || psi.len() != cage.len() {
+                    return Err(SceneError::Reference(format!(
+                        "harmonic: cage has {} vertices but phi has {} and psi {}",
+                        cage.len(),
+                        phi.len(),
+                        psi.len()
+                    )));
+                }
+                // The map's coordinates are singular on its cage: it must contain the shape.
+                // Its vertices are kept as given (no reordering), since φ, ψ refer to them.
+                let (_, reversed) = Cage::winding_once(cage, polygon)
+                    .map_err(|e| SceneError::Reference(format!("harmonic: cage: {e}")))?;
+                let mut map = HarmonicMap {
+                    cage: cage.iter().map(|&p| cx(p)).collect(),
+                    phi: phi.iter().map(|&p| cx(p)).collect(),
+                    psi: psi.iter().map(|&p| cx(p)).collect(),
+                };
+                if reversed {
+                    // A clockwise cage: reverse all three together (the basis is orientation
+                    // independent up to this reordering).
+                    map.cage.reverse();
+                    map.phi.reverse();
+                    map.psi.reverse();
+                }
+                Ok(Box::new(map))
+            }
+        }
+    }
+}
+
+/// The mesh vertex farthest from the boundary: a default anchor well inside the shape.
+fn deepest_vertex(mesh: &Mesh, polygon: &Polygon) -> u32 {
+    let mut best = (0u32, -1.0);
+    for (i, &v) in mesh.vertices().iter().enumerate() {
+        let d = polygon.distance_to_boundary(v);
+        if d > best.1 {
+            best = (i as u32, d);
+        }
+    }
+    best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"{
+        "format": "bdh-scene/1",
+        "shape": {"points": [[0,0],[2,0],[2,1],[0,1]]},
+        "mesh": {"triangles": 300},
+        "reference": {"kind": "harmonic", "cage": [[-1,-1],[3,-1],[3,2],[-1,2]],
+                      "phi": [[-1,-1],[3,-1],[3,2],[-1,2]], "psi": [[0,0],[0,0],[0,0],[0,0]]},
+        "bounds": {"sigma_min": 0.2, "sigma_max": 5.0, "k": 0.7},
+        "samples": {"boundary": 100}
+    }"#;
+
+    #[test]
+    fn minimal_scene_sets_up() {
+        let scene = Scene::from_json_str(MINIMAL).unwrap();
+        assert_eq!(scene.space, Space::H);
+        let setup = scene
+            .setup(Path::new("."), ProjectionSettings::default())
+            .unwrap();
+        assert_eq!(setup.discretization.a.len(), 100);
+        // The reference is the identity: its Cauchy cage deformation with φ = z_j.
+        let w = setup.reference.derivatives(Complex64::new(1.0, 0.5));
+        assert!((w.fz - 1.0).norm() < 1e-12 && w.fzbar.norm() < 1e-12);
+        // Round trip.
+        let back = Scene::from_json_str(&serde_json::to_string(&scene).unwrap()).unwrap();
+        assert_eq!(back, scene);
+    }
+
+    #[test]
+    fn unknown_fields_and_kinds_are_named() {
+        let e = Scene::from_json_str(&MINIMAL.replace("\"mesh\"", "\"meshh\"")).unwrap_err();
+        assert!(e.to_string().contains("meshh"), "{e}");
+        let e = Scene::from_json_str(&MINIMAL.replace("\"harmonic\"", "\"spline\"")).unwrap_err();
+        assert!(e.to_string().contains("spline"), "{e}");
+        let e = Scene::from_json_str(&MINIMAL.replace("bdh-scene/1", "bdh-scene/9")).unwrap_err();
+        assert!(e.to_string().contains("bdh-scene/9"), "{e}");
+        let e = Scene::from_json_str(&MINIMAL.replace("\"k\": 0.7", "\"k\": 0.7, \"tau\": 2"))
+            .unwrap_err();
+        assert!(e.to_string().contains("tau"), "{e}");
+    }
+
+    #[test]
+    fn invalid_values_are_named() {
+        let bad_bounds =
+            Scene::from_json_str(&MINIMAL.replace("\"k\": 0.7", "\"k\": 1.5")).unwrap();
+        let e = bad_bounds
+            .setup(Path::new("."), ProjectionSettings::default())
+            .err()
+            .unwrap();
+        assert!(matches!(e, SceneError::Bounds { .. }), "{e}");
+        let small_cage = Scene::from_json_str(&MINIMAL.replace(
+            "[3,2],[-1,2]],\n                      \"phi\"",
+            "[1,2],[-1,2]],\n                      \"phi\"",
+        ))
+        .unwrap();
+        let e = small_cage
+            .setup(Path::new("."), ProjectionSettings::default())
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("reference"), "{e}");
+        let mut outside = Scene::from_json_str(MINIMAL).unwrap();
+        outside.handles.push(Handle {
+            source: [5.0, 5.0],
+            target: [0.0, 0.0],
+        });
+        let e = outside
+            .setup(Path::new("."), ProjectionSettings::default())
+            .err()
+            .unwrap();
+        assert!(
+            matches!(e, SceneError::HandleOutside { index: 0, .. }),
+            "{e}"
+        );
+    }
+}

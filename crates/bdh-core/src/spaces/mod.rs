@@ -1,0 +1,762 @@
+//! The projection spaces (Sections 5 and 6) and what they share.
+//!
+//! [`Discretization`] holds everything that depends only on the shape, the cage, the mesh and
+//! the sample sets: the Cauchy matrices at the boundary samples A, the interior samples B, the
+//! mesh vertices, the tree-quadrature nodes and the certificate's dense boundary samples, and the
+//! reduced bases. It is built once per shape and setting; a projection (one drag) only evaluates
+//! the reference, solves, and multiplies.
+//!
+//! ## Real form and reduced bases
+//! A complex coefficient vector `ψ ∈ ℂⁿ` is handled as `x = [Re ψ; Im ψ] ∈ ℝ²ⁿ`. For a complex
+//! matrix `D = X + iY`, `Re(Dψ) = [X, -Y] x` and `Im(Dψ) = [Y, X] x`.
+//!
+//! The Cauchy basis is rank deficient inside the domain: constants are invisible to `C'`, and
+//! about half of the remaining directions (functions that are large only near the cage) are
+//! numerically zero on the samples. Rather than leaving that to the solver's regularisation, each
+//! problem is posed on an orthonormal basis of the sampled space:
+//! - for `Ψ'`: the eigenvectors of the Gram matrix `G = R(D_Aᴴ D_A)/|A| + R(D_Bᴴ D_B)/|B|`
+//!   (`R(·)` the real form, `D = C'` at the samples) with eigenvalue above `1e-11 · λ_max`, scaled by
+//!   `λ^{-1/2}`, so `x = T ξ` and the sampled derivatives of the basis are orthonormal. An eigen
+//!   decomposition of the small `2n × 2n` Gram matrix is cheaper than an SVD of the tall sample
+//!   matrix and gives the same subspace.
+//! - for `l` in (15): the SVD of `[Re C_A, -Im C_A]`, so that `Re l(A) = U ξ` with orthonormal `U`;
+//!   the imaginary constant, invisible to `Re l`, is fixed afterwards by `Im l(z0) = θ`.
+
+pub mod h;
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use num_complex::Complex64;
+
+use crate::cage::Cage;
+use crate::cauchy::{self, Order};
+use crate::certificate::{Certificate, CertificateInput};
+use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
+use crate::distortion::Bounds;
+use crate::harmonic_map::{LogHarmonicMap, Wirtinger};
+use crate::integration::TreeQuadrature;
+use crate::mesh::{Mesh, SpanningTree};
+use crate::polygon::Polygon;
+use crate::reference::ReferenceMap;
+use crate::samples::BoundarySamples;
+
+/// Which space a projection goes through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Space {
+    /// No projection: the reference itself.
+    None,
+    /// The convex space H (Section 4, Algorithm 1).
+    H,
+    /// The logarithmic space Lν (Section 6.1, Algorithm 2).
+    Lnu,
+    /// The logarithmic space Lψ (Section 6.2, Algorithm 3).
+    Lpsi,
+}
+
+impl Space {
+    /// The name used in scenes and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Space::None => "none",
+            Space::H => "h",
+            Space::Lnu => "lnu",
+            Space::Lpsi => "lpsi",
+        }
+    }
+}
+
+/// Settings of the discretization and the projection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProjectionSettings {
+    /// |A|, the number of boundary samples where the bounds are imposed.
+    pub boundary_samples: usize,
+    /// The certificate checks the boundary at `certificate_density · |A|` points.
+    pub certificate_density: usize,
+    /// Gauss-Legendre points per tree edge.
+    pub quadrature_points: usize,
+    /// λ_H of Eq. (14).
+    pub lambda: f64,
+    /// Rounds of adding violated dense samples to A and solving again.
+    pub max_resampling_rounds: usize,
+    /// Relative tolerance of the certificate (`σ_f >= σ(1 - tol)`, `Σ_f <= Σ(1 + tol)`,
+    /// `k_f <= k + tol`).
+    pub tolerance: f64,
+}
+
+impl Default for ProjectionSettings {
+    fn default() -> Self {
+        Self {
+            boundary_samples: 1000,
+            certificate_density: 10,
+            quadrature_points: 4,
+            lambda: 1.0,
+            max_resampling_rounds: 4,
+            tolerance: 1e-4,
+        }
+    }
+}
+
+/// `[Re D, -Im D]` and `[Im D, Re D]`: the real-form rows of `Re(Dψ)` and `Im(Dψ)`.
+fn real_rows(d: &DMatrix<Complex64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (m, n) = d.shape();
+    let mut re = DMatrix::zeros(m, 2 * n);
+    let mut im = DMatrix::zeros(m, 2 * n);
+    for j in 0..n {
+        for i in 0..m {
+            let v = d[(i, j)];
+            re[(i, j)] = v.re;
+            re[(i, n + j)] = -v.im;
+            im[(i, j)] = v.im;
+            im[(i, n + j)] = v.re;
+        }
+    }
+    (re, im)
+}
+
+/// The real form `R(Dᴴ D)` (2n × 2n) of a complex Gram matrix, through one real product of the
+/// |rows| × 2n matrix `[X, Y]`: with `Aᵢⱼ` its blocks, `Dᴴ D = (A₁₁ + A₂₂) + i(A₁₂ - A₂₁)`.
+pub(crate) fn complex_gram_real(d: &DMatrix<Complex64>) -> DMatrix<f64> {
+    let (m, n) = d.shape();
+    let mut xy = DMatrix::zeros(m, 2 * n);
+    for j in 0..n {
+        for i in 0..m {
+            xy[(i, j)] = d[(i, j)].re;
+            xy[(i, n + j)] = d[(i, j)].im;
+        }
+    }
+    let a = xy.transpose() * &xy;
+    let mut g = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        for j in 0..n {
+            let hr = a[(i, j)] + a[(n + i, n + j)];
+            let hi = a[(i, n + j)] - a[(n + i, j)];
+            g[(i, j)] = hr;
+            g[(n + i, n + j)] = hr;
+            g[(i, n + j)] = -hi;
+            g[(n + i, j)] = hi;
+        }
+    }
+    g
+}
+
+/// `x ∈ ℝ²ⁿ` back to `ψ ∈ ℂⁿ`.
+pub(crate) fn to_complex(x: &DVector<f64>) -> Vec<Complex64> {
+    let n = x.len() / 2;
+    (0..n).map(|j| Complex64::new(x[j], x[n + j])).collect()
+}
+
+fn matvec(m: &DMatrix<Complex64>, v: &[Complex64]) -> Vec<Complex64> {
+    (m * DVector::from_column_slice(v)).as_slice().to_vec()
+}
+
+/// The basis for `Ψ'` on the current samples (see the module docs).
+#[derive(Debug, Clone)]
+pub(crate) struct PsiBasis {
+    /// `x = T ξ`, 2n × m.
+    pub t: DMatrix<f64>,
+    /// `Re Ψ'(p_i) = e_re[i] · ξ`, `Im Ψ'(p_i) = e_im[i] · ξ` at A; |A| × m each.
+    pub e_re: DMatrix<f64>,
+    pub e_im: DMatrix<f64>,
+    /// `Σ_B |Ψ'|² = ξᵀ p_b ξ`, m × m.
+    pub p_b: DMatrix<f64>,
+}
+
+impl PsiBasis {
+    fn new(d_a: &DMatrix<Complex64>, gram_b: &DMatrix<f64>, num_b: usize) -> Self {
+        let gram_a = complex_gram_real(d_a);
+        let g = &gram_a / d_a.nrows().max(1) as f64 + gram_b / num_b.max(1) as f64;
+        let t = reduced_basis(g, 1e-11);
+        let (re, im) = real_rows(d_a);
+        Self {
+            e_re: &re * &t,
+            e_im: &im * &t,
+            p_b: t.transpose() * gram_b * &t,
+            t,
+        }
+    }
+
+    fn dim(&self) -> usize {
+        self.t.ncols()
+    }
+}
+
+/// Eigenvectors of the symmetric `g` with eigenvalue above `rel · λ_max`, each scaled by
+/// `λ^{-1/2}`.
+fn reduced_basis(g: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
+    let n = g.nrows();
+    let eig = SymmetricEigen::new(g);
+    let max = eig.eigenvalues.max();
+    let keep: Vec<usize> = (0..n).filter(|&k| eig.eigenvalues[k] > rel * max).collect();
+    let mut t = DMatrix::zeros(n, keep.len());
+    for (c, &k) in keep.iter().enumerate() {
+        let s = 1.0 / eig.eigenvalues[k].sqrt();
+        for i in 0..n {
+            t[(i, c)] = eig.eigenvectors[(i, k)] * s;
+        }
+    }
+    t
+}
+
+/// The basis for `l` in (15): `Re l(A) = u ξ` with orthonormal `u`, `x = w ξ`.
+#[derive(Debug, Clone)]
+pub(crate) struct LogBasis {
+    pub u: DMatrix<f64>,
+    pub w: DMatrix<f64>,
+}
+
+impl LogBasis {
+    fn new(c_a: &DMatrix<Complex64>) -> Self {
+        let (re, _) = real_rows(c_a);
+        let svd = re.svd(true, true);
+        let (u, vt) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
+        let s = &svd.singular_values;
+        let max = s.max();
+        let keep: Vec<usize> = (0..s.len()).filter(|&k| s[k] > 1e-10 * max).collect();
+        let mut uk = DMatrix::zeros(u.nrows(), keep.len());
+        let mut wk = DMatrix::zeros(vt.ncols(), keep.len());
+        for (c, &k) in keep.iter().enumerate() {
+            uk.set_column(c, &u.column(k));
+            let col = vt.row(k).transpose() / s[k];
+            wk.set_column(c, &col);
+        }
+        Self { u: uk, w: wk }
+    }
+}
+
+/// Everything a projection needs that depends only on the shape, cage, mesh and samples.
+#[derive(Debug, Clone)]
+pub struct Discretization {
+    pub polygon: Polygon,
+    pub cage: Cage,
+    pub mesh: Mesh,
+    pub tree: SpanningTree,
+    /// The anchor z0 (a mesh vertex, the tree's root).
+    pub anchor: Complex64,
+    /// Boundary samples A (uniform, plus any added by resampling).
+    pub a: Vec<Complex64>,
+    /// Interior samples B (triangle barycenters).
+    pub b: Vec<Complex64>,
+    /// The certificate's dense boundary samples (and the polygon's corners).
+    pub dense: Vec<Complex64>,
+    pub settings: ProjectionSettings,
+    pub(crate) c_a: DMatrix<Complex64>,
+    pub(crate) d_a: DMatrix<Complex64>,
+    pub(crate) d_b: DMatrix<Complex64>,
+    pub(crate) gram_b: DMatrix<f64>,
+    pub(crate) c_anchor: Vec<Complex64>,
+    pub(crate) c_vertices: DMatrix<Complex64>,
+    pub(crate) d_vertices: DMatrix<Complex64>,
+    pub(crate) c_dense: DMatrix<Complex64>,
+    pub(crate) d_dense: DMatrix<Complex64>,
+    pub(crate) c_b: DMatrix<Complex64>,
+    pub(crate) quadrature: TreeQuadrature,
+    pub(crate) c_quadrature: DMatrix<Complex64>,
+    pub(crate) psi_basis: PsiBasis,
+    pub(crate) log_basis: LogBasis,
+}
+
+impl Discretization {
+    /// Precomputes the matrices for `mesh` of `polygon` with `cage`, rooted at mesh vertex
+    /// `anchor_vertex`.
+    pub fn new(
+        polygon: Polygon,
+        cage: Cage,
+        mesh: Mesh,
+        anchor_vertex: u32,
+        settings: ProjectionSettings,
+    ) -> Self {
+        let z = cage.vertices().to_vec();
+        let tree = mesh.spanning_tree(anchor_vertex);
+        let anchor = mesh.vertices()[anchor_vertex as usize];
+        let a = BoundarySamples::uniform(&polygon, settings.boundary_samples).points;
+        let b = mesh.barycenters();
+        let mut dense = BoundarySamples::uniform(
+            &polygon,
+            settings.boundary_samples * settings.certificate_density.max(1),
+        )
+        .points;
+        dense.extend_from_slice(polygon.vertices());
+        let d_b = cauchy::matrix(&z, &b, Order::First);
+        let gram_b = complex_gram_real(&d_b);
+        let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points);
+        let c_a = cauchy::matrix(&z, &a, Order::Value);
+        let d_a = cauchy::matrix(&z, &a, Order::First);
+        let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
+        let log_basis = LogBasis::new(&c_a);
+        let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
+        cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
+        Self {
+            c_vertices: cauchy::matrix(&z, mesh.vertices(), Order::Value),
+            d_vertices: cauchy::matrix(&z, mesh.vertices(), Order::First),
+            c_dense: cauchy::matrix(&z, &dense, Order::Value),
+            d_dense: cauchy::matrix(&z, &dense, Order::First),
+            c_b: cauchy::matrix(&z, &b, Order::Value),
+            c_quadrature: cauchy::matrix(&z, &quadrature.nodes, Order::Value),
+            quadrature,
+            polygon,
+            cage,
+            mesh,
+            tree,
+            anchor,
+            a,
+            b,
+            dense,
+            settings,
+            c_a,
+            d_a,
+            d_b,
+            gram_b,
+            c_anchor,
+            psi_basis,
+            log_basis,
+        }
+    }
+
+    /// Adds boundary samples to A and rebuilds what depends on A.
+    pub fn add_boundary_samples(&mut self, points: &[Complex64]) {
+        let z = self.cage.vertices().to_vec();
+        self.a.extend_from_slice(points);
+        self.c_a = cauchy::matrix(&z, &self.a, Order::Value);
+        self.d_a = cauchy::matrix(&z, &self.a, Order::First);
+        self.psi_basis = PsiBasis::new(&self.d_a, &self.gram_b, self.b.len());
+        self.log_basis = LogBasis::new(&self.c_a);
+    }
+
+    /// Number of cage vertices n.
+    pub fn cage_len(&self) -> usize {
+        self.cage.len()
+    }
+
+    /// `Ψ(z0) = 0`: subtracts the constant `Σ C_j(z0) ψ_j` (Σ C_j = 1).
+    pub(crate) fn anchor_psi(&self, psi: &mut [Complex64]) {
+        let at: Complex64 = self
+            .c_anchor
+            .iter()
+            .zip(psi.iter())
+            .map(|(c, p)| c * p)
+            .sum();
+        for p in psi.iter_mut() {
+            *p -= at;
+        }
+    }
+
+    /// `Im l(z0) = θ`: adds the imaginary constant that makes it so.
+    pub(crate) fn anchor_l(&self, l: &mut [Complex64], theta: f64) {
+        let at: Complex64 = self.c_anchor.iter().zip(l.iter()).map(|(c, p)| c * p).sum();
+        let shift = Complex64::new(0.0, theta - at.im);
+        for v in l.iter_mut() {
+            *v += shift;
+        }
+    }
+
+    /// `Re l = Re Σ C_j l_j` at A.
+    pub(crate) fn l_at_a(&self, l: &[Complex64]) -> Vec<Complex64> {
+        matvec(&self.c_a, l)
+    }
+
+    /// The linear term of `Σ_B |Ψ' - β|²` in ξ: `Tᵀ [Xᵀβ_r + Yᵀβ_i; Xᵀβ_i - Yᵀβ_r]`, so that
+    /// `Σ_B |Ψ' - β|² = ξᵀ P_B ξ - 2 linᵀ ξ + |β|²`.
+    pub(crate) fn b_linear_term(&self, beta: &[Complex64]) -> DVector<f64> {
+        let n = self.cage_len();
+        // D_Bᴴ β = (Xᵀ - iYᵀ)(β_r + iβ_i) = (Xᵀβ_r + Yᵀβ_i) + i(Xᵀβ_i - Yᵀβ_r).
+        let dh_beta = self.d_b.adjoint() * DVector::from_column_slice(beta);
+        let mut lin = DVector::zeros(2 * n);
+        for j in 0..n {
+            lin[j] = dh_beta[j].re;
+            lin[n + j] = dh_beta[j].im;
+        }
+        self.psi_basis.t.transpose() * lin
+    }
+
+    /// `ψ` (anchored) from reduced coordinates ξ.
+    pub(crate) fn psi_from(&self, xi: &DVector<f64>) -> Vec<Complex64> {
+        let mut psi = to_complex(&(&self.psi_basis.t * xi));
+        self.anchor_psi(&mut psi);
+        psi
+    }
+
+    /// The deformed mesh: `Φ = ∫ e^{l}` along the tree from `Φ(z0) = phi0`, `f = Φ + conj(Ψ)`.
+    pub(crate) fn integrate(&self, map: &LogHarmonicMap, phi0: Complex64) -> Vec<Complex64> {
+        let fz: Vec<Complex64> = matvec(&self.c_quadrature, &map.l)
+            .into_iter()
+            .map(|l| l.exp())
+            .collect();
+        let phi = self.quadrature.integrate(&self.mesh, &self.tree, &fz, phi0);
+        let psi = matvec(&self.c_vertices, &map.psi);
+        phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
+    }
+
+    /// `(f_z, f_z̄) = (e^{l}, conj(Ψ'))` at the rows of `c` and `d`.
+    fn log_derivatives(
+        c: &DMatrix<Complex64>,
+        d: &DMatrix<Complex64>,
+        map: &LogHarmonicMap,
+    ) -> Vec<Wirtinger> {
+        matvec(c, &map.l)
+            .iter()
+            .zip(matvec(d, &map.psi))
+            .map(|(l, p)| Wirtinger {
+                fz: l.exp(),
+                fzbar: p.conj(),
+            })
+            .collect()
+    }
+
+    /// The certificate of a result: distortion at the dense boundary samples, B and the
+    /// vertices, and the PL mesh map's flips and angle sums.
+    pub fn certify(
+        &self,
+        map: &LogHarmonicMap,
+        deformed: &[Complex64],
+        bounds: &Bounds,
+    ) -> Certificate {
+        let c_b_d = &self.d_b;
+        Certificate::new(
+            CertificateInput {
+                dense: &self.dense,
+                dense_derivatives: &Self::log_derivatives(&self.c_dense, &self.d_dense, map),
+                interior_derivatives: &Self::log_derivatives(&self.c_b, c_b_d, map),
+                vertex_derivatives: &Self::log_derivatives(&self.c_vertices, &self.d_vertices, map),
+                source: self.mesh.vertices(),
+                deformed,
+                triangles: self.mesh.triangles(),
+            },
+            bounds,
+            self.settings.tolerance,
+        )
+    }
+
+    /// The certificate of a reference map, evaluated in its own representation.
+    pub fn certify_reference(&self, g: &dyn ReferenceMap, bounds: &Bounds) -> Certificate {
+        Certificate::new(
+            CertificateInput {
+                dense: &self.dense,
+                dense_derivatives: &g.derivatives_many(&self.dense),
+                interior_derivatives: &g.derivatives_many(&self.b),
+                vertex_derivatives: &g.derivatives_many(self.mesh.vertices()),
+                source: self.mesh.vertices(),
+                deformed: &g.eval_many(self.mesh.vertices()),
+                triangles: self.mesh.triangles(),
+            },
+            bounds,
+            self.settings.tolerance,
+        )
+    }
+}
+
+/// What the reference contributes to a projection, evaluated at the samples.
+#[derive(Debug, Clone)]
+pub struct ReferenceSamples {
+    /// `g_z` at A.
+    pub gz_a: Vec<Complex64>,
+    /// `conj(g_z̄)` at B.
+    pub conj_gzbar_b: Vec<Complex64>,
+    /// `g(z0)`.
+    pub g_anchor: Complex64,
+    /// `g_z(z0)`.
+    pub gz_anchor: Complex64,
+}
+
+impl ReferenceSamples {
+    /// Evaluates `g` at the discretization's samples.
+    pub fn new(disc: &Discretization, g: &dyn ReferenceMap) -> Self {
+        let a = g.derivatives_many(&disc.a);
+        let b = g.derivatives_many(&disc.b);
+        Self {
+            gz_a: a.iter().map(|w| w.fz).collect(),
+            conj_gzbar_b: b.iter().map(|w| w.fzbar.conj()).collect(),
+            g_anchor: g.eval(disc.anchor),
+            gz_anchor: g.derivatives(disc.anchor).fz,
+        }
+    }
+}
+
+/// One conic solve inside a projection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveRecord {
+    /// Which problem: e.g. "h_socp", "log_fit", "psi_socp".
+    pub name: &'static str,
+    pub status: SolveStatus,
+    pub iterations: u32,
+    pub ms: f64,
+}
+
+/// Milliseconds per stage of a projection.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    pub reference: f64,
+    pub solve: f64,
+    pub integrate: f64,
+    pub certificate: f64,
+    pub total: f64,
+}
+
+/// A projected map: coefficients (evaluable anywhere), the deformed mesh, its certificate.
+#[derive(Debug, Clone)]
+pub struct ProjectedMap {
+    pub map: LogHarmonicMap,
+    /// `f` at every mesh vertex.
+    pub vertices: Vec<Complex64>,
+    pub certificate: Certificate,
+}
+
+/// The result of a projection: how the solves ended and, when they produced one, the map.
+#[derive(Debug, Clone)]
+pub struct Projection {
+    pub space: Space,
+    /// The worst status of the solves (`Solved` when all solved).
+    pub status: SolveStatus,
+    pub solves: Vec<SolveRecord>,
+    /// `None` when a solve ended without a usable solution (see `status`).
+    pub result: Option<ProjectedMap>,
+    /// Rounds of adding violated dense samples to A.
+    pub resampling_rounds: usize,
+    /// Relative margin by which the bounds imposed at A were tightened in the last round.
+    pub margin: f64,
+    pub timings: Timings,
+}
+
+impl Projection {
+    /// Total interior-point iterations over all solves.
+    pub fn iterations(&self) -> u32 {
+        self.solves.iter().map(|s| s.iterations).sum()
+    }
+}
+
+/// Bounds tightened by a relative margin `m`: `σ(1 + m)`, `Σ(1 - m)`, `k - m`, kept ordered
+/// (where `σ(1 + m) > Σ(1 - m)` both become `√(σΣ)`) and with `k >= 0`.
+pub fn tightened(b: &Bounds, m: f64) -> Bounds {
+    if m <= 0.0 {
+        return *b;
+    }
+    let (mut lo, mut hi) = (b.sigma * (1.0 + m), b.big_sigma * (1.0 - m));
+    if lo > hi {
+        lo = (b.sigma * b.big_sigma).sqrt();
+        hi = lo;
+    }
+    Bounds {
+        sigma: lo,
+        big_sigma: hi,
+        k: (b.k - m).max(0.0),
+    }
+}
+
+fn relative_excess(v: &crate::certificate::Violation) -> f64 {
+    match v.quantity {
+        "sigma_min" => (v.bound - v.value) / v.bound,
+        "sigma_max" => (v.value - v.bound) / v.bound,
+        "k_max" => v.value - v.bound,
+        _ => 0.0,
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The loop shared by the spaces: solve on the current samples, integrate, certify; while the
+/// dense check fails, add (up to |A|/2 of) the violated dense samples to A, tighten the bounds
+/// imposed at the samples by a margin of 1.5× the worst relative excess seen so far (see
+/// [`tightened`]), and solve again, at most `max_resampling_rounds` times. The certificate always
+/// measures against the user's bounds.
+pub(crate) fn project_with_resampling(
+    disc: &mut Discretization,
+    g: &dyn ReferenceMap,
+    bounds: &Bounds,
+    space: Space,
+    mut solve_once: impl FnMut(
+        &Discretization,
+        &ReferenceSamples,
+        &Bounds,
+        &mut Vec<SolveRecord>,
+    ) -> Result<LogHarmonicMap, SolveStatus>,
+) -> Projection {
+    let mut margin = 0.0f64;
+    let start = Instant::now();
+    let mut timings = Timings::default();
+    let mut records = Vec::new();
+    let mut rounds = 0;
+    let t = Instant::now();
+    let mut refs = ReferenceSamples::new(disc, g);
+    timings.reference += ms(t);
+    let cap = (disc.settings.boundary_samples / 2).max(1);
+    let result = loop {
+        let t = Instant::now();
+        let imposed = tightened(bounds, margin);
+        let attempt = solve_once(disc, &refs, &imposed, &mut records);
+        timings.solve += ms(t);
+        let Ok(map) = attempt else { break None };
+        let projected = h::finish(disc, map, refs.g_anchor, bounds, &mut timings);
+        let cert = &projected.certificate;
+        if cert.bounds_hold
+            || rounds >= disc.settings.max_resampling_rounds
+            || cert.violated_dense.is_empty()
+        {
+            break Some(projected);
+        }
+        let existing: std::collections::HashSet<(u64, u64)> = disc
+            .a
+            .iter()
+            .map(|z| (z.re.to_bits(), z.im.to_bits()))
+            .collect();
+        let fresh: Vec<Complex64> = cert
+            .violated_dense
+            .iter()
+            .map(|&i| disc.dense[i])
+            .filter(|z| !existing.contains(&(z.re.to_bits(), z.im.to_bits())))
+            .collect();
+        if fresh.is_empty() {
+            break Some(projected);
+        }
+        let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
+        margin = (1.5 * margin.max(excess)).min(0.05);
+        let step = fresh.len().div_ceil(cap);
+        let added: Vec<Complex64> = fresh.into_iter().step_by(step).collect();
+        disc.add_boundary_samples(&added);
+        let t = Instant::now();
+        refs = ReferenceSamples::new(disc, g);
+        timings.reference += ms(t);
+        rounds += 1;
+    };
+    timings.total = ms(start);
+    Projection {
+        margin,
+        space,
+        status: h::overall_status(&records),
+        solves: records,
+        result,
+        resampling_rounds: rounds,
+        timings,
+    }
+}
+
+/// Runs one conic solve and records it.
+pub(crate) fn timed_solve(
+    name: &'static str,
+    solver: &dyn ConicSolver,
+    problem: &ConicProblem,
+    records: &mut Vec<SolveRecord>,
+) -> crate::conic::ConicSolution {
+    let start = Instant::now();
+    let sol = solver.solve(problem);
+    records.push(SolveRecord {
+        name,
+        status: sol.status,
+        iterations: sol.iterations,
+        ms: start.elapsed().as_secs_f64() * 1e3,
+    });
+    sol
+}
+
+/// Eq. (15), with the bounds kept: `min Σ_A (Re l(p_i) - ln r_i)²` subject to
+/// `ln σ <= Re l(p_i) <= ln Σ` (so that `r_i = e^{Re l(p_i)}` admits the constraints of the
+/// ψ step) and `Im l(z0) = θ`. Without active bounds this is (15) exactly, solved in closed form
+/// on the orthonormal basis; otherwise a small QP.
+pub(crate) fn fit_log(
+    disc: &Discretization,
+    ln_r: &[f64],
+    theta: f64,
+    bounds: &Bounds,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) -> Result<Vec<Complex64>, SolveStatus> {
+    let u = &disc.log_basis.u;
+    let rho = DVector::from_column_slice(ln_r);
+    let mut xi = u.transpose() * &rho;
+    let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
+    let fitted = u * &xi;
+    if fitted.iter().any(|&v| v < lo || v > hi) {
+        let (m, k) = u.shape();
+        let mut p = Triplets::new(k, k);
+        for j in 0..k {
+            p.push(j, j, 2.0);
+        }
+        let q: Vec<f64> = (-2.0 * &xi).iter().copied().collect();
+        let mut g = Triplets::new(2 * m, k);
+        let mut h = Vec::with_capacity(2 * m);
+        for i in 0..m {
+            for j in 0..k {
+                g.push(2 * i, j, -u[(i, j)]);
+                g.push(2 * i + 1, j, u[(i, j)]);
+            }
+            h.push(-lo);
+            h.push(hi);
+        }
+        let prob = ConicProblem {
+            p,
+            q,
+            g,
+            h,
+            cones: vec![Cone::Nonnegative(2 * m)],
+        };
+        let sol = timed_solve("log_fit", solver, &prob, records);
+        if !sol.status.is_usable() {
+            return Err(sol.status);
+        }
+        xi = DVector::from_column_slice(&sol.x);
+    }
+    let mut l = to_complex(&(&disc.log_basis.w * xi));
+    disc.anchor_l(&mut l, theta);
+    Ok(l)
+}
+
+/// The ψ step with `r_i` fixed (the form of Eq. (29)): `min λ Σ_B |Ψ' - β|² + extra(ξ)` subject
+/// to `|Ψ'(p_i)| <= ρ_i = min(k r_i, Σ - r_i, r_i - σ)` at A. Feasible for any `r` with
+/// `σ <= r_i <= Σ` (ξ = 0). Returns ξ.
+pub(crate) fn solve_psi_given_r(
+    disc: &Discretization,
+    r: &[f64],
+    beta: &[Complex64],
+    bounds: &Bounds,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) -> Result<DVector<f64>, SolveStatus> {
+    let basis = &disc.psi_basis;
+    let (na, m) = (disc.a.len(), basis.dim());
+    let lambda = disc.settings.lambda;
+    let lin = disc.b_linear_term(beta);
+    let mut p = Triplets::new(m, m);
+    for j in 0..m {
+        for i in 0..=j {
+            p.push(i, j, 2.0 * lambda * basis.p_b[(i, j)]);
+        }
+    }
+    let q: Vec<f64> = lin.iter().map(|v| -2.0 * lambda * v).collect();
+    let mut g = Triplets::new(3 * na, m);
+    let mut h = vec![0.0; 3 * na];
+    for i in 0..na {
+        let radius = (bounds.k * r[i])
+            .min(bounds.big_sigma - r[i])
+            .min(r[i] - bounds.sigma)
+            .max(0.0);
+        h[3 * i] = radius;
+        for j in 0..m {
+            g.push(3 * i + 1, j, -basis.e_re[(i, j)]);
+            g.push(3 * i + 2, j, -basis.e_im[(i, j)]);
+        }
+    }
+    let prob = ConicProblem {
+        p,
+        q,
+        g,
+        h,
+        cones: vec![Cone::SecondOrder(3); na],
+    };
+    let sol = timed_solve("psi_socp", solver, &prob, records);
+    if !sol.status.is_usable() {
+        return Err(sol.status);
+    }
+    Ok(DVector::from_column_slice(&sol.x))
+}
+
+/// The worse of two statuses (usable < not usable; Solved < AlmostSolved).
+pub(crate) fn worse(a: SolveStatus, b: SolveStatus) -> SolveStatus {
+    let rank = |s: SolveStatus| match s {
+        SolveStatus::Solved => 0,
+        SolveStatus::AlmostSolved => 1,
+        _ => 2,
+    };
+    if rank(b) > rank(a) { b } else { a }
+}
