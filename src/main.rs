@@ -15,6 +15,7 @@ use bdh_core::mesh::{Mesh, MeshParams};
 use bdh_core::obj;
 use bdh_core::polygon::Polygon;
 use bdh_core::scene::Scene;
+use bdh_core::spaces::l_psi::PositionalConstraint;
 use bdh_core::spaces::{self, ProjectionSettings, Space};
 use clap::{Args, Parser, Subcommand};
 
@@ -298,12 +299,6 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     if let Some(n) = args.triangles {
         scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: n });
     }
-    if matches!(scene.space, Space::Lnu | Space::Lpsi) {
-        return Err(bad_input(format!(
-            "space '{}' is not implemented yet; use --space h or --space none",
-            scene.space.name()
-        )));
-    }
     let base = args.scene.parent().unwrap_or(Path::new("."));
     let bar = progress("meshing and precomputing");
     let t = Instant::now();
@@ -323,14 +318,26 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     if let Some(b) = &bar {
         b.set_message(format!("projecting via {}", scene.space.name()));
     }
+    let solver = Clarabel::default();
+    let handles: Vec<PositionalConstraint> = scene
+        .handles
+        .iter()
+        .zip(&setup.handle_vertices)
+        .map(|(h, &vertex)| PositionalConstraint {
+            vertex,
+            target: Complex64::new(h.target[0], h.target[1]),
+        })
+        .collect();
+    let (disc, g, bounds) = (
+        &mut setup.discretization,
+        setup.reference.as_ref(),
+        &setup.bounds,
+    );
     let projection = match scene.space {
-        Space::H => Some(spaces::h::project(
-            &mut setup.discretization,
-            setup.reference.as_ref(),
-            &setup.bounds,
-            &Clarabel::default(),
-        )),
-        _ => None,
+        Space::H => Some(spaces::h::project(disc, g, bounds, &solver)),
+        Space::Lnu => Some(spaces::l_nu::project(disc, g, bounds, &solver)),
+        Space::Lpsi => Some(spaces::l_psi::project(disc, g, &handles, bounds, &solver)),
+        Space::None => None,
     };
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -434,7 +441,19 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             },
             "resampling_rounds": projection.as_ref().map_or(0, |p| p.resampling_rounds),
             "margin": projection.as_ref().map_or(0.0, |p| p.margin),
+            "rounds": projection.as_ref().map_or(vec![], |p| p.rounds.iter().map(|(a, e)| serde_json::json!({
+                "boundary_samples": a, "worst_relative_excess": e,
+            })).collect()),
             "anchor": [disc.anchor.re, disc.anchor.im],
+            "zeros": projection.as_ref().map(|p| p.diagnostics.zeros.iter().map(|z| [z.re, z.im]).collect::<Vec<_>>()),
+            "winding_number": projection.as_ref().and_then(|p| p.diagnostics.winding),
+            "winding_number_at_samples": projection.as_ref().and_then(|p| p.diagnostics.winding_at_samples),
+            "argument_adjusted": projection.as_ref().map(|p| p.diagnostics.argument_adjusted),
+            "sigma_max_constraint_active": projection.as_ref().and_then(|p| p.diagnostics.sigma_max_active),
+            "handle_errors": projection.as_ref().map(|p| p.diagnostics.handle_errors.clone()),
+            "reference_handle_errors": scene.handles.iter().map(|h| {
+                (setup.reference.eval(Complex64::new(h.source[0], h.source[1])) - Complex64::new(h.target[0], h.target[1])).norm()
+            }).collect::<Vec<_>>(),
             "reference_certificate": certificate_json(&reference_cert),
             "certificate": certificate_json(&certificate),
         });
@@ -472,6 +491,32 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             timings.total,
             setup_ms
         );
+        let d = &p.diagnostics;
+        if let Some(w) = d.winding {
+            println!(
+                "argument extraction: {} zeros of g_z inside, winding number {w} along the boundary ({} from the samples alone){}",
+                d.zeros.len(),
+                d.winding_at_samples.unwrap_or(0),
+                if d.argument_adjusted {
+                    " (they disagree: the winding number decides)"
+                } else {
+                    ""
+                }
+            );
+        }
+        if let Some(active) = d.sigma_max_active {
+            println!(
+                "Lν: convexified Σ constraint (19) active at {active} of {} boundary samples",
+                disc.a.len()
+            );
+        }
+        if !d.handle_errors.is_empty() {
+            let worst = d.handle_errors.iter().copied().fold(0.0, f64::max);
+            println!(
+                "positional constraints: {} handles, largest error {worst:.3e}",
+                d.handle_errors.len()
+            );
+        }
         println!("result: {}", certificate.describe());
     }
     if certificate.bounds_hold {

@@ -154,3 +154,141 @@ fn bad_input_exits_2_and_names_the_problem() {
     );
     assert!(Path::new(&asset("bar.json")).exists());
 }
+
+fn read_obj(path: &Path) -> tobj::Mesh {
+    let (models, _) = tobj::load_obj(
+        path,
+        &tobj::LoadOptions {
+            single_index: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(models.len(), 1);
+    models.into_iter().next().unwrap().mesh
+}
+
+#[test]
+fn project_writes_meshes_and_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    let o = bdh(&[
+        "project",
+        "assets/scenes/bar_bend.json",
+        "--triangles",
+        "2000",
+        "--out",
+        &p("out.obj"),
+        "--reference-out",
+        &p("ref.obj"),
+        "--source-out",
+        &p("src.obj"),
+        "--report",
+        &p("report.json"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("result: bounds hold"), "{}", stdout(&o));
+    let (out, refm, src) = (
+        read_obj(Path::new(&p("out.obj"))),
+        read_obj(Path::new(&p("ref.obj"))),
+        read_obj(Path::new(&p("src.obj"))),
+    );
+    assert_eq!(out.indices, src.indices);
+    assert_eq!(refm.indices, src.indices);
+    assert_eq!(out.positions.len(), src.positions.len());
+    assert_eq!(out.texcoords, src.texcoords);
+    assert_eq!(out.texcoords.len() / 2, out.positions.len() / 3);
+    assert_ne!(out.positions, src.positions);
+
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("report.json")).unwrap()).unwrap();
+    assert_eq!(report["space"], "h");
+    assert_eq!(report["bounds"]["sigma_min"], 0.2);
+    let sizes = &report["sizes"];
+    assert_eq!(
+        sizes["mesh_vertices"].as_u64().unwrap() as usize,
+        src.positions.len() / 3
+    );
+    assert_eq!(
+        sizes["mesh_triangles"].as_u64().unwrap() as usize,
+        src.indices.len() / 3
+    );
+    assert_eq!(sizes["boundary_samples"], 300);
+    assert!(sizes["cage_vertices"].as_u64().unwrap() >= 25);
+    assert!(sizes["interior_samples"].as_u64().unwrap() > 1000);
+    for key in ["reference", "solve", "integrate", "certificate", "total"] {
+        assert!(report["timings_ms"][key].as_f64().unwrap() >= 0.0, "{key}");
+    }
+    assert_eq!(report["solver"]["status"], "solved");
+    assert!(report["solver"]["iterations"].as_u64().unwrap() > 0);
+    assert!(report["resampling_rounds"].as_u64().is_some());
+    assert_eq!(report["reference_certificate"]["bounds_hold"], false);
+    assert_eq!(report["certificate"]["bounds_hold"], true);
+    assert_eq!(report["certificate"]["flipped_triangles"], 0);
+    for key in ["sigma_min", "sigma_max", "k_max", "tau_max"] {
+        assert!(report["certificate"][key].as_f64().is_some(), "{key}");
+    }
+    assert!(report["certificate"]["sigma_min"].as_f64().unwrap() >= 0.2 * (1.0 - 1e-4));
+}
+
+#[test]
+fn project_exit_codes() {
+    // The reference alone violates the bounds: solved (nothing to solve) but the certificate fails.
+    let o = bdh(&[
+        "project",
+        "assets/scenes/bar_bend.json",
+        "--space",
+        "none",
+        "--triangles",
+        "500",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    expect_bad_input(
+        &["project", "assets/scenes/bar_bend.json", "--k", "1.5"],
+        "bounds",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string("assets/scenes/bar_bend.json").unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, scene.replace("\"samples\"", "\"sampels\"")).unwrap();
+    expect_bad_input(&["project", bad.to_str().unwrap()], "sampels");
+    std::fs::write(&bad, scene.replace("\"harmonic\"", "\"bezier\"")).unwrap();
+    expect_bad_input(&["project", bad.to_str().unwrap()], "bezier");
+    // The shape path is relative to the scene file, which now lives elsewhere.
+    std::fs::write(&bad, &scene).unwrap();
+    expect_bad_input(&["project", bad.to_str().unwrap()], "cannot read");
+}
+
+#[test]
+fn project_through_the_log_spaces() {
+    let dir = tempfile::tempdir().unwrap();
+    for space in ["lnu", "lpsi"] {
+        let report = dir.path().join(format!("{space}.json"));
+        let o = bdh(&[
+            "project",
+            "assets/scenes/bar_bend.json",
+            "--space",
+            space,
+            "--triangles",
+            "1500",
+            "--boundary-samples",
+            "150",
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{space}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+        assert!(stdout(&o).contains("argument extraction"), "{}", stdout(&o));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(r["space"], space);
+        assert_eq!(r["certificate"]["bounds_hold"], true);
+        assert!(r["zeros"].is_array() && r["winding_number"].is_i64(), "{r}");
+        assert!(r["handle_errors"].is_array());
+    }
+}

@@ -50,3 +50,46 @@ fn every_shared_shape_meshes_to_10k() {
         );
     }
 }
+
+/// All 13 scenes load and project through H, and the result holds its bounds on the dense
+/// certificate. Meshes are coarsened to 3k triangles to keep the test short; the samples and
+/// bounds are the scenes' own.
+#[test]
+fn every_shared_scene_projects_through_h() {
+    use bdh_core::conic::Clarabel;
+    use bdh_core::scene::{MeshSpec, Scene};
+    use bdh_core::spaces::{ProjectionSettings, h};
+    let Some(dirs) = shared_cages() else {
+        eprintln!("../shared/cages not present; skipping");
+        return;
+    };
+    for dir in dirs {
+        let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        let mut scene =
+            Scene::from_file(&dir.join("scene.json")).unwrap_or_else(|e| panic!("{name}: {e}"));
+        scene.mesh = Some(MeshSpec { triangles: 3000 });
+        let mut setup = scene
+            .setup(&dir, ProjectionSettings::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let p = h::project(
+            &mut setup.discretization,
+            setup.reference.as_ref(),
+            &setup.bounds,
+            &Clarabel::default(),
+        );
+        let r = p
+            .result
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: {:?}", p.status));
+        assert!(
+            r.certificate.bounds_hold,
+            "{name}: {}",
+            r.certificate.describe()
+        );
+        eprintln!(
+            "{name}: {} rounds, {}",
+            p.resampling_rounds,
+            r.certificate.describe()
+        );
+    }
+}

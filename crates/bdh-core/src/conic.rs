@@ -95,6 +95,66 @@ impl ConicProblem {
     }
 }
 
+/// Residuals of the KKT conditions of a solution, an optimality check independent of the solver:
+/// for a convex problem, `(x, s, z)` is optimal when `Px + q + Gᵀz = 0` (stationarity),
+/// `Gx + s = h` (primal feasibility), `s ∈ K`, `z ∈ K*` (K is self-dual except for the exponential
+/// cone) and `sᵀz = 0` (complementarity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KktResiduals {
+    /// `‖Px + q + Gᵀz‖∞`.
+    pub stationarity: f64,
+    /// `‖Gx + s - h‖∞`.
+    pub primal: f64,
+    /// Largest violation of `s ∈ K` and `z ∈ K` over the symmetric cones.
+    pub cone: f64,
+    /// `|sᵀz|`.
+    pub complementarity: f64,
+}
+
+impl ConicProblem {
+    /// KKT residuals of `(x, s, z)` (see [`KktResiduals`]).
+    pub fn kkt_residuals(&self, x: &[f64], s: &[f64], z: &[f64]) -> KktResiduals {
+        let mut grad = self.q.clone();
+        for &(i, j, v) in &self.p.entries {
+            grad[i] += v * x[j];
+            if i != j {
+                grad[j] += v * x[i];
+            }
+        }
+        let mut gx = vec![0.0; self.h.len()];
+        for &(i, j, v) in &self.g.entries {
+            grad[j] += v * z[i];
+            gx[i] += v * x[j];
+        }
+        let primal = (0..self.h.len())
+            .map(|i| (gx[i] + s[i] - self.h[i]).abs())
+            .fold(0.0, f64::max);
+        let mut cone = 0.0f64;
+        let mut row = 0;
+        for c in &self.cones {
+            let d = c.dim();
+            for v in [&s[row..row + d], &z[row..row + d]] {
+                let viol = match c {
+                    Cone::Zero(_) => 0.0,
+                    Cone::Nonnegative(_) => v.iter().map(|&a| (-a).max(0.0)).fold(0.0, f64::max),
+                    Cone::SecondOrder(_) => {
+                        (v[1..].iter().map(|a| a * a).sum::<f64>().sqrt() - v[0]).max(0.0)
+                    }
+                    Cone::Exponential => 0.0,
+                };
+                cone = cone.max(viol);
+            }
+            row += d;
+        }
+        KktResiduals {
+            stationarity: grad.iter().map(|g| g.abs()).fold(0.0, f64::max),
+            primal,
+            cone,
+            complementarity: s.iter().zip(z).map(|(a, b)| a * b).sum::<f64>().abs(),
+        }
+    }
+}
+
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolveStatus {
@@ -269,6 +329,23 @@ mod tests {
         // ½xᵀPx + qᵀx = |x|² - 6x - 8y = 1 - 10 = -9 at the optimum.
         assert!((sol.objective + 9.0).abs() < 1e-6);
         assert!((disk_projection().objective(&sol.x) + 9.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn kkt_residuals_vanish_at_the_optimum_only() {
+        let prob = disk_projection();
+        let sol = Clarabel::default().solve(&prob);
+        let r = prob.kkt_residuals(&sol.x, &sol.s, &sol.z);
+        assert!(
+            r.stationarity < 1e-6 && r.primal < 1e-9 && r.cone < 1e-9,
+            "{r:?}"
+        );
+        assert!(r.complementarity < 1e-6, "{r:?}");
+        // A feasible but suboptimal point with the same duals fails stationarity.
+        let x = [0.0, 1.0];
+        let s = [1.0, 0.0, 1.0];
+        let r = prob.kkt_residuals(&x, &s, &sol.z);
+        assert!(r.stationarity > 0.1, "{r:?}");
     }
 
     #[test]

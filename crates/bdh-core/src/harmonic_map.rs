@@ -8,6 +8,7 @@
 //!   `Ψ = Σ C_j ψ_j`, so `f_z = e^{l}` and `f_z̄ = conj(Ψ')`; `Φ` itself comes from integrating
 //!   `e^{l}` along the mesh.
 
+use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use crate::cauchy::{self, Order};
@@ -77,12 +78,22 @@ impl HarmonicMap {
     }
 }
 
-/// `f_z = e^{l(z)}`, `l = Σ C_j l_j`; `f_z̄ = conj(Ψ')`, `Ψ = Σ C_j ψ_j`.
+/// The second holomorphic function of a log-form map.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Antiholomorphic {
+    /// `Ψ = Σ C_j ψ_j` (spaces H and Lψ): `conj(f_z̄) = Ψ'`.
+    Psi(Vec<Complex64>),
+    /// The second complex dilatation `ν = Σ C_j ν_j` (space Lν): `conj(f_z̄) = ν e^{l}`, and
+    /// `Ψ = ∫ ν e^{l}` is known only by integration.
+    Nu(Vec<Complex64>),
+}
+
+/// `f_z = e^{l(z)}` with `l = Σ C_j l_j`, and `f_z̄` from [`Antiholomorphic`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogHarmonicMap {
     pub cage: Vec<Complex64>,
     pub l: Vec<Complex64>,
-    pub psi: Vec<Complex64>,
+    pub anti: Antiholomorphic,
 }
 
 impl LogHarmonicMap {
@@ -91,32 +102,58 @@ impl LogHarmonicMap {
         cauchy::eval(&self.cage, &self.l, z, Order::Value)
     }
 
-    /// `Ψ(z)`.
-    pub fn psi(&self, z: Complex64) -> Complex64 {
-        cauchy::eval(&self.cage, &self.psi, z, Order::Value)
-    }
-
-    /// `f_z = e^{l}`, `f_z̄ = conj(Ψ')`.
-    pub fn derivatives(&self, z: Complex64) -> Wirtinger {
-        Wirtinger {
-            fz: self.l(z).exp(),
-            fzbar: cauchy::eval(&self.cage, &self.psi, z, Order::First).conj(),
+    /// `Ψ(z)` in closed form, when the map carries ψ.
+    pub fn psi(&self, z: Complex64) -> Option<Complex64> {
+        match &self.anti {
+            Antiholomorphic::Psi(psi) => Some(cauchy::eval(&self.cage, psi, z, Order::Value)),
+            Antiholomorphic::Nu(_) => None,
         }
     }
 
-    /// `(f_z, f_z̄)` at many points.
-    pub fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
-        let c = cauchy::matrix(&self.cage, points, Order::Value);
-        let d1 = cauchy::matrix(&self.cage, points, Order::First);
-        let l = &c * nalgebra::DVector::from_column_slice(&self.l);
-        let p = &d1 * nalgebra::DVector::from_column_slice(&self.psi);
+    /// `f_z = e^{l}`, `f_z̄ = conj(Ψ')` or `conj(ν e^{l})`.
+    pub fn derivatives(&self, z: Complex64) -> Wirtinger {
+        let fz = self.l(z).exp();
+        let conj_fzbar = match &self.anti {
+            Antiholomorphic::Psi(psi) => cauchy::eval(&self.cage, psi, z, Order::First),
+            Antiholomorphic::Nu(nu) => cauchy::eval(&self.cage, nu, z, Order::Value) * fz,
+        };
+        Wirtinger {
+            fz,
+            fzbar: conj_fzbar.conj(),
+        }
+    }
+
+    /// `(f_z, f_z̄)` from the precomputed matrices `c` (values `C_j`) and `d` (`C'_j`) at the same
+    /// points.
+    pub fn derivatives_from(
+        &self,
+        c: &DMatrix<Complex64>,
+        d: &DMatrix<Complex64>,
+    ) -> Vec<Wirtinger> {
+        let l = c * DVector::from_column_slice(&self.l);
+        let conj_fzbar: Vec<Complex64> = match &self.anti {
+            Antiholomorphic::Psi(psi) => (d * DVector::from_column_slice(psi)).as_slice().to_vec(),
+            Antiholomorphic::Nu(nu) => (c * DVector::from_column_slice(nu))
+                .iter()
+                .zip(l.iter())
+                .map(|(n, l)| n * l.exp())
+                .collect(),
+        };
         l.iter()
-            .zip(p.iter())
+            .zip(conj_fzbar)
             .map(|(l, p)| Wirtinger {
                 fz: l.exp(),
                 fzbar: p.conj(),
             })
             .collect()
+    }
+
+    /// `(f_z, f_z̄)` at many points.
+    pub fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
+        self.derivatives_from(
+            &cauchy::matrix(&self.cage, points, Order::Value),
+            &cauchy::matrix(&self.cage, points, Order::First),
+        )
     }
 }
 
@@ -198,14 +235,24 @@ mod tests {
         let a = c(0.8, 0.6) * 2.0;
         let g = LogHarmonicMap {
             l: vec![a.ln(); cg.len()],
-            psi: cg.iter().map(|z| c(0.1, 0.0) * z).collect(),
-            cage: cg,
+            anti: Antiholomorphic::Psi(cg.iter().map(|z| c(0.1, 0.0) * z).collect()),
+            cage: cg.clone(),
         };
         let z = c(0.3, 0.1);
         let d = g.derivatives(z);
         assert!((d.fz - a).norm() < 1e-12);
         assert!((d.fzbar - c(0.1, 0.0)).norm() < 1e-12);
         assert!((g.derivatives_many(&[z])[0].fz - a).norm() < 1e-12);
-        assert!((g.psi(z) - c(0.1, 0.0) * z).norm() < 1e-12);
+        assert!((g.psi(z).unwrap() - c(0.1, 0.0) * z).norm() < 1e-12);
+        // The ν form: conj(f_z̄) = ν f_z.
+        let nu = LogHarmonicMap {
+            l: vec![a.ln(); cg.len()],
+            anti: Antiholomorphic::Nu(vec![c(0.0, 0.3); cg.len()]),
+            cage: cg,
+        };
+        let d = nu.derivatives(z);
+        assert!((d.fzbar - (c(0.0, 0.3) * a).conj()).norm() < 1e-12);
+        assert!((nu.derivatives_many(&[z])[0].fzbar - d.fzbar).norm() < 1e-12);
+        assert!(nu.psi(z).is_none());
     }
 }

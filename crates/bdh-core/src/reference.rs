@@ -4,6 +4,8 @@
 
 use num_complex::Complex64;
 
+use crate::argument::CauchyFunction;
+use crate::cauchy::Order;
 use crate::harmonic_map::{HarmonicMap, Wirtinger};
 
 /// A map the projections can start from.
@@ -20,6 +22,11 @@ pub trait ReferenceMap: Send + Sync {
     fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         points.iter().map(|&z| self.derivatives(z)).collect()
     }
+    /// `g_z` as a holomorphic function in Cauchy coordinates, when g is harmonic in them
+    /// (argument extraction then uses it directly instead of the fit (30)).
+    fn holomorphic_gz(&self) -> Option<CauchyFunction> {
+        None
+    }
 }
 
 /// A harmonic map in Cauchy coordinates of its own cage: closed-form `g_z = Φ'`, `g_z̄ = conj(Ψ')`.
@@ -35,5 +42,12 @@ impl ReferenceMap for HarmonicMap {
     }
     fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         HarmonicMap::derivatives_many(self, points)
+    }
+    fn holomorphic_gz(&self) -> Option<CauchyFunction> {
+        Some(CauchyFunction {
+            cage: self.cage.clone(),
+            coeffs: self.phi.clone(),
+            order: Order::First,
+        })
     }
 }

@@ -25,12 +25,12 @@ use std::time::Instant;
 use num_complex::Complex64;
 
 use super::{
-    Discretization, Projection, ReferenceSamples, SolveRecord, Space, Timings, fit_log,
+    Discretization, Projection, ReferenceSamples, SolveRecord, Solved, Space, Timings, fit_log,
     solve_psi_given_r, timed_solve, worse,
 };
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
-use crate::harmonic_map::LogHarmonicMap;
+use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
 use crate::reference::ReferenceMap;
 
 /// The SOCP (13) on the current samples. Variables `[ξ (m), r (|A|), t (|A|)]`.
@@ -89,7 +89,7 @@ fn solve_once(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
-) -> Result<LogHarmonicMap, SolveStatus> {
+) -> Result<Solved, SolveStatus> {
     let (na, m) = (disc.a.len(), disc.psi_basis.dim());
     let sol = timed_solve("h_socp", solver, &socp_problem(disc, refs, bounds), records);
     if !sol.status.is_usable() {
@@ -102,24 +102,38 @@ fn solve_once(
     let theta = refs.gz_anchor.arg();
     let l = fit_log(disc, &ln_r, theta, bounds, solver, records)?;
     let r_fixed: Vec<f64> = disc.l_at_a(&l).iter().map(|l| l.re.exp()).collect();
-    let xi = solve_psi_given_r(disc, &r_fixed, &refs.conj_gzbar_b, bounds, solver, records)?;
-    Ok(LogHarmonicMap {
-        cage: disc.cage.vertices().to_vec(),
-        l,
-        psi: disc.psi_from(&xi),
+    let xi = solve_psi_given_r(
+        disc,
+        &r_fixed,
+        &refs.conj_gzbar_b,
+        bounds,
+        None,
+        solver,
+        records,
+    )?;
+    Ok(Solved {
+        map: LogHarmonicMap {
+            cage: disc.cage.vertices().to_vec(),
+            l,
+            anti: Antiholomorphic::Psi(disc.psi_from(&xi)),
+        },
+        phi_vertex: disc.tree.root,
+        phi_value: refs.g_anchor,
+        diagnostics: Default::default(),
     })
 }
 
-/// A projected map with its deformed mesh and certificate.
+/// A projected map with its deformed mesh (`Φ(vertex) = value`) and certificate.
 pub(crate) fn finish(
     disc: &Discretization,
     map: LogHarmonicMap,
-    phi0: Complex64,
+    vertex: u32,
+    value: Complex64,
     bounds: &Bounds,
     timings: &mut Timings,
 ) -> super::ProjectedMap {
     let t = Instant::now();
-    let vertices = disc.integrate(&map, phi0);
+    let vertices = disc.integrate(&map, vertex, value);
     timings.integrate += t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
     let certificate = disc.certify(&map, &vertices, bounds);

@@ -23,6 +23,8 @@
 //!   the imaginary constant, invisible to `Re l`, is fixed afterwards by `Im l(z0) = θ`.
 
 pub mod h;
+pub mod l_nu;
+pub mod l_psi;
 
 use std::time::Instant;
 
@@ -34,7 +36,7 @@ use crate::cauchy::{self, Order};
 use crate::certificate::{Certificate, CertificateInput};
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
-use crate::harmonic_map::{LogHarmonicMap, Wirtinger};
+use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
 use crate::integration::TreeQuadrature;
 use crate::mesh::{Mesh, SpanningTree};
 use crate::polygon::Polygon;
@@ -225,6 +227,91 @@ impl LogBasis {
     }
 }
 
+/// Arc length of each polygon vertex from the first, counterclockwise.
+fn corner_arclengths(polygon: &Polygon) -> Vec<f64> {
+    let mut s = 0.0;
+    (0..polygon.len())
+        .map(|i| {
+            let here = s;
+            let (a, b) = polygon.edge(i);
+            s += (b - a).norm();
+            here
+        })
+        .collect()
+}
+
+/// An orthonormal basis of holomorphic functions `h = Σ C_j h_j` sampled by their values: for
+/// `l` in Lν/Lψ (on A) and for `ν` in Lν (on A and the interior subsample S). `x = T ξ`; at the
+/// rows of `c`: `Re h = re · ξ`, `Im h = im · ξ`.
+#[derive(Debug, Clone)]
+pub(crate) struct ValueBasis {
+    pub t: DMatrix<f64>,
+    pub re: DMatrix<f64>,
+    pub im: DMatrix<f64>,
+}
+
+impl ValueBasis {
+    /// From the value matrices of the sample sets, each weighted by 1/|set| in the Gram matrix;
+    /// the rows `re`, `im` are those of the first set.
+    fn new(sets: &[&DMatrix<Complex64>]) -> Self {
+        let n = sets[0].ncols();
+        let mut g = DMatrix::zeros(2 * n, 2 * n);
+        for m in sets {
+            g += complex_gram_real(m) / m.nrows().max(1) as f64;
+        }
+        let t = reduced_basis(g, 1e-11);
+        let (re, im) = real_rows(sets[0]);
+        Self {
+            re: &re * &t,
+            im: &im * &t,
+            t,
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.t.ncols()
+    }
+
+    /// `(Re, Im)` rows of `h` at other points with value matrix `c`.
+    pub fn rows_at(&self, c: &DMatrix<Complex64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (re, im) = real_rows(c);
+        (&re * &self.t, &im * &self.t)
+    }
+
+    /// Coefficients `h_j` from ξ.
+    pub fn coefficients(&self, xi: &[f64]) -> Vec<Complex64> {
+        to_complex(&(&self.t * DVector::from_column_slice(xi)))
+    }
+}
+
+/// Bases of the logarithmic spaces, built on first use and dropped when A changes.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LogSpaceBases {
+    l: std::sync::OnceLock<ValueBasis>,
+    nu: std::sync::OnceLock<(ValueBasis, DMatrix<f64>, DMatrix<f64>)>,
+}
+
+/// Indices of up to `count` points of `pts` by farthest-point sampling from the first.
+pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> Vec<usize> {
+    if pts.is_empty() {
+        return vec![];
+    }
+    let count = count.min(pts.len());
+    let mut chosen = vec![0usize];
+    let mut dist: Vec<f64> = pts.iter().map(|p| (p - pts[0]).norm()).collect();
+    while chosen.len() < count {
+        let (far, _) = dist
+            .iter()
+            .enumerate()
+            .fold((0, -1.0), |b, (i, &d)| if d > b.1 { (i, d) } else { b });
+        chosen.push(far);
+        for (i, p) in pts.iter().enumerate() {
+            dist[i] = dist[i].min((p - pts[far]).norm());
+        }
+    }
+    chosen
+}
+
 /// Everything a projection needs that depends only on the shape, cage, mesh and samples.
 #[derive(Debug, Clone)]
 pub struct Discretization {
@@ -234,12 +321,18 @@ pub struct Discretization {
     pub tree: SpanningTree,
     /// The anchor z0 (a mesh vertex, the tree's root).
     pub anchor: Complex64,
-    /// Boundary samples A (uniform, plus any added by resampling).
+    /// Boundary samples A (uniform, plus any added by resampling), counterclockwise.
     pub a: Vec<Complex64>,
+    /// Arc length of each sample of A from the polygon's first vertex (increasing).
+    pub a_arclength: Vec<f64>,
     /// Interior samples B (triangle barycenters).
     pub b: Vec<Complex64>,
     /// The certificate's dense boundary samples (and the polygon's corners).
     pub dense: Vec<Complex64>,
+    /// Arc length of each dense sample.
+    pub dense_arclength: Vec<f64>,
+    /// Arc length of each polygon vertex.
+    pub corner_arclength: Vec<f64>,
     pub settings: ProjectionSettings,
     pub(crate) c_a: DMatrix<Complex64>,
     pub(crate) d_a: DMatrix<Complex64>,
@@ -255,6 +348,9 @@ pub struct Discretization {
     pub(crate) c_quadrature: DMatrix<Complex64>,
     pub(crate) psi_basis: PsiBasis,
     pub(crate) log_basis: LogBasis,
+    /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread.
+    pub interior_subsample: Vec<usize>,
+    pub(crate) log_bases: LogSpaceBases,
 }
 
 impl Discretization {
@@ -270,14 +366,18 @@ impl Discretization {
         let z = cage.vertices().to_vec();
         let tree = mesh.spanning_tree(anchor_vertex);
         let anchor = mesh.vertices()[anchor_vertex as usize];
-        let a = BoundarySamples::uniform(&polygon, settings.boundary_samples).points;
+        let uniform = BoundarySamples::uniform(&polygon, settings.boundary_samples);
+        let (a, a_arclength) = (uniform.points, uniform.arclength);
         let b = mesh.barycenters();
-        let mut dense = BoundarySamples::uniform(
+        let dense_samples = BoundarySamples::uniform(
             &polygon,
             settings.boundary_samples * settings.certificate_density.max(1),
-        )
-        .points;
+        );
+        let corner_arclength = corner_arclengths(&polygon);
+        let mut dense = dense_samples.points;
+        let mut dense_arclength = dense_samples.arclength;
         dense.extend_from_slice(polygon.vertices());
+        dense_arclength.extend_from_slice(&corner_arclength);
         let d_b = cauchy::matrix(&z, &b, Order::First);
         let gram_b = complex_gram_real(&d_b);
         let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points);
@@ -285,6 +385,7 @@ impl Discretization {
         let d_a = cauchy::matrix(&z, &a, Order::First);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
         let log_basis = LogBasis::new(&c_a);
+        let interior_subsample = farthest_points(&b, 500);
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
         Self {
@@ -301,8 +402,11 @@ impl Discretization {
             tree,
             anchor,
             a,
+            a_arclength,
             b,
             dense,
+            dense_arclength,
+            corner_arclength,
             settings,
             c_a,
             d_a,
@@ -311,17 +415,100 @@ impl Discretization {
             c_anchor,
             psi_basis,
             log_basis,
+            interior_subsample,
+            log_bases: LogSpaceBases::default(),
         }
     }
 
-    /// Adds boundary samples to A and rebuilds what depends on A.
-    pub fn add_boundary_samples(&mut self, points: &[Complex64]) {
+    /// Adds dense samples (by index) to A, keeping A ordered along the boundary, and rebuilds
+    /// what depends on A. Samples already in A are skipped; returns how many were added.
+    pub fn add_dense_samples(&mut self, indices: &[usize]) -> usize {
+        let existing: std::collections::HashSet<u64> =
+            self.a_arclength.iter().map(|s| s.to_bits()).collect();
+        let mut merged: Vec<(f64, Complex64)> = self
+            .a_arclength
+            .iter()
+            .copied()
+            .zip(self.a.iter().copied())
+            .collect();
+        let before = merged.len();
+        for &i in indices {
+            let s = self.dense_arclength[i];
+            if !existing.contains(&s.to_bits()) && !merged[before..].iter().any(|m| m.0 == s) {
+                merged.push((s, self.dense[i]));
+            }
+        }
+        let added = merged.len() - before;
+        if added == 0 {
+            return 0;
+        }
+        merged.sort_by(|x, y| x.0.total_cmp(&y.0));
+        self.a_arclength = merged.iter().map(|m| m.0).collect();
+        self.a = merged.iter().map(|m| m.1).collect();
+        self.rebuild_a();
+        added
+    }
+
+    /// The boundary between consecutive samples of A: for each `i`, the polygon vertices passed
+    /// on the way from `p_i` to `p_{i+1}` (cyclically).
+    pub fn a_gaps(&self) -> Vec<Vec<Complex64>> {
+        let total = self.polygon.perimeter();
+        let na = self.a.len();
+        (0..na)
+            .map(|i| {
+                let (s0, mut s1) = (self.a_arclength[i], self.a_arclength[(i + 1) % na]);
+                if i + 1 == na {
+                    s1 += total;
+                }
+                let mut pts = Vec::new();
+                for (k, &c) in self.corner_arclength.iter().enumerate() {
+                    for s in [c, c + total] {
+                        if s > s0 && s < s1 {
+                            pts.push((s, self.polygon.vertices()[k]));
+                        }
+                    }
+                }
+                pts.sort_by(|x, y| x.0.total_cmp(&y.0));
+                pts.into_iter().map(|p| p.1).collect()
+            })
+            .collect()
+    }
+
+    fn rebuild_a(&mut self) {
         let z = self.cage.vertices().to_vec();
-        self.a.extend_from_slice(points);
         self.c_a = cauchy::matrix(&z, &self.a, Order::Value);
         self.d_a = cauchy::matrix(&z, &self.a, Order::First);
         self.psi_basis = PsiBasis::new(&self.d_a, &self.gram_b, self.b.len());
         self.log_basis = LogBasis::new(&self.c_a);
+        self.log_bases = LogSpaceBases::default();
+    }
+
+    /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
+    /// `count >= |B|`).
+    pub fn set_interior_subsample(&mut self, count: usize) {
+        self.interior_subsample = if count >= self.b.len() {
+            (0..self.b.len()).collect()
+        } else {
+            farthest_points(&self.b, count)
+        };
+        self.log_bases = LogSpaceBases::default();
+    }
+
+    /// The basis for `l` of Lν and Lψ: values at A.
+    pub(crate) fn l_basis(&self) -> &ValueBasis {
+        self.log_bases
+            .l
+            .get_or_init(|| ValueBasis::new(&[&self.c_a]))
+    }
+
+    /// The basis for `ν` of Lν (values at A and at S) with its rows at S.
+    pub(crate) fn nu_basis(&self) -> &(ValueBasis, DMatrix<f64>, DMatrix<f64>) {
+        self.log_bases.nu.get_or_init(|| {
+            let c_s = self.c_b.select_rows(self.interior_subsample.iter());
+            let basis = ValueBasis::new(&[&self.c_a, &c_s]);
+            let (re, im) = basis.rows_at(&c_s);
+            (basis, re, im)
+        })
     }
 
     /// Number of cage vertices n.
@@ -331,12 +518,12 @@ impl Discretization {
 
     /// `Ψ(z0) = 0`: subtracts the constant `Σ C_j(z0) ψ_j` (Σ C_j = 1).
     pub(crate) fn anchor_psi(&self, psi: &mut [Complex64]) {
-        let at: Complex64 = self
-            .c_anchor
-            .iter()
-            .zip(psi.iter())
-            .map(|(c, p)| c * p)
-            .sum();
+        Self::anchor_psi_at(&self.c_anchor, psi);
+    }
+
+    /// `Ψ(c) = 0` for the point whose row of Cauchy coordinates is `row`.
+    pub(crate) fn anchor_psi_at(row: &[Complex64], psi: &mut [Complex64]) {
+        let at: Complex64 = row.iter().zip(psi.iter()).map(|(c, p)| c * p).sum();
         for p in psi.iter_mut() {
             *p -= at;
         }
@@ -377,31 +564,52 @@ impl Discretization {
         psi
     }
 
-    /// The deformed mesh: `Φ = ∫ e^{l}` along the tree from `Φ(z0) = phi0`, `f = Φ + conj(Ψ)`.
-    pub(crate) fn integrate(&self, map: &LogHarmonicMap, phi0: Complex64) -> Vec<Complex64> {
+    /// `Φ = ∫ e^{l}` at every vertex along the tree, shifted so that `Φ(vertex) = value`.
+    pub(crate) fn integrate_phi(
+        &self,
+        map: &LogHarmonicMap,
+        vertex: u32,
+        value: Complex64,
+    ) -> Vec<Complex64> {
         let fz: Vec<Complex64> = matvec(&self.c_quadrature, &map.l)
             .into_iter()
             .map(|l| l.exp())
             .collect();
-        let phi = self.quadrature.integrate(&self.mesh, &self.tree, &fz, phi0);
-        let psi = matvec(&self.c_vertices, &map.psi);
-        phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
+        let mut phi =
+            self.quadrature
+                .integrate(&self.mesh, &self.tree, &fz, Complex64::new(0.0, 0.0));
+        let shift = value - phi[vertex as usize];
+        for p in &mut phi {
+            *p += shift;
+        }
+        phi
     }
 
-    /// `(f_z, f_z̄) = (e^{l}, conj(Ψ'))` at the rows of `c` and `d`.
-    fn log_derivatives(
-        c: &DMatrix<Complex64>,
-        d: &DMatrix<Complex64>,
+    /// The deformed mesh `f = Φ + conj(Ψ)` with `Φ(vertex) = value`. `Ψ` is evaluated in
+    /// closed form from ψ, or for the ν form integrated as `∫ ν e^{l}` with `Ψ(z0) = 0`.
+    pub(crate) fn integrate(
+        &self,
         map: &LogHarmonicMap,
-    ) -> Vec<Wirtinger> {
-        matvec(c, &map.l)
-            .iter()
-            .zip(matvec(d, &map.psi))
-            .map(|(l, p)| Wirtinger {
-                fz: l.exp(),
-                fzbar: p.conj(),
-            })
-            .collect()
+        vertex: u32,
+        value: Complex64,
+    ) -> Vec<Complex64> {
+        let phi = self.integrate_phi(map, vertex, value);
+        let psi = match &map.anti {
+            Antiholomorphic::Psi(psi) => matvec(&self.c_vertices, psi),
+            Antiholomorphic::Nu(nu) => {
+                let l = matvec(&self.c_quadrature, &map.l);
+                let n = matvec(&self.c_quadrature, nu);
+                let integrand: Vec<Complex64> =
+                    l.iter().zip(&n).map(|(l, n)| n * l.exp()).collect();
+                self.quadrature.integrate(
+                    &self.mesh,
+                    &self.tree,
+                    &integrand,
+                    Complex64::new(0.0, 0.0),
+                )
+            }
+        };
+        phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
     }
 
     /// The certificate of a result: distortion at the dense boundary samples, B and the
@@ -412,13 +620,12 @@ impl Discretization {
         deformed: &[Complex64],
         bounds: &Bounds,
     ) -> Certificate {
-        let c_b_d = &self.d_b;
         Certificate::new(
             CertificateInput {
                 dense: &self.dense,
-                dense_derivatives: &Self::log_derivatives(&self.c_dense, &self.d_dense, map),
-                interior_derivatives: &Self::log_derivatives(&self.c_b, c_b_d, map),
-                vertex_derivatives: &Self::log_derivatives(&self.c_vertices, &self.d_vertices, map),
+                dense_derivatives: &map.derivatives_from(&self.c_dense, &self.d_dense),
+                interior_derivatives: &map.derivatives_from(&self.c_b, &self.d_b),
+                vertex_derivatives: &map.derivatives_from(&self.c_vertices, &self.d_vertices),
                 source: self.mesh.vertices(),
                 deformed,
                 triangles: self.mesh.triangles(),
@@ -453,6 +660,8 @@ pub struct ReferenceSamples {
     pub gz_a: Vec<Complex64>,
     /// `conj(g_z̄)` at B.
     pub conj_gzbar_b: Vec<Complex64>,
+    /// `g_z` at B.
+    pub gz_b: Vec<Complex64>,
     /// `g(z0)`.
     pub g_anchor: Complex64,
     /// `g_z(z0)`.
@@ -467,6 +676,7 @@ impl ReferenceSamples {
         Self {
             gz_a: a.iter().map(|w| w.fz).collect(),
             conj_gzbar_b: b.iter().map(|w| w.fzbar.conj()).collect(),
+            gz_b: b.iter().map(|w| w.fz).collect(),
             g_anchor: g.eval(disc.anchor),
             gz_anchor: g.derivatives(disc.anchor).fz,
         }
@@ -493,6 +703,31 @@ pub struct Timings {
     pub total: f64,
 }
 
+/// Space-specific findings of a projection.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Diagnostics {
+    /// Zeros of `Γ ≈ g_z` found by argument extraction (Lν, Lψ).
+    pub zeros: Vec<Complex64>,
+    /// Winding number of `g_z` along the boundary samples (Lν, Lψ).
+    pub winding: Option<i64>,
+    /// Winding number of `g_z` read from its values at the boundary samples alone.
+    pub winding_at_samples: Option<i64>,
+    /// Whether the zero count disagreed with the winding number.
+    pub argument_adjusted: bool,
+    /// Boundary samples where Lν's convexified Σ constraint (19) is active.
+    pub sigma_max_active: Option<usize>,
+    /// `|f(c_i) - f_i|` for each positional constraint (Lψ).
+    pub handle_errors: Vec<f64>,
+}
+
+/// What one solve round produces: the map, where Φ is pinned, and diagnostics.
+pub(crate) struct Solved {
+    pub map: LogHarmonicMap,
+    pub phi_vertex: u32,
+    pub phi_value: Complex64,
+    pub diagnostics: Diagnostics,
+}
+
 /// A projected map: coefficients (evaluable anywhere), the deformed mesh, its certificate.
 #[derive(Debug, Clone)]
 pub struct ProjectedMap {
@@ -515,6 +750,11 @@ pub struct Projection {
     pub resampling_rounds: usize,
     /// Relative margin by which the bounds imposed at A were tightened in the last round.
     pub margin: f64,
+    /// What the space reports beyond the certificate.
+    pub diagnostics: Diagnostics,
+    /// For each solve round: |A| and the worst relative excess over the bounds that the
+    /// certificate found (0 when they held).
+    pub rounds: Vec<(usize, f64)>,
     pub timings: Timings,
 }
 
@@ -571,9 +811,11 @@ pub(crate) fn project_with_resampling(
         &ReferenceSamples,
         &Bounds,
         &mut Vec<SolveRecord>,
-    ) -> Result<LogHarmonicMap, SolveStatus>,
+    ) -> Result<Solved, SolveStatus>,
 ) -> Projection {
     let mut margin = 0.0f64;
+    let mut diagnostics = Diagnostics::default();
+    let mut round_log = Vec::new();
     let start = Instant::now();
     let mut timings = Timings::default();
     let mut records = Vec::new();
@@ -587,34 +829,34 @@ pub(crate) fn project_with_resampling(
         let imposed = tightened(bounds, margin);
         let attempt = solve_once(disc, &refs, &imposed, &mut records);
         timings.solve += ms(t);
-        let Ok(map) = attempt else { break None };
-        let projected = h::finish(disc, map, refs.g_anchor, bounds, &mut timings);
+        let Ok(solved) = attempt else { break None };
+        diagnostics = solved.diagnostics;
+        let projected = h::finish(
+            disc,
+            solved.map,
+            solved.phi_vertex,
+            solved.phi_value,
+            bounds,
+            &mut timings,
+        );
         let cert = &projected.certificate;
+        round_log.push((
+            disc.a.len(),
+            cert.worst.as_ref().map_or(0.0, relative_excess),
+        ));
         if cert.bounds_hold
             || rounds >= disc.settings.max_resampling_rounds
             || cert.violated_dense.is_empty()
         {
             break Some(projected);
         }
-        let existing: std::collections::HashSet<(u64, u64)> = disc
-            .a
-            .iter()
-            .map(|z| (z.re.to_bits(), z.im.to_bits()))
-            .collect();
-        let fresh: Vec<Complex64> = cert
-            .violated_dense
-            .iter()
-            .map(|&i| disc.dense[i])
-            .filter(|z| !existing.contains(&(z.re.to_bits(), z.im.to_bits())))
-            .collect();
-        if fresh.is_empty() {
+        let step = cert.violated_dense.len().div_ceil(cap);
+        let picked: Vec<usize> = cert.violated_dense.iter().copied().step_by(step).collect();
+        if disc.add_dense_samples(&picked) == 0 {
             break Some(projected);
         }
         let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
         margin = (1.5 * margin.max(excess)).min(0.05);
-        let step = fresh.len().div_ceil(cap);
-        let added: Vec<Complex64> = fresh.into_iter().step_by(step).collect();
-        disc.add_boundary_samples(&added);
         let t = Instant::now();
         refs = ReferenceSamples::new(disc, g);
         timings.reference += ms(t);
@@ -623,6 +865,8 @@ pub(crate) fn project_with_resampling(
     timings.total = ms(start);
     Projection {
         margin,
+        diagnostics,
+        rounds: round_log,
         space,
         status: h::overall_status(&records),
         solves: records,
@@ -702,6 +946,13 @@ pub(crate) fn fit_log(
     Ok(l)
 }
 
+/// A quadratic term `weight · ‖rows ξ - target‖²` added to a ψ solve.
+pub(crate) struct QuadraticTerm {
+    pub rows: DMatrix<f64>,
+    pub target: DVector<f64>,
+    pub weight: f64,
+}
+
 /// The ψ step with `r_i` fixed (the form of Eq. (29)): `min λ Σ_B |Ψ' - β|² + extra(ξ)` subject
 /// to `|Ψ'(p_i)| <= ρ_i = min(k r_i, Σ - r_i, r_i - σ)` at A. Feasible for any `r` with
 /// `σ <= r_i <= Σ` (ξ = 0). Returns ξ.
@@ -710,6 +961,7 @@ pub(crate) fn solve_psi_given_r(
     r: &[f64],
     beta: &[Complex64],
     bounds: &Bounds,
+    extra: Option<&QuadraticTerm>,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<DVector<f64>, SolveStatus> {
@@ -717,13 +969,21 @@ pub(crate) fn solve_psi_given_r(
     let (na, m) = (disc.a.len(), basis.dim());
     let lambda = disc.settings.lambda;
     let lin = disc.b_linear_term(beta);
+    let mut pm = &basis.p_b * (2.0 * lambda);
+    let mut q: Vec<f64> = lin.iter().map(|v| -2.0 * lambda * v).collect();
+    if let Some(term) = extra {
+        pm += term.rows.transpose() * &term.rows * (2.0 * term.weight);
+        let lin2 = term.rows.transpose() * &term.target * (2.0 * term.weight);
+        for (qj, l) in q.iter_mut().zip(lin2.iter()) {
+            *qj -= l;
+        }
+    }
     let mut p = Triplets::new(m, m);
     for j in 0..m {
         for i in 0..=j {
-            p.push(i, j, 2.0 * lambda * basis.p_b[(i, j)]);
+            p.push(i, j, pm[(i, j)]);
         }
     }
-    let q: Vec<f64> = lin.iter().map(|v| -2.0 * lambda * v).collect();
     let mut g = Triplets::new(3 * na, m);
     let mut h = vec![0.0; 3 * na];
     for i in 0..na {
@@ -759,4 +1019,60 @@ pub(crate) fn worse(a: SolveStatus, b: SolveStatus) -> SolveStatus {
         _ => 2,
     };
     if rank(b) > rank(a) { b } else { a }
+}
+
+/// Rows of the L1 energy (23), `E_l = Σ_A |Re l(p_i) - a_i| + |Im l(p_i) - θ_i|`, as
+/// `±(Re l_i - a_i) <= u_i`, `±(Im l_i - θ_i) <= v_i`: four nonnegative-cone rows per sample from
+/// `row0`, with ξ_l at column `xi0`, `u` at `u0` and `v` at `v0`.
+#[allow(clippy::too_many_arguments)] // the columns of three variable blocks and the data
+pub(crate) fn push_l1_fit(
+    g: &mut Triplets,
+    h: &mut [f64],
+    row0: usize,
+    (xi0, u0, v0): (usize, usize, usize),
+    basis: &ValueBasis,
+    a: &[f64],
+    theta: &[f64],
+) {
+    let m = basis.dim();
+    for i in 0..a.len() {
+        let r = row0 + 4 * i;
+        for j in 0..m {
+            let (re, im) = (basis.re[(i, j)], basis.im[(i, j)]);
+            g.push(r, xi0 + j, re);
+            g.push(r + 1, xi0 + j, -re);
+            g.push(r + 2, xi0 + j, im);
+            g.push(r + 3, xi0 + j, -im);
+        }
+        g.push(r, u0 + i, -1.0);
+        g.push(r + 1, u0 + i, -1.0);
+        g.push(r + 2, v0 + i, -1.0);
+        g.push(r + 3, v0 + i, -1.0);
+        h[r] = a[i];
+        h[r + 1] = -a[i];
+        h[r + 2] = theta[i];
+        h[r + 3] = -theta[i];
+    }
+}
+
+/// `Γ ≈ g_z` for argument extraction: the reference's own holomorphic `g_z` when it has one,
+/// else the least-squares fit (30) on A in the orthonormal value basis
+/// (`ξ = (reᵀ Re g_z + imᵀ Im g_z) / |A|`).
+pub(crate) fn gamma_of(
+    disc: &Discretization,
+    g: &dyn ReferenceMap,
+    refs: &ReferenceSamples,
+) -> crate::argument::CauchyFunction {
+    if let Some(f) = g.holomorphic_gz() {
+        return f;
+    }
+    let basis = disc.l_basis();
+    let re = DVector::from_iterator(refs.gz_a.len(), refs.gz_a.iter().map(|z| z.re));
+    let im = DVector::from_iterator(refs.gz_a.len(), refs.gz_a.iter().map(|z| z.im));
+    let xi = (basis.re.transpose() * re + basis.im.transpose() * im) / refs.gz_a.len() as f64;
+    crate::argument::CauchyFunction {
+        cage: disc.cage.vertices().to_vec(),
+        coeffs: basis.coefficients(xi.as_slice()),
+        order: Order::Value,
+    }
 }

@@ -1,0 +1,284 @@
+//! Whole projections through H (Algorithm 1): the paper's guarantees on references of known
+//! character, checked on the certificate's dense samples, and the SOCP's optimality checked by its
+//! KKT conditions.
+
+use bdh_core::cage::{Cage, CageParams};
+use bdh_core::conic::{Clarabel, ConicSolver};
+use bdh_core::distortion::Bounds;
+use bdh_core::harmonic_map::HarmonicMap;
+use bdh_core::mesh::{Mesh, MeshParams};
+use bdh_core::polygon::Polygon;
+use bdh_core::spaces::{Discretization, ProjectionSettings, ReferenceSamples, h};
+use bdh_core::{Complex64, c};
+
+fn bar() -> Polygon {
+    Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap()
+}
+
+fn disk(n: usize) -> Polygon {
+    let pts: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            [t.cos(), t.sin()]
+        })
+        .collect();
+    Polygon::new(&pts).unwrap()
+}
+
+/// A discretization with a 2k-triangle mesh rooted near `anchor`.
+fn discretize(
+    poly: &Polygon,
+    cage_vertices: usize,
+    samples: usize,
+    anchor: Complex64,
+) -> Discretization {
+    let cage = Cage::offset(
+        poly,
+        &CageParams {
+            min_vertices: cage_vertices,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mesh = Mesh::build(
+        poly,
+        &MeshParams {
+            triangles: 2000,
+            extra_vertices: vec![anchor],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let root = mesh.extra_vertices()[0];
+    Discretization::new(
+        poly.clone(),
+        cage,
+        mesh,
+        root,
+        ProjectionSettings {
+            boundary_samples: samples,
+            ..Default::default()
+        },
+    )
+}
+
+/// A Cauchy cage deformation bending the bar [0,6]x[0,1] along an arc of `degrees`, plus an
+/// anti-holomorphic part `conj(psi_scale · z)`.
+fn bent_bar(cage: &[Complex64], degrees: f64, psi_scale: f64) -> HarmonicMap {
+    let theta = degrees.to_radians();
+    let radius = 6.0 / theta;
+    let bend = |z: Complex64| {
+        c(0.0, radius)
+            + (radius - z.im)
+                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+    };
+    HarmonicMap {
+        cage: cage.to_vec(),
+        phi: cage.iter().map(|&z| bend(z)).collect(),
+        psi: cage.iter().map(|&z| psi_scale * z).collect(),
+    }
+}
+
+fn assert_holds(p: &bdh_core::spaces::Projection) -> &bdh_core::spaces::ProjectedMap {
+    let r = p
+        .result
+        .as_ref()
+        .unwrap_or_else(|| panic!("no result: {:?}", p.status));
+    assert!(r.certificate.bounds_hold, "{}", r.certificate.describe());
+    assert_eq!(r.certificate.flipped_triangles, 0);
+    r
+}
+
+#[test]
+fn bent_bar_far_outside_the_bounds_is_brought_inside() {
+    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
+    let bounds = Bounds {
+        sigma: 0.5,
+        big_sigma: 1.5,
+        k: 0.3,
+    };
+    let reference = disc.certify_reference(&g, &bounds);
+    assert!(
+        !reference.bounds_hold && reference.sigma_min < 0.1 && reference.k_max > 0.9,
+        "{}",
+        reference.describe()
+    );
+    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+    let r = assert_holds(&p);
+    assert!(r.certificate.boundary.count >= 3000);
+    assert_eq!(r.certificate.bad_angle_vertices, 0);
+    // f(z0) = g(z0).
+    let z0 = disc.mesh.vertices()[disc.tree.root as usize];
+    assert!((r.vertices[disc.tree.root as usize] - g.eval(z0)).norm() < 1e-9);
+}
+
+#[test]
+fn vanishing_derivative_is_repaired() {
+    // g = (z - 0.05)² on the unit disk: g_z = 2(z - 0.05) vanishes inside, the boundary image
+    // winds twice.
+    let poly = disk(64);
+    let mut disc = discretize(&poly, 64, 400, c(0.5, 0.0));
+    let cage = disc.cage.vertices().to_vec();
+    let g = HarmonicMap {
+        phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
+        psi: vec![c(0.0, 0.0); cage.len()],
+        cage,
+    };
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+    assert_holds(&p);
+}
+
+#[test]
+fn k_zero_gives_a_conformal_map() {
+    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let g = bent_bar(disc.cage.vertices(), 200.0, 0.3);
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.0,
+    };
+    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+    let r = assert_holds(&p);
+    assert!(
+        r.certificate.boundary.k_max < 1e-6,
+        "k_max {}",
+        r.certificate.boundary.k_max
+    );
+    assert!(r.certificate.k_max < 1e-6);
+}
+
+#[test]
+fn reference_inside_the_bounds_comes_back_unchanged() {
+    // An affine map inside the bounds is represented exactly by the basis: f = g.
+    let mut disc = discretize(&bar(), 40, 200, c(3.0, 0.5));
+    let cage = disc.cage.vertices().to_vec();
+    let (a, b) = (Complex64::from_polar(1.2, 0.7), c(0.05, -0.08));
+    let g = HarmonicMap {
+        phi: cage.iter().map(|z| a * z + c(1.0, -2.0)).collect(),
+        psi: cage.iter().map(|z| b.conj() * z).collect(),
+        cage,
+    };
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+    let r = assert_holds(&p);
+    assert_eq!(p.resampling_rounds, 0);
+    let expect = g.eval_many(disc.mesh.vertices());
+    let err = r
+        .vertices
+        .iter()
+        .zip(&expect)
+        .map(|(f, g)| (f - g).norm())
+        .fold(0.0, f64::max);
+    assert!(err < 1e-6, "max |f - g| = {err}");
+
+    // A bend inside the bounds: the fit of ln|g_z| in the Cauchy basis is not exact, but close.
+    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
+    assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+    let r = assert_holds(&p);
+    let expect = g.eval_many(disc.mesh.vertices());
+    let err = r
+        .vertices
+        .iter()
+        .zip(&expect)
+        .map(|(f, g)| (f - g).norm())
+        .fold(0.0, f64::max);
+    assert!(err < 0.01 * disc.polygon.diameter(), "max |f - g| = {err}");
+}
+
+#[test]
+fn h_socp_optimum_satisfies_kkt() {
+    let disc = discretize(&bar(), 30, 120, c(3.0, 0.5));
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
+    let bounds = Bounds {
+        sigma: 0.5,
+        big_sigma: 1.5,
+        k: 0.3,
+    };
+    let refs = ReferenceSamples::new(&disc, &g);
+    let prob = h::socp_problem(&disc, &refs, &bounds);
+    let sol = Clarabel::default().solve(&prob);
+    assert!(sol.status.is_usable(), "{:?}", sol.status);
+    let kkt = prob.kkt_residuals(&sol.x, &sol.s, &sol.z);
+    let scale = 1.0 + prob.q.iter().map(|q| q.abs()).fold(0.0, f64::max);
+    assert!(kkt.stationarity < 1e-5 * scale, "{kkt:?}");
+    assert!(kkt.primal < 1e-7 && kkt.cone < 1e-7, "{kkt:?}");
+    assert!(
+        kkt.complementarity < 1e-5 * (1.0 + sol.objective.abs()),
+        "{kkt:?}"
+    );
+    // The bounds hold at every sample: t_i >= |Ψ'(p_i)| and the three linear rows.
+    let m = prob.num_vars() - 2 * disc.a.len();
+    for i in 0..disc.a.len() {
+        let (r, t) = (sol.x[m + i], sol.x[m + disc.a.len() + i]);
+        assert!(
+            t <= bounds.k * r + 1e-7
+                && t <= bounds.big_sigma - r + 1e-7
+                && t <= r - bounds.sigma + 1e-7
+        );
+    }
+    // Objective agrees with an independent evaluation of (14) at the solution.
+    assert!((prob.objective(&sol.x) - sol.objective).abs() < 1e-6 * (1.0 + sol.objective.abs()));
+}
+
+mod feasibility {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+
+    /// Feasibility for any bounds (Section 5: "for any choice of the bounds ... the algorithm
+    /// always converges and produces a valid mapping"): over random bends and bounds, including
+    /// σ = Σ and k = 0, the projection solves and its certificate holds.
+    fn check(degrees: f64, psi_scale: f64, sigma: f64, ratio: f64, k: f64) {
+        let mut disc = discretize(&bar(), 30, 120, c(3.0, 0.5));
+        let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
+        let bounds = Bounds {
+            sigma,
+            big_sigma: sigma * ratio,
+            k,
+        };
+        let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
+        let r = p
+            .result
+            .as_ref()
+            .unwrap_or_else(|| panic!("{bounds:?}: {:?}", p.status));
+        assert!(
+            r.certificate.bounds_hold,
+            "{bounds:?} {degrees}° ψ {psi_scale}: {}",
+            r.certificate.describe()
+        );
+    }
+
+    #[test]
+    fn isometric_and_conformal_extremes() {
+        check(270.0, 0.3, 1.0, 1.0, 0.0);
+        check(180.0, 0.0, 0.5, 1.0, 0.5);
+        check(300.0, 0.4, 0.2, 5.0 / 0.2, 0.0);
+    }
+
+    proptest! {
+        #![proptest_config(Config { cases: 40, rng_seed: RngSeed::Fixed(2016), failure_persistence: None, ..Config::default() })]
+        #[test]
+        fn random_bounds_are_feasible(
+            degrees in 30.0f64..330.0,
+            psi_scale in 0.0f64..0.5,
+            sigma in 0.05f64..1.2,
+            ratio in 1.0f64..6.0,
+            k in 0.0f64..0.95,
+        ) {
+            check(degrees, psi_scale, sigma, ratio, k);
+        }
+    }
+}

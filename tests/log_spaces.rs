@@ -1,0 +1,331 @@
+//! Whole projections through the logarithmic spaces Lν (Algorithm 2) and Lψ (Algorithm 3), with
+//! argument extraction (Algorithm 4).
+
+use bdh_core::cage::{Cage, CageParams};
+use bdh_core::conic::Clarabel;
+use bdh_core::distortion::Bounds;
+use bdh_core::harmonic_map::HarmonicMap;
+use bdh_core::mesh::{Mesh, MeshParams};
+use bdh_core::polygon::Polygon;
+use bdh_core::spaces::l_psi::PositionalConstraint;
+use bdh_core::spaces::{Discretization, ProjectedMap, Projection, ProjectionSettings, l_nu, l_psi};
+use bdh_core::{Complex64, c};
+
+fn bar() -> Polygon {
+    Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap()
+}
+
+fn disk(n: usize) -> Polygon {
+    let pts: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            [t.cos(), t.sin()]
+        })
+        .collect();
+    Polygon::new(&pts).unwrap()
+}
+
+fn discretize(
+    poly: &Polygon,
+    cage_vertices: usize,
+    samples: usize,
+    extra: Vec<Complex64>,
+) -> Discretization {
+    let cage = Cage::offset(
+        poly,
+        &CageParams {
+            min_vertices: cage_vertices,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mesh = Mesh::build(
+        poly,
+        &MeshParams {
+            triangles: 2000,
+            extra_vertices: extra,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let root = mesh.extra_vertices()[0];
+    Discretization::new(
+        poly.clone(),
+        cage,
+        mesh,
+        root,
+        ProjectionSettings {
+            boundary_samples: samples,
+            ..Default::default()
+        },
+    )
+}
+
+fn bent_bar(cage: &[Complex64], degrees: f64, psi_scale: f64) -> HarmonicMap {
+    let theta = degrees.to_radians();
+    let radius = 6.0 / theta;
+    let bend = |z: Complex64| {
+        c(0.0, radius)
+            + (radius - z.im)
+                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+    };
+    HarmonicMap {
+        cage: cage.to_vec(),
+        phi: cage.iter().map(|&z| bend(z)).collect(),
+        psi: cage.iter().map(|&z| psi_scale * z).collect(),
+    }
+}
+
+fn holds(p: &Projection) -> &ProjectedMap {
+    let r = p
+        .result
+        .as_ref()
+        .unwrap_or_else(|| panic!("{:?}: no result, {:?}", p.space, p.status));
+    assert!(
+        r.certificate.bounds_hold,
+        "{:?}: {}",
+        p.space,
+        r.certificate.describe()
+    );
+    assert_eq!(r.certificate.flipped_triangles, 0);
+    r
+}
+
+/// Turning number of the closed polygon `pts`: total exterior angle / 2π.
+fn turning_number(pts: &[Complex64]) -> f64 {
+    let n = pts.len();
+    (0..n)
+        .map(|i| {
+            let (a, b, cc) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+            ((cc - b) / (b - a)).arg()
+        })
+        .sum::<f64>()
+        / std::f64::consts::TAU
+}
+
+#[test]
+fn square_with_a_zero_on_the_disk() {
+    let poly = disk(64);
+    let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
+    let cage = disc.cage.vertices().to_vec();
+    let g = HarmonicMap {
+        phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
+        psi: vec![c(0.0, 0.0); cage.len()],
+        cage,
+    };
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    let boundary: Vec<usize> = disc.mesh.boundary().iter().map(|&v| v as usize).collect();
+    let image = g.eval_many(disc.mesh.vertices());
+    let input_turns = turning_number(&boundary.iter().map(|&v| image[v]).collect::<Vec<_>>());
+    assert!((input_turns - 2.0).abs() < 1e-6, "{input_turns}");
+    let solver = Clarabel::default();
+    let mut disc2 = disc.clone();
+    for p in [
+        l_nu::project(&mut disc, &g, &bounds, &solver),
+        l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
+    ] {
+        assert_eq!(p.diagnostics.zeros.len(), 1, "{:?}", p.diagnostics);
+        assert!(
+            (p.diagnostics.zeros[0] - c(0.05, 0.0)).norm() < 1e-3,
+            "{:?}",
+            p.diagnostics.zeros
+        );
+        assert_eq!(p.diagnostics.winding, Some(1));
+        let r = holds(&p);
+        let turns = turning_number(&boundary.iter().map(|&v| r.vertices[v]).collect::<Vec<_>>());
+        assert!(
+            (turns - 1.0).abs() < 1e-6,
+            "{:?}: turning number {turns}",
+            p.space
+        );
+    }
+}
+
+#[test]
+fn bent_bar_keeps_its_rotation() {
+    let far = [c(5.5, 0.5), c(6.0, 0.5)];
+    let mut disc = discretize(&bar(), 50, 300, vec![c(0.5, 0.5), far[0], far[1]]);
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+    let (a, b) = (
+        disc.mesh.extra_vertices()[1] as usize,
+        disc.mesh.extra_vertices()[2] as usize,
+    );
+    let gdir = (g.eval(far[1]) - g.eval(far[0])).arg();
+    let solver = Clarabel::default();
+    let mut disc2 = disc.clone();
+    for p in [
+        l_nu::project(&mut disc, &g, &bounds, &solver),
+        l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
+    ] {
+        let r = holds(&p);
+        let fdir = (r.vertices[b] - r.vertices[a]).arg();
+        let diff = ((fdir - gdir + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI)
+            .to_degrees();
+        assert!(
+            diff.abs() < 10.0,
+            "{:?}: far end turned {diff:.1}° away from the reference",
+            p.space
+        );
+        eprintln!(
+            "{:?}: far end within {diff:.2}°, {} rounds, Σ active {:?}",
+            p.space, p.resampling_rounds, p.diagnostics.sigma_max_active
+        );
+    }
+}
+
+#[test]
+fn lpsi_meets_positional_constraints_of_an_admissible_map() {
+    let sources = [c(0.3, 0.5), c(3.0, 0.2), c(5.7, 0.8), c(2.0, 0.9)];
+    let mut disc = discretize(&bar(), 50, 300, sources.to_vec());
+    let g = bent_bar(disc.cage.vertices(), 150.0, 0.05);
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+    let handles: Vec<PositionalConstraint> = sources
+        .iter()
+        .zip(disc.mesh.extra_vertices())
+        .map(|(&s, &v)| PositionalConstraint {
+            vertex: v,
+            target: g.eval(s),
+        })
+        .collect();
+    let p = l_psi::project(&mut disc, &g, &handles, &bounds, &Clarabel::default());
+    holds(&p);
+    let diameter = disc.polygon.diameter();
+    for (i, e) in p.diagnostics.handle_errors.iter().enumerate() {
+        assert!(
+            *e < 1e-3 * diameter,
+            "handle {i}: error {e} (diameter {diameter})"
+        );
+    }
+    assert!(
+        p.diagnostics.handle_errors[0] < 1e-9,
+        "the first constraint is exact"
+    );
+}
+
+/// E_ν on a farthest-point subsample S (|S| = 500, weight |B|/|S|) against all of B: the full
+/// objective E_l + λ_ν Σ_B |ν - ν_g| at the subsampled optimum is within a few percent of the
+/// full optimum.
+#[test]
+fn interior_subsample_barely_changes_the_optimum() {
+    use bdh_core::conic::ConicSolver;
+    use bdh_core::spaces::ReferenceSamples;
+    let mut disc = discretize(&bar(), 30, 150, vec![c(3.0, 0.5)]);
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    let refs = ReferenceSamples::new(&disc, &g);
+    let theta: Vec<f64> = refs.gz_a.iter().map(|z| z.arg()).collect();
+    let full_objective = |disc: &Discretization, x: &[f64]| {
+        // Re-evaluate E_ν over all of B at the solution, E_l from the problem's u, v.
+        let prob = l_nu::problem(disc, &refs, &theta, &bounds);
+        let s = disc.interior_subsample.len();
+        let e_l: f64 = prob
+            .q
+            .iter()
+            .zip(x)
+            .take(prob.q.len() - s)
+            .map(|(q, x)| q * x)
+            .sum();
+        let nu = l_nu::nu_coefficients(disc, x);
+        let e_nu: f64 = (0..disc.b.len())
+            .map(|b| {
+                let nu_b = bdh_core::cauchy::eval(
+                    disc.cage.vertices(),
+                    &nu,
+                    disc.b[b],
+                    bdh_core::cauchy::Order::Value,
+                );
+                (nu_b - refs.conj_gzbar_b[b] / refs.gz_b[b]).norm()
+            })
+            .sum();
+        e_l + l_nu::LAMBDA_NU * e_nu
+    };
+    disc.set_interior_subsample(usize::MAX);
+    let full = Clarabel::default().solve(&l_nu::problem(&disc, &refs, &theta, &bounds));
+    let full_value = full_objective(&disc, &full.x);
+    disc.set_interior_subsample(500);
+    let sub = Clarabel::default().solve(&l_nu::problem(&disc, &refs, &theta, &bounds));
+    let sub_value = full_objective(&disc, &sub.x);
+    let change = sub_value / full_value - 1.0;
+    eprintln!(
+        "|B| {}: full objective {full_value:.4}, with |S| = 500: {sub_value:.4} ({:+.2}%)",
+        disc.b.len(),
+        100.0 * change
+    );
+    assert!(change > -1e-6 && change < 0.05, "{change}");
+}
+
+mod feasibility {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+
+    /// Proposition 9 and its Lψ counterpart: for any 0 < σ <= Σ, 0 <= k < 1 both problems are
+    /// feasible, and the results hold their bounds.
+    fn check(degrees: f64, psi_scale: f64, sigma: f64, ratio: f64, k: f64) {
+        let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
+        let bounds = Bounds {
+            sigma,
+            big_sigma: sigma * ratio,
+            k,
+        };
+        let solver = Clarabel::default();
+        let mut disc2 = disc.clone();
+        for p in [
+            l_nu::project(&mut disc, &g, &bounds, &solver),
+            l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
+        ] {
+            let r = p
+                .result
+                .as_ref()
+                .unwrap_or_else(|| panic!("{:?} {bounds:?}: {:?}", p.space, p.status));
+            assert!(
+                r.certificate.bounds_hold,
+                "{:?} {bounds:?} {degrees}° ψ {psi_scale}: {}",
+                p.space,
+                r.certificate.describe()
+            );
+        }
+    }
+
+    #[test]
+    fn extremes() {
+        check(270.0, 0.3, 1.0, 1.0, 0.0);
+        check(180.0, 0.0, 0.5, 1.0, 0.5);
+        check(300.0, 0.4, 0.2, 25.0, 0.0);
+    }
+
+    proptest! {
+        #![proptest_config(Config { cases: 16, rng_seed: RngSeed::Fixed(9), failure_persistence: None, ..Config::default() })]
+        #[test]
+        fn random_bounds_are_feasible(
+            degrees in 30.0f64..330.0,
+            psi_scale in 0.0f64..0.5,
+            sigma in 0.05f64..1.2,
+            ratio in 1.0f64..6.0,
+            k in 0.0f64..0.95,
+        ) {
+            check(degrees, psi_scale, sigma, ratio, k);
+        }
+    }
+}
