@@ -213,6 +213,9 @@ pub trait ConicSolver {
 /// accuracy: gap and feasibility tolerances 1e-8.
 #[derive(Debug, Clone)]
 pub struct Clarabel {
+    /// When set and raised, the solve stops at the next iteration with `Cancelled` (clarabel's
+    /// termination callback), e.g. because a newer request has arrived.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub max_iter: u32,
     pub tol_gap: f64,
     pub tol_feas: f64,
@@ -223,6 +226,7 @@ pub struct Clarabel {
 impl Default for Clarabel {
     fn default() -> Self {
         Self {
+            cancel: None,
             max_iter: 200,
             tol_gap: 1e-8,
             tol_feas: 1e-8,
@@ -271,6 +275,10 @@ impl ConicSolver for Clarabel {
         else {
             return failed(SolveStatus::NumericalError);
         };
+        if let Some(flag) = &self.cancel {
+            let flag = flag.clone();
+            solver.set_termination_callback(move |_| flag.load(std::sync::atomic::Ordering::Relaxed));
+        }
         solver.solve();
         let sol = &solver.solution;
         ConicSolution {

@@ -125,6 +125,9 @@ pub enum ReferenceSpec {
         phi: Vec<[f64; 2]>,
         psi: Vec<[f64; 2]>,
     },
+    /// Cauchy cage deformation `g = Σ C_j w_j` on the scene's cage, one target `w_j` per cage
+    /// vertex (Weber et al. 2009). Holomorphic.
+    Cage { targets: Vec<[f64; 2]> },
 }
 
 impl ReferenceSpec {
@@ -132,6 +135,7 @@ impl ReferenceSpec {
     pub fn kind(&self) -> &'static str {
         match self {
             ReferenceSpec::Harmonic { .. } => "harmonic",
+            ReferenceSpec::Cage { .. } => "cage",
         }
     }
 }
@@ -261,33 +265,7 @@ impl Scene {
     ) -> Result<SceneSetup, SceneError> {
         let bounds = self.bounds()?;
         let polygon = self.polygon(base)?;
-        let cage = match &self.cage {
-            Some(CageSpec {
-                points: Some(points),
-                offset: None,
-                min_vertices: None,
-            }) => Cage::explicit(points, &polygon)?,
-            Some(CageSpec {
-                points: Some(_), ..
-            }) => return Err(SceneError::CageSpec),
-            spec => {
-                let defaults = CageParams::default();
-                Cage::offset(
-                    &polygon,
-                    &CageParams {
-                        offset: spec
-                            .as_ref()
-                            .and_then(|s| s.offset)
-                            .map_or(defaults.offset, CageOffset::Fraction),
-                        min_vertices: spec
-                            .as_ref()
-                            .and_then(|s| s.min_vertices)
-                            .unwrap_or(defaults.min_vertices),
-                        ..defaults
-                    },
-                )?
-            }
-        };
+        let cage = self.cage(&polygon)?;
         if let Some(s) = &self.samples {
             if s.boundary < 3 {
                 return Err(SceneError::Samples(s.boundary));
@@ -326,7 +304,7 @@ impl Scene {
             Some(_) => mesh.extra_vertices()[0],
             None => deepest_vertex(&mesh, &polygon),
         };
-        let reference = self.reference_map(&polygon)?;
+        let reference = self.reference_map(&polygon, &cage)?;
         Ok(SceneSetup {
             discretization: Discretization::new(polygon, cage, mesh, anchor_vertex, settings),
             reference,
@@ -336,9 +314,59 @@ impl Scene {
         })
     }
 
-    /// The reference map of the scene.
-    pub fn reference_map(&self, polygon: &Polygon) -> Result<Box<dyn ReferenceMap>, SceneError> {
+    /// The cage of the scene for `polygon`: explicit points or the offset cage.
+    pub fn cage(&self, polygon: &Polygon) -> Result<Cage, SceneError> {
+        Ok(match &self.cage {
+            Some(CageSpec {
+                points: Some(points),
+                offset: None,
+                min_vertices: None,
+            }) => Cage::explicit(points, polygon)?,
+            Some(CageSpec { points: Some(_), .. }) => return Err(SceneError::CageSpec),
+            spec => {
+                let defaults = CageParams::default();
+                Cage::offset(
+                    polygon,
+                    &CageParams {
+                        offset: spec
+                            .as_ref()
+                            .and_then(|s| s.offset)
+                            .map_or(defaults.offset, CageOffset::Fraction),
+                        min_vertices: spec
+                            .as_ref()
+                            .and_then(|s| s.min_vertices)
+                            .unwrap_or(defaults.min_vertices),
+                        ..defaults
+                    },
+                )?
+            }
+        })
+    }
+
+    /// The reference map of the scene (`cage` is the scene's cage, for the `cage` kind).
+    pub fn reference_map(
+        &self,
+        polygon: &Polygon,
+        cage: &Cage,
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
         match &self.reference {
+            ReferenceSpec::Cage { targets } => {
+                if targets.len() != cage.len() {
+                    return Err(SceneError::Reference(format!(
+                        "cage: {} targets for a cage of {} vertices",
+                        targets.len(),
+                        cage.len()
+                    )));
+                }
+                if let Some(i) = targets.iter().position(|t| !(t[0].is_finite() && t[1].is_finite())) {
+                    return Err(SceneError::Reference(format!("cage: target {i} is not finite")));
+                }
+                Ok(Box::new(HarmonicMap {
+                    cage: cage.vertices().to_vec(),
+                    phi: targets.iter().map(|&p| cx(p)).collect(),
+                    psi: vec![Complex64::new(0.0, 0.0); cage.len()],
+                }))
+            }
             ReferenceSpec::Harmonic { cage, phi, psi } => {
                 if phi.len() != cage.len() || psi.len() != cage.len() {
                     return Err(SceneError::Reference(format!(

@@ -612,6 +612,11 @@ impl Discretization {
         phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
     }
 
+    /// `(f_z, f_z̄)` of a projected map at every mesh vertex.
+    pub fn vertex_derivatives(&self, map: &LogHarmonicMap) -> Vec<crate::harmonic_map::Wirtinger> {
+        map.derivatives_from(&self.c_vertices, &self.d_vertices)
+    }
+
     /// The certificate of a result: distortion at the dense boundary samples, B and the
     /// vertices, and the PL mesh map's flips and angle sums.
     pub fn certify(

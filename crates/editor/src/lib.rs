@@ -1,0 +1,22 @@
+//! # editor
+//!
+//! The interactive editor of bdh: drag cage vertices or positional constraints and watch the
+//! shape follow through the projection spaces of Levi & Weber 2016.
+//!
+//! - [`document`]: the scene being edited (exactly what is saved) and how shapes become scenes.
+//! - [`command`]: every edit is a [`command::Command`]; undo/redo keeps document snapshots.
+//! - [`worker`]: a named thread that builds the discretization once per shape and projects the
+//!   newest request only, cancelling a running solve when a newer one arrives.
+//! - [`render`]: the wgpu mesh pipeline (created once, buffers updated in `prepare`, drawn in
+//!   `paint` through egui-wgpu's callback) with the distortion colormap.
+//! - [`ui`]: egui panels and the canvas. Widgets only emit commands; they never call the solver.
+//! - [`app`]: the eframe application that ties them together.
+
+pub mod app;
+pub mod command;
+pub mod document;
+pub mod render;
+pub mod ui;
+pub mod worker;
+
+pub use app::EditorApp;

@@ -1,0 +1,261 @@
+//! Menu bar, side panel (reference and space, bounds, samples, display), status bar, histogram.
+
+use bdh_core::spaces::Space;
+
+use crate::app::{EditorApp, Mode, Quantity};
+use crate::command::Command;
+use crate::document::Document;
+use crate::render::{Colormap, colormap};
+
+/// File and Edit menus.
+pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| {
+            if ui.button("Open scene or shape…").clicked() {
+                if let Some(p) = rfd::FileDialog::new()
+                    .add_filter("scene or shape", &["json", "obj"])
+                    .pick_file()
+                {
+                    app.open(&p);
+                }
+                ui.close();
+            }
+            if ui.button("Built-in bar").clicked() {
+                app.pending.push(Command::Load(Box::new(Document::built_in())));
+                ui.close();
+            }
+            if ui.button("Save scene…").clicked() {
+                if let Some(p) = rfd::FileDialog::new().add_filter("scene", &["json"]).save_file() {
+                    match app.doc.save(&p) {
+                        Ok(()) => app.doc.path = Some(p),
+                        Err(e) => app.error = Some(e),
+                    }
+                }
+                ui.close();
+            }
+            if ui.button("Export deformed mesh (OBJ)…").clicked() {
+                if let Some(p) = rfd::FileDialog::new().add_filter("OBJ", &["obj"]).save_file()
+                    && let Err(e) = app.export_obj(&p)
+                {
+                    app.error = Some(e);
+                }
+                ui.close();
+            }
+            if ui.button("Export PNG…").clicked() {
+                if let Some(p) = rfd::FileDialog::new().add_filter("PNG", &["png"]).save_file() {
+                    let ctx = ui.ctx().clone();
+                    app.export_png(&ctx, p);
+                }
+                ui.close();
+            }
+        });
+        ui.menu_button("Edit", |ui| {
+            if ui.add_enabled(app.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)")).clicked() {
+                app.undo();
+                ui.close();
+            }
+            if ui.add_enabled(app.history.can_redo(), egui::Button::new("Redo (Ctrl+Shift+Z)")).clicked() {
+                app.redo();
+                ui.close();
+            }
+            if ui.button("Reset to identity").clicked() {
+                app.pending.push(Command::Reset);
+                ui.close();
+            }
+            if ui.button("Fit to view (F)").clicked() {
+                app.view.fit_pending = true;
+                ui.close();
+            }
+        });
+        ui.label(egui::RichText::new(&app.doc.scene.name).strong());
+    });
+}
+
+fn space_name(s: Space) -> &'static str {
+    match s {
+        Space::None => "None (reference)",
+        Space::H => "H",
+        Space::Lnu => "Lν",
+        Space::Lpsi => "Lψ",
+    }
+}
+
+/// The controls.
+pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
+    ui.heading("Handles");
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut app.mode, Mode::Cage, "cage");
+        ui.radio_value(&mut app.mode, Mode::Points, "points");
+    });
+    ui.label(match app.mode {
+        Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation.",
+        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. Constraints act through Lψ.",
+    });
+    ui.separator();
+    ui.heading("Space");
+    let current = app.doc.scene.space;
+    ui.horizontal_wrapped(|ui| {
+        for s in [Space::None, Space::H, Space::Lnu, Space::Lpsi] {
+            if ui.selectable_label(current == s, space_name(s)).clicked() && current != s {
+                app.pending.push(Command::SetSpace(s));
+            }
+        }
+    });
+    ui.separator();
+    ui.heading("Bounds");
+    let b = app.doc.scene.bounds;
+    let (mut sigma, mut big, mut k) = (b.sigma_min, b.sigma_max, b.k);
+    let mut changed = false;
+    changed |= ui.add(egui::Slider::new(&mut sigma, 0.01..=1.0).text("σ")).changed();
+    changed |= ui.add(egui::Slider::new(&mut big, 1.0..=10.0).text("Σ")).changed();
+    changed |= ui.add(egui::Slider::new(&mut k, 0.0..=0.99).text("k")).changed();
+    if changed {
+        app.pending.push(Command::SetBounds { sigma_min: sigma, sigma_max: big.max(sigma), k });
+    }
+    let names = ["sigma min", "sigma max", "k bound"];
+    let mut submit = false;
+    egui::Grid::new("bound fields").show(ui, |ui| {
+        for (i, name) in names.iter().enumerate() {
+            let label = ui.label(*name);
+            let r = ui.add(egui::TextEdit::singleline(&mut app.bound_text[i]).desired_width(80.0)).labelled_by(label.id);
+            submit |= r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            ui.end_row();
+        }
+    });
+    if submit {
+        let parsed: Vec<Option<f64>> = app.bound_text.iter().map(|t| t.trim().parse().ok()).collect();
+        match parsed[..] {
+            [Some(sigma_min), Some(sigma_max), Some(k)] => {
+                app.pending.push(Command::SetBounds { sigma_min, sigma_max, k });
+            }
+            _ => app.error = Some("bounds: each field needs a number".into()),
+        }
+    }
+    ui.separator();
+    ui.heading("Discretization");
+    let samples = app.doc.scene.samples.as_ref().map_or(1000, |s| s.boundary);
+    let mut s = samples;
+    if ui.add(egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|")).drag_stopped() || (s != samples && !ui.ctx().egui_is_using_pointer()) {
+        app.pending.push(Command::SetBoundarySamples(s));
+    }
+    let tris = app.doc.scene.mesh.as_ref().map_or(10_000, |m| m.triangles);
+    let mut t = tris;
+    if ui.add(egui::Slider::new(&mut t, 200..=20_000).logarithmic(true).text("triangles")).drag_stopped() || (t != tris && !ui.ctx().egui_is_using_pointer()) {
+        app.pending.push(Command::SetTriangles(t));
+    }
+    ui.checkbox(&mut app.continuous, "solve while dragging");
+    ui.separator();
+    ui.heading("Display");
+    let before = (app.quantity, app.colormap);
+    egui::ComboBox::from_label("colormap of").selected_text(app.quantity.label()).show_ui(ui, |ui| {
+        for q in [Quantity::Tau, Quantity::K, Quantity::Sigma, Quantity::BigSigma] {
+            ui.selectable_value(&mut app.quantity, q, q.label());
+        }
+    });
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut app.colormap, Colormap::Turbo, "turbo");
+        ui.radio_value(&mut app.colormap, Colormap::Viridis, "viridis");
+        ui.radio_value(&mut app.colormap, Colormap::Jet, "jet");
+    });
+    if before != (app.quantity, app.colormap) {
+        app.rebuild_mesh();
+    }
+    legend(app, ui);
+    ui.checkbox(&mut app.texture, "checkerboard texture");
+    ui.checkbox(&mut app.show_edges, "mesh edges");
+    ui.checkbox(&mut app.show_cage, "cage");
+    ui.checkbox(&mut app.show_samples, "boundary samples");
+    ui.checkbox(&mut app.show_zeros, "zeros of g_z");
+    ui.separator();
+    ui.heading("Histogram");
+    histogram(app, ui);
+}
+
+fn legend(app: &EditorApp, ui: &mut egui::Ui) {
+    let [lo, hi] = app.value_range();
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(ui.available_width(), 14.0), egui::Sense::hover());
+    let n = 48;
+    for i in 0..n {
+        let t = i as f32 / (n - 1) as f32;
+        let c = colormap(app.colormap, t);
+        let x0 = rect.left() + rect.width() * i as f32 / n as f32;
+        let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
+        ui.painter().rect_filled(
+            egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1 + 0.5, rect.bottom())),
+            0.0,
+            egui::Color32::from_rgb((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8),
+        );
+    }
+    ui.horizontal(|ui| {
+        ui.label(format!("{lo:.2}"));
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| ui.label(format!("{hi:.2}")));
+    });
+}
+
+fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
+    let Some(values) = app.values() else {
+        ui.label("no result yet");
+        return;
+    };
+    let [lo, hi] = app.value_range();
+    let bins = 32;
+    let mut counts = vec![0usize; bins];
+    for &v in values {
+        let t = ((v - lo) / (hi - lo).max(1e-6)).clamp(0.0, 0.999_999);
+        counts[(t * bins as f32) as usize] += 1;
+    }
+    let max = counts.iter().copied().max().unwrap_or(1).max(1) as f32;
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(ui.available_width(), 80.0), egui::Sense::hover());
+    for (i, &c) in counts.iter().enumerate() {
+        let w = rect.width() / bins as f32;
+        let h = rect.height() * c as f32 / max;
+        let col = colormap(app.colormap, (i as f32 + 0.5) / bins as f32);
+        ui.painter().rect_filled(
+            egui::Rect::from_min_max(
+                egui::pos2(rect.left() + i as f32 * w, rect.bottom() - h),
+                egui::pos2(rect.left() + (i + 1) as f32 * w - 1.0, rect.bottom()),
+            ),
+            0.0,
+            egui::Color32::from_rgb((col[0] * 255.0) as u8, (col[1] * 255.0) as u8, (col[2] * 255.0) as u8),
+        );
+    }
+    ui.label(format!("{} vertices, {} from {lo:.2} to {hi:.2}", values.len(), app.quantity.label()));
+}
+
+/// Solver status, timings, certificate.
+pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
+    if let Some(e) = &app.error {
+        ui.colored_label(egui::Color32::from_rgb(220, 60, 60), format!("error: {e}"));
+    }
+    match &app.solution {
+        None => {
+            ui.label("computing…");
+        }
+        Some(s) => {
+            ui.horizontal_wrapped(|ui| {
+                ui.label(format!("space {}", s.space.name()));
+                ui.separator();
+                ui.label(format!("solver {} · {} iterations", s.status, s.iterations));
+                ui.separator();
+                ui.label(&s.timings);
+                ui.separator();
+                ui.label(format!(
+                    "latency {:.0} ms · frame {:.1} ms (worst {:.1})",
+                    app.last_latency_ms.unwrap_or(s.latency_ms),
+                    app.last_frame_ms,
+                    app.worst_frame_ms
+                ));
+                if s.generation != app.generation {
+                    ui.separator();
+                    ui.label("updating…");
+                }
+            });
+            let color = if s.bounds_hold {
+                egui::Color32::from_rgb(60, 160, 80)
+            } else {
+                egui::Color32::from_rgb(220, 140, 40)
+            };
+            ui.colored_label(color, format!("certificate: {}", s.certificate));
+        }
+    }
+}

@@ -1,0 +1,318 @@
+//! The worker thread: turns scenes into projected, certified meshes without blocking the UI.
+//!
+//! It keeps the newest request only (older ones waiting in the channel are dropped), raises a
+//! cancel flag that stops a running clarabel solve when a newer request arrives, builds the
+//! discretization (mesh, Cauchy matrices, bases) only when the shape-dependent part of the scene
+//! changes, tags each result with the request's generation and asks egui to repaint.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
+
+use bdh_core::Complex64;
+use bdh_core::conic::Clarabel;
+use bdh_core::distortion::PointDistortion;
+use bdh_core::scene::{Scene, SceneSetup};
+use bdh_core::spaces::l_psi::PositionalConstraint;
+use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
+
+/// What the UI asks for.
+#[derive(Debug, Clone)]
+pub struct Request {
+    pub generation: u64,
+    pub scene: Scene,
+    pub base: PathBuf,
+}
+
+/// A finished projection, in plain buffers for the renderer and the panels.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    pub generation: u64,
+    pub space: Space,
+    pub source: Vec<[f32; 2]>,
+    pub deformed: Vec<[f32; 2]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Per vertex: τ_f, k_f, σ_f, Σ_f.
+    pub tau: Vec<f32>,
+    pub k: Vec<f32>,
+    pub sigma: Vec<f32>,
+    pub big_sigma: Vec<f32>,
+    /// Where each positional constraint's source went.
+    pub handles_reached: Vec<[f64; 2]>,
+    pub zeros: Vec<[f64; 2]>,
+    pub samples: Vec<[f64; 2]>,
+    pub status: String,
+    pub iterations: u32,
+    pub timings: String,
+    pub certificate: String,
+    pub bounds_hold: bool,
+    /// Milliseconds from receiving the request to sending this.
+    pub latency_ms: f64,
+}
+
+/// The outcome of a request.
+#[derive(Debug, Clone)]
+pub enum Outcome {
+    Done(Box<Solution>),
+    /// The request could not be solved; the message says why. The last good result stays.
+    Failed { generation: u64, message: String },
+}
+
+/// Counters for tests and the status bar.
+#[derive(Debug, Default)]
+pub struct Stats {
+    /// Requests received.
+    pub received: AtomicU64,
+    /// Projections started.
+    pub solves: AtomicU64,
+    /// Discretizations built.
+    pub setups: AtomicU64,
+}
+
+/// Handle to the worker thread.
+pub struct Worker {
+    tx: Sender<Request>,
+    rx: Receiver<Outcome>,
+    cancel: Arc<AtomicBool>,
+    pub stats: Arc<Stats>,
+}
+
+/// The shape-dependent part of a scene: when it changes, the discretization is rebuilt.
+fn setup_key(scene: &Scene) -> String {
+    let sources: Vec<_> = scene.handles.iter().map(|h| h.source).collect();
+    serde_json::json!({
+        "shape": scene.shape, "cage": scene.cage, "mesh": scene.mesh, "samples": scene.samples,
+        "anchor": scene.anchor, "sources": sources,
+    })
+    .to_string()
+}
+
+impl Worker {
+    /// Starts the thread; `repaint` is called after each result.
+    pub fn spawn(repaint: impl Fn() + Send + 'static) -> Self {
+        let (tx, requests) = channel::<Request>();
+        let (results, rx) = channel::<Outcome>();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let stats = Arc::new(Stats::default());
+        let (flag, counters) = (cancel.clone(), stats.clone());
+        std::thread::Builder::new()
+            .name("bdh-worker".into())
+            .spawn(move || {
+                let mut cache: Option<(String, PathBuf, Discretization)> = None;
+                while let Ok(mut req) = requests.recv() {
+                    counters.received.fetch_add(1, Ordering::Relaxed);
+                    // Only the newest request matters.
+                    while let Ok(newer) = requests.try_recv() {
+                        counters.received.fetch_add(1, Ordering::Relaxed);
+                        req = newer;
+                    }
+                    flag.store(false, Ordering::Relaxed);
+                    counters.solves.fetch_add(1, Ordering::Relaxed);
+                    let outcome = solve(&req, &mut cache, &flag, &counters);
+                    if results.send(outcome).is_err() {
+                        return;
+                    }
+                    repaint();
+                }
+            })
+            .expect("spawn the worker thread");
+        Self { tx, rx, cancel, stats }
+    }
+
+    /// Queues a request and cancels the solve in progress.
+    pub fn request(&self, req: Request) {
+        self.cancel.store(true, Ordering::Relaxed);
+        let _ = self.tx.send(req);
+    }
+
+    /// Results that arrived since the last call.
+    pub fn poll(&self) -> Vec<Outcome> {
+        self.rx.try_iter().collect()
+    }
+}
+
+fn c32(z: Complex64) -> [f32; 2] {
+    [z.re as f32, z.im as f32]
+}
+
+fn solve(
+    req: &Request,
+    cache: &mut Option<(String, PathBuf, Discretization)>,
+    cancel: &Arc<AtomicBool>,
+    stats: &Stats,
+) -> Outcome {
+    let start = Instant::now();
+    let fail = |message: String| Outcome::Failed {
+        generation: req.generation,
+        message,
+    };
+    let key = setup_key(&req.scene);
+    let fresh = !matches!(cache, Some((k, b, _)) if *k == key && *b == req.base);
+    let setup_start = Instant::now();
+    let SceneSetup {
+        discretization,
+        reference,
+        bounds,
+        handle_vertices,
+        ..
+    } = if fresh {
+        match req.scene.setup(&req.base, ProjectionSettings::default()) {
+            Ok(s) => {
+                stats.setups.fetch_add(1, Ordering::Relaxed);
+                *cache = Some((key, req.base.clone(), s.discretization.clone()));
+                s
+            }
+            Err(e) => return fail(e.to_string()),
+        }
+    } else {
+        let disc = cache.as_ref().expect("cached").2.clone();
+        let polygon = disc.polygon.clone();
+        let reference = match req.scene.reference_map(&polygon, &disc.cage) {
+            Ok(r) => r,
+            Err(e) => return fail(e.to_string()),
+        };
+        let bounds = match req.scene.bounds() {
+            Ok(b) => b,
+            Err(e) => return fail(e.to_string()),
+        };
+        let offset = usize::from(req.scene.anchor.is_some());
+        let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
+        SceneSetup {
+            discretization: disc,
+            reference,
+            bounds,
+            space: req.scene.space,
+            handle_vertices,
+        }
+    };
+    let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
+    let mut disc = discretization;
+    let solver = Clarabel {
+        cancel: Some(cancel.clone()),
+        ..Default::default()
+    };
+    let handles: Vec<PositionalConstraint> = req
+        .scene
+        .handles
+        .iter()
+        .zip(&handle_vertices)
+        .map(|(h, &vertex)| PositionalConstraint {
+            vertex,
+            target: Complex64::new(h.target[0], h.target[1]),
+        })
+        .collect();
+    let g = reference.as_ref();
+    let projection = match req.scene.space {
+        Space::H => Some(spaces::h::project(&mut disc, g, &bounds, &solver)),
+        Space::Lnu => Some(spaces::l_nu::project(&mut disc, g, &bounds, &solver)),
+        Space::Lpsi => Some(spaces::l_psi::project(&mut disc, g, &handles, &bounds, &solver)),
+        Space::None => None,
+    };
+    let mesh = &disc.mesh;
+    let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection {
+        None => {
+            let cert = disc.certify_reference(g, &bounds);
+            (
+                g.eval_many(mesh.vertices()),
+                g.derivatives_many(mesh.vertices()),
+                cert,
+                "reference only".to_owned(),
+                0,
+                String::new(),
+                vec![],
+            )
+        }
+        Some(p) => {
+            let Some(r) = &p.result else {
+                return fail(format!("the {} solve ended with status {}", p.space.name(), p.status.name()));
+            };
+            let t = &p.timings;
+            (
+                r.vertices.clone(),
+                disc.vertex_derivatives(&r.map),
+                r.certificate.clone(),
+                format!("{} ({} rounds)", p.status.name(), p.resampling_rounds),
+                p.iterations(),
+                format!(
+                    "setup {setup_ms:.0} ms · reference {:.0} · solve {:.0} · integrate {:.0} · certificate {:.0} ms",
+                    t.reference, t.solve, t.integrate, t.certificate
+                ),
+                p.diagnostics.zeros.iter().map(|z| [z.re, z.im]).collect(),
+            )
+        }
+    };
+    let mut tau = Vec::with_capacity(derivatives.len());
+    let (mut k, mut sigma, mut big_sigma) = (vec![], vec![], vec![]);
+    for w in &derivatives {
+        let d = PointDistortion::new(*w);
+        tau.push(if d.orientation_preserving { d.tau as f32 } else { f32::INFINITY });
+        k.push(d.k.min(1e3) as f32);
+        sigma.push(if d.orientation_preserving { d.sigma as f32 } else { 0.0 });
+        big_sigma.push(d.big_sigma as f32);
+    }
+    Outcome::Done(Box::new(Solution {
+        generation: req.generation,
+        space: req.scene.space,
+        source: mesh.vertices().iter().map(|&z| c32(z)).collect(),
+        deformed: deformed.iter().map(|&z| c32(z)).collect(),
+        triangles: mesh.triangles().to_vec(),
+        tau,
+        k,
+        sigma,
+        big_sigma,
+        handles_reached: handle_vertices
+            .iter()
+            .map(|&v| [deformed[v as usize].re, deformed[v as usize].im])
+            .collect(),
+        zeros,
+        samples: disc.a.iter().map(|z| [z.re, z.im]).collect(),
+        status,
+        iterations,
+        timings,
+        bounds_hold: certificate.bounds_hold,
+        certificate: certificate.describe(),
+        latency_ms: start.elapsed().as_secs_f64() * 1e3,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::document::Document;
+
+    #[test]
+    fn a_burst_of_requests_makes_few_solves_and_ends_on_the_last() {
+        let worker = Worker::spawn(|| {});
+        let doc = Document::built_in();
+        for generation in 1..=100 {
+            let mut scene = doc.scene.clone();
+            scene.bounds.sigma_min = 0.2 + 0.001 * generation as f64;
+            worker.request(Request {
+                generation,
+                scene,
+                base: doc.base.clone(),
+            });
+        }
+        let mut last = None;
+        let deadline = Instant::now() + std::time::Duration::from_secs(120);
+        while Instant::now() < deadline {
+            for o in worker.poll() {
+                last = Some(o);
+            }
+            if let Some(Outcome::Done(s)) = &last
+                && s.generation == 100
+            {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let Some(Outcome::Done(s)) = last else { panic!("no result: {last:?}") };
+        assert_eq!(s.generation, 100);
+        let solves = worker.stats.solves.load(Ordering::Relaxed);
+        assert!(solves < 20, "{solves} solves for 100 requests");
+        assert_eq!(worker.stats.setups.load(Ordering::Relaxed), 1, "the shape did not change");
+        assert!(s.bounds_hold, "{}", s.certificate);
+    }
+}
