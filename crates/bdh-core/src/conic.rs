@@ -277,7 +277,8 @@ impl ConicSolver for Clarabel {
         };
         if let Some(flag) = &self.cancel {
             let flag = flag.clone();
-            solver.set_termination_callback(move |_| flag.load(std::sync::atomic::Ordering::Relaxed));
+            solver
+                .set_termination_callback(move |_| flag.load(std::sync::atomic::Ordering::Relaxed));
         }
         solver.solve();
         let sol = &solver.solution;

@@ -322,7 +322,9 @@ impl Scene {
                 offset: None,
                 min_vertices: None,
             }) => Cage::explicit(points, polygon)?,
-            Some(CageSpec { points: Some(_), .. }) => return Err(SceneError::CageSpec),
+            Some(CageSpec {
+                points: Some(_), ..
+            }) => return Err(SceneError::CageSpec),
             spec => {
                 let defaults = CageParams::default();
                 Cage::offset(
@@ -358,8 +360,13 @@ impl Scene {
                         cage.len()
                     )));
                 }
-                if let Some(i) = targets.iter().position(|t| !(t[0].is_finite() && t[1].is_finite())) {
-                    return Err(SceneError::Reference(format!("cage: target {i} is not finite")));
+                if let Some(i) = targets
+                    .iter()
+                    .position(|t| !(t[0].is_finite() && t[1].is_finite()))
+                {
+                    return Err(SceneError::Reference(format!(
+                        "cage: target {i} is not finite"
+                    )));
                 }
                 Ok(Box::new(HarmonicMap {
                     cage: cage.vertices().to_vec(),

@@ -82,6 +82,10 @@ pub struct EditorApp {
     /// Request time of the newest generation, to measure drag-to-screen latency.
     pub requested_at: Option<(u64, std::time::Instant)>,
     pub last_latency_ms: Option<f64>,
+    /// Show timings in the status bar (off for reproducible snapshots).
+    pub show_timings: bool,
+    /// Where the canvas was drawn last frame.
+    pub canvas_rect: egui::Rect,
     async_errors: Arc<std::sync::Mutex<Option<String>>>,
 }
 
@@ -91,10 +95,13 @@ impl EditorApp {
     pub fn new(cc: &eframe::CreationContext<'_>, path: Option<&Path>) -> Self {
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             let pipeline = render::MeshPipeline::new(&rs.device, rs.target_format);
-            rs.renderer.write().callback_resources.insert(render::Resources {
-                pipeline,
-                buffers: None,
-            });
+            rs.renderer
+                .write()
+                .callback_resources
+                .insert(render::Resources {
+                    pipeline,
+                    buffers: None,
+                });
         }
         let ctx = cc.egui_ctx.clone();
         let worker = Worker::spawn(move || ctx.request_repaint());
@@ -128,6 +135,8 @@ impl EditorApp {
             last_frame_ms: 0.0,
             requested_at: None,
             last_latency_ms: None,
+            show_timings: true,
+            canvas_rect: egui::Rect::NOTHING,
             async_errors: Default::default(),
         };
         app.cage = app.doc.cage_vertices().unwrap_or_default();
@@ -233,9 +242,13 @@ impl EditorApp {
                     self.solution = Some(s);
                     self.rebuild_mesh();
                 }
-                Outcome::Failed { generation, message } => {
+                Outcome::Failed {
+                    generation,
+                    message,
+                } => {
                     if generation == self.generation {
-                        self.error = Some(format!("solve failed (last valid result kept): {message}"));
+                        self.error =
+                            Some(format!("solve failed (last valid result kept): {message}"));
                     }
                 }
             }
@@ -300,8 +313,16 @@ impl EditorApp {
     /// Exports the deformed mesh as OBJ (the CLI's writer), `vt` = normalised source positions.
     pub fn export_obj(&self, path: &Path) -> Result<(), String> {
         let s = self.solution.as_ref().ok_or("nothing to export yet")?;
-        let src: Vec<Complex64> = s.source.iter().map(|p| Complex64::new(p[0] as f64, p[1] as f64)).collect();
-        let def: Vec<Complex64> = s.deformed.iter().map(|p| Complex64::new(p[0] as f64, p[1] as f64)).collect();
+        let src: Vec<Complex64> = s
+            .source
+            .iter()
+            .map(|p| Complex64::new(p[0] as f64, p[1] as f64))
+            .collect();
+        let def: Vec<Complex64> = s
+            .deformed
+            .iter()
+            .map(|p| Complex64::new(p[0] as f64, p[1] as f64))
+            .collect();
         let (lo, hi) = bdh_core::polygon::bounding_box(&src);
         let tc = bdh_core::obj::normalized_texcoords(&src, lo, hi);
         bdh_core::obj::write_obj_file(
@@ -347,7 +368,8 @@ impl EditorApp {
             let cmd = i.modifiers.command;
             (
                 cmd && !i.modifiers.shift && i.key_pressed(egui::Key::Z),
-                cmd && (i.key_pressed(egui::Key::Y) || (i.modifiers.shift && i.key_pressed(egui::Key::Z))),
+                cmd && (i.key_pressed(egui::Key::Y)
+                    || (i.modifiers.shift && i.key_pressed(egui::Key::Z))),
                 !i.focused && i.key_pressed(egui::Key::F),
                 i.raw
                     .dropped_files

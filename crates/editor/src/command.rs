@@ -12,16 +12,32 @@ pub enum Command {
     /// Replace the whole document (open a file, the built-in scene).
     Load(Box<Document>),
     SetSpace(Space),
-    SetBounds { sigma_min: f64, sigma_max: f64, k: f64 },
+    SetBounds {
+        sigma_min: f64,
+        sigma_max: f64,
+        k: f64,
+    },
     SetBoundarySamples(usize),
     SetTriangles(usize),
     /// Move cage vertex `index` to `target` (cage mode).
-    MoveCageTarget { index: usize, target: [f64; 2] },
-    /// Add a positional constraint at `source` (points mode).
-    AddHandle { source: [f64; 2] },
+    MoveCageTarget {
+        index: usize,
+        target: [f64; 2],
+    },
+    /// Add a positional constraint from `source` to `target` (points mode: the target is where
+    /// the point is now, so adding a constraint moves nothing).
+    AddHandle {
+        source: [f64; 2],
+        target: [f64; 2],
+    },
     /// Move the target of handle `index`.
-    MoveHandle { index: usize, target: [f64; 2] },
-    RemoveHandle { index: usize },
+    MoveHandle {
+        index: usize,
+        target: [f64; 2],
+    },
+    RemoveHandle {
+        index: usize,
+    },
     /// Back to the identity: cage targets at the cage, handle targets at their sources.
     Reset,
 }
@@ -35,7 +51,10 @@ impl Command {
         ) || matches!(
             (self, previous),
             (Command::MoveHandle { index: a, .. }, Command::MoveHandle { index: b, .. }) if a == b
-        ) || matches!((self, previous), (Command::SetBounds { .. }, Command::SetBounds { .. }))
+        ) || matches!(
+            (self, previous),
+            (Command::SetBounds { .. }, Command::SetBounds { .. })
+        )
     }
 
     /// Applies the command. `cage` is the current cage (for cage targets); returns an error
@@ -45,31 +64,58 @@ impl Command {
         match self {
             Command::Load(d) => *doc = (**d).clone(),
             Command::SetSpace(s) => scene.space = *s,
-            Command::SetBounds { sigma_min, sigma_max, k } => {
-                let b = bdh_core::distortion::Bounds { sigma: *sigma_min, big_sigma: *sigma_max, k: *k };
+            Command::SetBounds {
+                sigma_min,
+                sigma_max,
+                k,
+            } => {
+                let b = bdh_core::distortion::Bounds {
+                    sigma: *sigma_min,
+                    big_sigma: *sigma_max,
+                    k: *k,
+                };
                 if !b.is_valid() {
                     return Err(format!(
                         "bounds need 0 < σ <= Σ and 0 <= k < 1 (got σ {sigma_min}, Σ {sigma_max}, k {k})"
                     ));
                 }
-                scene.bounds = bdh_core::scene::BoundsSpec { sigma_min: *sigma_min, sigma_max: *sigma_max, k: *k };
+                scene.bounds = bdh_core::scene::BoundsSpec {
+                    sigma_min: *sigma_min,
+                    sigma_max: *sigma_max,
+                    k: *k,
+                };
             }
             Command::SetBoundarySamples(n) => {
-                scene.samples = Some(bdh_core::scene::SamplesSpec { boundary: (*n).max(3) })
+                scene.samples = Some(bdh_core::scene::SamplesSpec {
+                    boundary: (*n).max(3),
+                })
             }
-            Command::SetTriangles(n) => scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: (*n).max(10) }),
+            Command::SetTriangles(n) => {
+                scene.mesh = Some(bdh_core::scene::MeshSpec {
+                    triangles: (*n).max(10),
+                })
+            }
             Command::MoveCageTarget { index, target } => {
                 let mut targets = match &scene.reference {
-                    ReferenceSpec::Cage { targets } if targets.len() == cage.len() => targets.clone(),
+                    ReferenceSpec::Cage { targets } if targets.len() == cage.len() => {
+                        targets.clone()
+                    }
                     _ => cage.iter().map(|z| [z.re, z.im]).collect(),
                 };
                 let slot = targets.get_mut(*index).ok_or("no such cage vertex")?;
                 *slot = *target;
                 scene.reference = ReferenceSpec::Cage { targets };
             }
-            Command::AddHandle { source } => scene.handles.push(Handle { source: *source, target: *source }),
+            Command::AddHandle { source, target } => scene.handles.push(Handle {
+                source: *source,
+                target: *target,
+            }),
             Command::MoveHandle { index, target } => {
-                scene.handles.get_mut(*index).ok_or("no such handle")?.target = *target;
+                scene
+                    .handles
+                    .get_mut(*index)
+                    .ok_or("no such handle")?
+                    .target = *target;
             }
             Command::RemoveHandle { index } => {
                 if *index >= scene.handles.len() {
@@ -78,7 +124,9 @@ impl Command {
                 scene.handles.remove(*index);
             }
             Command::Reset => {
-                scene.reference = ReferenceSpec::Cage { targets: cage.iter().map(|z| [z.re, z.im]).collect() };
+                scene.reference = ReferenceSpec::Cage {
+                    targets: cage.iter().map(|z| [z.re, z.im]).collect(),
+                };
                 for h in &mut scene.handles {
                     h.target = h.source;
                 }
@@ -100,7 +148,10 @@ pub struct History {
 impl History {
     /// Records that `command` is about to change `before`.
     pub fn record(&mut self, before: &Document, command: &Command) {
-        let merge = self.open.as_ref().is_some_and(|last| command.merges_with(last));
+        let merge = self
+            .open
+            .as_ref()
+            .is_some_and(|last| command.merges_with(last));
         if !merge {
             self.undo.push(before.clone());
         }
@@ -157,7 +208,10 @@ mod tests {
         let original = doc.clone();
         let mut history = History::default();
         for k in 0..5 {
-            let cmd = Command::MoveCageTarget { index: 3, target: [1.0 + k as f64, 2.0] };
+            let cmd = Command::MoveCageTarget {
+                index: 3,
+                target: [1.0 + k as f64, 2.0],
+            };
             history.record(&doc, &cmd);
             cmd.apply(&mut doc, &cage).unwrap();
         }
@@ -180,7 +234,12 @@ mod tests {
         let mut doc = Document::built_in();
         let cage = doc.cage_vertices().unwrap();
         let before = doc.clone();
-        let e = Command::SetBounds { sigma_min: 2.0, sigma_max: 1.0, k: 0.5 }.apply(&mut doc, &cage);
+        let e = Command::SetBounds {
+            sigma_min: 2.0,
+            sigma_max: 1.0,
+            k: 0.5,
+        }
+        .apply(&mut doc, &cage);
         assert!(e.is_err());
         assert_eq!(doc, before);
     }

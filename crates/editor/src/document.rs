@@ -33,7 +33,8 @@ impl Document {
     /// `.obj`). A shape becomes a scene with the identity cage deformation. The document is checked
     /// by building its polygon, cage and reference, so a bad file is an error here, not later.
     pub fn open(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let is_scene = serde_json::from_str::<serde_json::Value>(&text)
             .ok()
@@ -42,7 +43,8 @@ impl Document {
         let scene = if is_scene {
             Scene::from_json_str(&text).map_err(|e| format!("{}: {e}", path.display()))?
         } else {
-            let polygon = Polygon::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let polygon =
+                Polygon::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
             scene_for_shape(&polygon, path)
         };
         let doc = Self {
@@ -111,7 +113,10 @@ pub fn scene_for_shape(polygon: &Polygon, path: &Path) -> Scene {
         samples: Some(bdh_core::scene::SamplesSpec { boundary: 300 }),
         anchor: None,
     };
-    let cage = scene.cage(polygon).map(|c| c.vertices().to_vec()).unwrap_or_default();
+    let cage = scene
+        .cage(polygon)
+        .map(|c| c.vertices().to_vec())
+        .unwrap_or_default();
     scene.reference = ReferenceSpec::Cage {
         targets: cage.iter().map(|z| [z.re, z.im]).collect(),
     };

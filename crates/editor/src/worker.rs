@@ -57,7 +57,10 @@ pub struct Solution {
 pub enum Outcome {
     Done(Box<Solution>),
     /// The request could not be solved; the message says why. The last good result stays.
-    Failed { generation: u64, message: String },
+    Failed {
+        generation: u64,
+        message: String,
+    },
 }
 
 /// Counters for tests and the status bar.
@@ -118,7 +121,12 @@ impl Worker {
                 }
             })
             .expect("spawn the worker thread");
-        Self { tx, rx, cancel, stats }
+        Self {
+            tx,
+            rx,
+            cancel,
+            stats,
+        }
     }
 
     /// Queues a request and cancels the solve in progress.
@@ -207,11 +215,14 @@ fn solve(
     let projection = match req.scene.space {
         Space::H => Some(spaces::h::project(&mut disc, g, &bounds, &solver)),
         Space::Lnu => Some(spaces::l_nu::project(&mut disc, g, &bounds, &solver)),
-        Space::Lpsi => Some(spaces::l_psi::project(&mut disc, g, &handles, &bounds, &solver)),
+        Space::Lpsi => Some(spaces::l_psi::project(
+            &mut disc, g, &handles, &bounds, &solver,
+        )),
         Space::None => None,
     };
     let mesh = &disc.mesh;
-    let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection {
+    let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection
+    {
         None => {
             let cert = disc.certify_reference(g, &bounds);
             (
@@ -226,7 +237,11 @@ fn solve(
         }
         Some(p) => {
             let Some(r) = &p.result else {
-                return fail(format!("the {} solve ended with status {}", p.space.name(), p.status.name()));
+                return fail(format!(
+                    "the {} solve ended with status {}",
+                    p.space.name(),
+                    p.status.name()
+                ));
             };
             let t = &p.timings;
             (
@@ -247,9 +262,17 @@ fn solve(
     let (mut k, mut sigma, mut big_sigma) = (vec![], vec![], vec![]);
     for w in &derivatives {
         let d = PointDistortion::new(*w);
-        tau.push(if d.orientation_preserving { d.tau as f32 } else { f32::INFINITY });
+        tau.push(if d.orientation_preserving {
+            d.tau as f32
+        } else {
+            f32::INFINITY
+        });
         k.push(d.k.min(1e3) as f32);
-        sigma.push(if d.orientation_preserving { d.sigma as f32 } else { 0.0 });
+        sigma.push(if d.orientation_preserving {
+            d.sigma as f32
+        } else {
+            0.0
+        });
         big_sigma.push(d.big_sigma as f32);
     }
     Outcome::Done(Box::new(Solution {
@@ -308,11 +331,17 @@ mod tests {
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
-        let Some(Outcome::Done(s)) = last else { panic!("no result: {last:?}") };
+        let Some(Outcome::Done(s)) = last else {
+            panic!("no result: {last:?}")
+        };
         assert_eq!(s.generation, 100);
         let solves = worker.stats.solves.load(Ordering::Relaxed);
         assert!(solves < 20, "{solves} solves for 100 requests");
-        assert_eq!(worker.stats.setups.load(Ordering::Relaxed), 1, "the shape did not change");
+        assert_eq!(
+            worker.stats.setups.load(Ordering::Relaxed),
+            1,
+            "the shape did not change"
+        );
         assert!(s.bounds_hold, "{}", s.certificate);
     }
 }

@@ -44,18 +44,83 @@ fn poly(x: f32, c: &[f32]) -> f32 {
 }
 
 /// The colormap of the shader at `t ∈ [0, 1]`, as linear RGB in `[0, 1]`.
+// The coefficients are those of the shader, digit for digit, so both agree.
+#[allow(clippy::excessive_precision)]
 pub fn colormap(map: Colormap, t: f32) -> [f32; 3] {
     let x = t.clamp(0.0, 1.0);
     let rgb = match map {
         Colormap::Turbo => [
-            poly(x, &[0.13572138, 4.6153926, -42.66032258, 132.13108234, -152.94239396, 59.28637943]),
-            poly(x, &[0.09140261, 2.19418839, 4.84296658, -14.18503333, 4.27729857, 2.82956604]),
-            poly(x, &[0.1066733, 12.64194608, -60.58204836, 110.36276771, -89.90310912, 27.34824973]),
+            poly(
+                x,
+                &[
+                    0.13572138,
+                    4.6153926,
+                    -42.66032258,
+                    132.13108234,
+                    -152.94239396,
+                    59.28637943,
+                ],
+            ),
+            poly(
+                x,
+                &[
+                    0.09140261,
+                    2.19418839,
+                    4.84296658,
+                    -14.18503333,
+                    4.27729857,
+                    2.82956604,
+                ],
+            ),
+            poly(
+                x,
+                &[
+                    0.1066733,
+                    12.64194608,
+                    -60.58204836,
+                    110.36276771,
+                    -89.90310912,
+                    27.34824973,
+                ],
+            ),
         ],
         Colormap::Viridis => [
-            poly(x, &[0.27772733, 0.10509304, -0.33086183, -4.6342305, 6.22826994, 4.776385, -5.43545586]),
-            poly(x, &[0.00540734, 1.40461353, 0.21484756, -5.79910097, 14.17993337, -13.74514538, 4.64585261]),
-            poly(x, &[0.33409981, 1.38459016, 0.09509516, -19.33244096, 56.69055260, -65.35303263, 26.31243525]),
+            poly(
+                x,
+                &[
+                    0.27772733,
+                    0.10509304,
+                    -0.33086183,
+                    -4.6342305,
+                    6.22826994,
+                    4.776385,
+                    -5.43545586,
+                ],
+            ),
+            poly(
+                x,
+                &[
+                    0.00540734,
+                    1.40461353,
+                    0.21484756,
+                    -5.79910097,
+                    14.17993337,
+                    -13.74514538,
+                    4.64585261,
+                ],
+            ),
+            poly(
+                x,
+                &[
+                    0.33409981,
+                    1.38459016,
+                    0.09509516,
+                    -19.33244096,
+                    56.69055260,
+                    -65.35303263,
+                    26.31243525,
+                ],
+            ),
         ],
         Colormap::Jet => [
             1.5 - (4.0 * x - 3.0).abs(),
@@ -155,15 +220,20 @@ pub struct MeshBuffers {
 
 impl MeshBuffers {
     /// Uploads `mesh` into the buffers, reallocating when they are too small.
-    pub fn upload(this: &mut Option<Self>, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &MeshData) {
+    pub fn upload(
+        this: &mut Option<Self>,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        mesh: &MeshData,
+    ) {
         if this.as_ref().is_some_and(|b| b.version == mesh.version) {
             return;
         }
         let vbytes: &[u8] = bytemuck::cast_slice(&mesh.vertices);
         let ibytes: &[u8] = bytemuck::cast_slice(&mesh.indices);
-        let fits = this
-            .as_ref()
-            .is_some_and(|b| b.vertices.size() >= vbytes.len() as u64 && b.indices.size() >= ibytes.len() as u64);
+        let fits = this.as_ref().is_some_and(|b| {
+            b.vertices.size() >= vbytes.len() as u64 && b.indices.size() >= ibytes.len() as u64
+        });
         if !fits {
             let make = |label, size: usize, usage| {
                 device.create_buffer(&wgpu::BufferDescriptor {
@@ -174,7 +244,11 @@ impl MeshBuffers {
                 })
             };
             *this = Some(Self {
-                vertices: make("bdh mesh vertices", vbytes.len(), wgpu::BufferUsages::VERTEX),
+                vertices: make(
+                    "bdh mesh vertices",
+                    vbytes.len(),
+                    wgpu::BufferUsages::VERTEX,
+                ),
                 indices: make("bdh mesh indices", ibytes.len(), wgpu::BufferUsages::INDEX),
                 index_count: 0,
                 version: u64::MAX,
@@ -236,7 +310,9 @@ impl egui_wgpu::CallbackTrait for MeshCallback {
         pass: &mut wgpu::RenderPass<'static>,
         resources: &egui_wgpu::CallbackResources,
     ) {
-        let Some(r) = resources.get::<Resources>() else { return };
+        let Some(r) = resources.get::<Resources>() else {
+            return;
+        };
         let Some(b) = &r.buffers else { return };
         if b.index_count == 0 {
             return;

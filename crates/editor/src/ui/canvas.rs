@@ -17,7 +17,8 @@ pub enum Drag {
 
 const HANDLE_RADIUS: f32 = 7.0;
 
-fn to_screen(app: &EditorApp, rect: egui::Rect, p: [f64; 2]) -> egui::Pos2 {
+/// Screen position of world point `p` on the canvas `rect`.
+pub fn to_screen(app: &EditorApp, rect: egui::Rect, p: [f64; 2]) -> egui::Pos2 {
     let c = rect.center();
     egui::pos2(
         c.x + ((p[0] - app.view.center[0]) * app.view.zoom) as f32,
@@ -63,10 +64,16 @@ fn handle_positions(app: &EditorApp) -> Vec<(Drag, [f64; 2])> {
     match app.mode {
         Mode::Cage => {
             let targets: Vec<[f64; 2]> = match &app.doc.scene.reference {
-                ReferenceSpec::Cage { targets } if targets.len() == app.cage.len() => targets.clone(),
+                ReferenceSpec::Cage { targets } if targets.len() == app.cage.len() => {
+                    targets.clone()
+                }
                 _ => app.cage.iter().map(|z| [z.re, z.im]).collect(),
             };
-            targets.into_iter().enumerate().map(|(i, p)| (Drag::Cage(i), p)).collect()
+            targets
+                .into_iter()
+                .enumerate()
+                .map(|(i, p)| (Drag::Cage(i), p))
+                .collect()
         }
         Mode::Points => app
             .doc
@@ -81,7 +88,9 @@ fn handle_positions(app: &EditorApp) -> Vec<(Drag, [f64; 2])> {
 
 /// Draws and handles the canvas.
 pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
-    let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+    let (rect, response) =
+        ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+    app.canvas_rect = rect;
     if app.view.fit_pending && (app.solution.is_some() || !app.cage.is_empty()) {
         fit(app, rect);
     }
@@ -95,7 +104,10 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         let [lo, hi] = app.value_range();
         let view = View {
             scale,
-            offset: [-(app.view.center[0] as f32) * scale[0], -(app.view.center[1] as f32) * scale[1]],
+            offset: [
+                -(app.view.center[0] as f32) * scale[0],
+                -(app.view.center[1] as f32) * scale[1],
+            ],
             range: [lo, hi],
             colormap: app.colormap as u32,
             texture: u32::from(app.texture),
@@ -128,12 +140,19 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         if app.show_zeros {
             for z in &s.zeros {
                 let c = to_screen(app, rect, *z);
-                painter.circle_stroke(c, 6.0, egui::Stroke::new(2.0, egui::Color32::from_rgb(255, 0, 255)));
+                painter.circle_stroke(
+                    c,
+                    6.0,
+                    egui::Stroke::new(2.0, egui::Color32::from_rgb(255, 0, 255)),
+                );
             }
         }
     }
     if app.show_cage && !app.cage.is_empty() {
-        let pts: Vec<egui::Pos2> = handle_positions_for_cage(app).iter().map(|p| to_screen(app, rect, *p)).collect();
+        let pts: Vec<egui::Pos2> = handle_positions_for_cage(app)
+            .iter()
+            .map(|p| to_screen(app, rect, *p))
+            .collect();
         let stroke = egui::Stroke::new(1.0, egui::Color32::from_rgb(120, 200, 255));
         for i in 0..pts.len() {
             painter.line_segment([pts[i], pts[(i + 1) % pts.len()]], stroke);
@@ -155,19 +174,46 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         let active = app.dragging == Some(*drag) || hovered == Some(*drag);
         match drag {
             Drag::Cage(_) => {
-                painter.circle_filled(c, HANDLE_RADIUS * 0.8, if active { egui::Color32::YELLOW } else { egui::Color32::from_rgb(120, 200, 255) });
+                painter.circle_filled(
+                    c,
+                    HANDLE_RADIUS * 0.8,
+                    if active {
+                        egui::Color32::YELLOW
+                    } else {
+                        egui::Color32::from_rgb(120, 200, 255)
+                    },
+                );
             }
             Drag::Handle(i) => {
                 let h = &app.doc.scene.handles[*i];
                 let src = to_screen(app, rect, h.source);
-                painter.circle_stroke(src, HANDLE_RADIUS, egui::Stroke::new(2.0, egui::Color32::from_rgb(80, 220, 120)));
-                painter.line_segment([src, c], egui::Stroke::new(1.0, egui::Color32::from_gray(200)));
-                painter.circle_filled(c, HANDLE_RADIUS, if active { egui::Color32::YELLOW } else { egui::Color32::from_rgb(230, 60, 60) });
+                painter.circle_stroke(
+                    src,
+                    HANDLE_RADIUS,
+                    egui::Stroke::new(2.0, egui::Color32::from_rgb(80, 220, 120)),
+                );
+                painter.line_segment(
+                    [src, c],
+                    egui::Stroke::new(1.0, egui::Color32::from_gray(200)),
+                );
+                painter.circle_filled(
+                    c,
+                    HANDLE_RADIUS,
+                    if active {
+                        egui::Color32::YELLOW
+                    } else {
+                        egui::Color32::from_rgb(230, 60, 60)
+                    },
+                );
                 if let Some(s) = &app.solution
                     && let Some(reached) = s.handles_reached.get(*i)
                 {
                     let r = to_screen(app, rect, *reached);
-                    painter.circle_stroke(r, HANDLE_RADIUS * 0.6, egui::Stroke::new(2.0, egui::Color32::WHITE));
+                    painter.circle_stroke(
+                        r,
+                        HANDLE_RADIUS * 0.6,
+                        egui::Stroke::new(2.0, egui::Color32::WHITE),
+                    );
                 }
             }
             Drag::Pan => {}
@@ -180,7 +226,11 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         let pan = response.dragged_by(egui::PointerButton::Middle)
             || response.dragged_by(egui::PointerButton::Secondary)
             || space_held;
-        app.dragging = if pan { Some(Drag::Pan) } else { hovered.or(Some(Drag::Pan)) };
+        app.dragging = if pan {
+            Some(Drag::Pan)
+        } else {
+            hovered.or(Some(Drag::Pan))
+        };
     }
     if response.dragged()
         && let (Some(drag), Some(p)) = (app.dragging, response.interact_pointer_pos())
@@ -192,7 +242,9 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
                 app.view.center[0] -= d.x as f64 / app.view.zoom;
                 app.view.center[1] += d.y as f64 / app.view.zoom;
             }
-            Drag::Cage(index) => app.pending.push(Command::MoveCageTarget { index, target: w }),
+            Drag::Cage(index) => app
+                .pending
+                .push(Command::MoveCageTarget { index, target: w }),
             Drag::Handle(index) => app.pending.push(Command::MoveHandle { index, target: w }),
         }
     }
@@ -209,14 +261,11 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         && hovered.is_none()
         && let Some(p) = response.interact_pointer_pos()
     {
+        // The click is on the deformed shape: its source point is the preimage under the
+        // piecewise-linear mesh map.
         let w = to_world(app, rect, p);
-        let inside = app
-            .doc
-            .polygon()
-            .map(|poly| poly.contains(bdh_core::c(w[0], w[1])))
-            .unwrap_or(false);
-        if inside {
-            app.pending.push(Command::AddHandle { source: w });
+        if let Some(source) = app.solution.as_ref().and_then(|s| preimage(s, w)) {
+            app.pending.push(Command::AddHandle { source, target: w });
         }
     }
     if response.secondary_clicked()
@@ -241,4 +290,27 @@ fn handle_positions_for_cage(app: &EditorApp) -> Vec<[f64; 2]> {
         ReferenceSpec::Cage { targets } if targets.len() == app.cage.len() => targets.clone(),
         _ => app.cage.iter().map(|z| [z.re, z.im]).collect(),
     }
+}
+
+/// The source point that the deformed mesh of `s` maps to `w`, if `w` lies on it.
+pub fn preimage(s: &crate::worker::Solution, w: [f64; 2]) -> Option<[f64; 2]> {
+    let q = [w[0] as f32, w[1] as f32];
+    for t in &s.triangles {
+        let [a, b, c] = t.map(|i| s.deformed[i as usize]);
+        let det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        if det == 0.0 {
+            continue;
+        }
+        let l1 = ((q[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (q[1] - a[1])) / det;
+        let l2 = ((b[0] - a[0]) * (q[1] - a[1]) - (q[0] - a[0]) * (b[1] - a[1])) / det;
+        if l1 >= 0.0 && l2 >= 0.0 && l1 + l2 <= 1.0 {
+            let [sa, sb, sc] = t.map(|i| s.source[i as usize]);
+            let l0 = 1.0 - l1 - l2;
+            return Some([
+                (l0 * sa[0] + l1 * sb[0] + l2 * sc[0]) as f64,
+                (l0 * sa[1] + l1 * sb[1] + l2 * sc[1]) as f64,
+            ]);
+        }
+    }
+    None
 }

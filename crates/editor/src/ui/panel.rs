@@ -21,11 +21,15 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                 ui.close();
             }
             if ui.button("Built-in bar").clicked() {
-                app.pending.push(Command::Load(Box::new(Document::built_in())));
+                app.pending
+                    .push(Command::Load(Box::new(Document::built_in())));
                 ui.close();
             }
             if ui.button("Save scene…").clicked() {
-                if let Some(p) = rfd::FileDialog::new().add_filter("scene", &["json"]).save_file() {
+                if let Some(p) = rfd::FileDialog::new()
+                    .add_filter("scene", &["json"])
+                    .save_file()
+                {
                     match app.doc.save(&p) {
                         Ok(()) => app.doc.path = Some(p),
                         Err(e) => app.error = Some(e),
@@ -34,7 +38,9 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                 ui.close();
             }
             if ui.button("Export deformed mesh (OBJ)…").clicked() {
-                if let Some(p) = rfd::FileDialog::new().add_filter("OBJ", &["obj"]).save_file()
+                if let Some(p) = rfd::FileDialog::new()
+                    .add_filter("OBJ", &["obj"])
+                    .save_file()
                     && let Err(e) = app.export_obj(&p)
                 {
                     app.error = Some(e);
@@ -42,7 +48,10 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                 ui.close();
             }
             if ui.button("Export PNG…").clicked() {
-                if let Some(p) = rfd::FileDialog::new().add_filter("PNG", &["png"]).save_file() {
+                if let Some(p) = rfd::FileDialog::new()
+                    .add_filter("PNG", &["png"])
+                    .save_file()
+                {
                     let ctx = ui.ctx().clone();
                     app.export_png(&ctx, p);
                 }
@@ -50,11 +59,20 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
         });
         ui.menu_button("Edit", |ui| {
-            if ui.add_enabled(app.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)")).clicked() {
+            if ui
+                .add_enabled(app.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)"))
+                .clicked()
+            {
                 app.undo();
                 ui.close();
             }
-            if ui.add_enabled(app.history.can_redo(), egui::Button::new("Redo (Ctrl+Shift+Z)")).clicked() {
+            if ui
+                .add_enabled(
+                    app.history.can_redo(),
+                    egui::Button::new("Redo (Ctrl+Shift+Z)"),
+                )
+                .clicked()
+            {
                 app.redo();
                 ui.close();
             }
@@ -106,27 +124,47 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     let b = app.doc.scene.bounds;
     let (mut sigma, mut big, mut k) = (b.sigma_min, b.sigma_max, b.k);
     let mut changed = false;
-    changed |= ui.add(egui::Slider::new(&mut sigma, 0.01..=1.0).text("σ")).changed();
-    changed |= ui.add(egui::Slider::new(&mut big, 1.0..=10.0).text("Σ")).changed();
-    changed |= ui.add(egui::Slider::new(&mut k, 0.0..=0.99).text("k")).changed();
+    changed |= ui
+        .add(egui::Slider::new(&mut sigma, 0.01..=1.0).text("σ"))
+        .changed();
+    changed |= ui
+        .add(egui::Slider::new(&mut big, 1.0..=10.0).text("Σ"))
+        .changed();
+    changed |= ui
+        .add(egui::Slider::new(&mut k, 0.0..=0.99).text("k"))
+        .changed();
     if changed {
-        app.pending.push(Command::SetBounds { sigma_min: sigma, sigma_max: big.max(sigma), k });
+        app.pending.push(Command::SetBounds {
+            sigma_min: sigma,
+            sigma_max: big.max(sigma),
+            k,
+        });
     }
     let names = ["sigma min", "sigma max", "k bound"];
     let mut submit = false;
     egui::Grid::new("bound fields").show(ui, |ui| {
         for (i, name) in names.iter().enumerate() {
             let label = ui.label(*name);
-            let r = ui.add(egui::TextEdit::singleline(&mut app.bound_text[i]).desired_width(80.0)).labelled_by(label.id);
+            let r = ui
+                .add(egui::TextEdit::singleline(&mut app.bound_text[i]).desired_width(80.0))
+                .labelled_by(label.id);
             submit |= r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             ui.end_row();
         }
     });
     if submit {
-        let parsed: Vec<Option<f64>> = app.bound_text.iter().map(|t| t.trim().parse().ok()).collect();
+        let parsed: Vec<Option<f64>> = app
+            .bound_text
+            .iter()
+            .map(|t| t.trim().parse().ok())
+            .collect();
         match parsed[..] {
             [Some(sigma_min), Some(sigma_max), Some(k)] => {
-                app.pending.push(Command::SetBounds { sigma_min, sigma_max, k });
+                app.pending.push(Command::SetBounds {
+                    sigma_min,
+                    sigma_max,
+                    k,
+                });
             }
             _ => app.error = Some("bounds: each field needs a number".into()),
         }
@@ -135,23 +173,42 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.heading("Discretization");
     let samples = app.doc.scene.samples.as_ref().map_or(1000, |s| s.boundary);
     let mut s = samples;
-    if ui.add(egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|")).drag_stopped() || (s != samples && !ui.ctx().egui_is_using_pointer()) {
+    if ui
+        .add(egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|"))
+        .drag_stopped()
+        || (s != samples && !ui.ctx().egui_is_using_pointer())
+    {
         app.pending.push(Command::SetBoundarySamples(s));
     }
     let tris = app.doc.scene.mesh.as_ref().map_or(10_000, |m| m.triangles);
     let mut t = tris;
-    if ui.add(egui::Slider::new(&mut t, 200..=20_000).logarithmic(true).text("triangles")).drag_stopped() || (t != tris && !ui.ctx().egui_is_using_pointer()) {
+    if ui
+        .add(
+            egui::Slider::new(&mut t, 200..=20_000)
+                .logarithmic(true)
+                .text("triangles"),
+        )
+        .drag_stopped()
+        || (t != tris && !ui.ctx().egui_is_using_pointer())
+    {
         app.pending.push(Command::SetTriangles(t));
     }
     ui.checkbox(&mut app.continuous, "solve while dragging");
     ui.separator();
     ui.heading("Display");
     let before = (app.quantity, app.colormap);
-    egui::ComboBox::from_label("colormap of").selected_text(app.quantity.label()).show_ui(ui, |ui| {
-        for q in [Quantity::Tau, Quantity::K, Quantity::Sigma, Quantity::BigSigma] {
-            ui.selectable_value(&mut app.quantity, q, q.label());
-        }
-    });
+    egui::ComboBox::from_label("colormap of")
+        .selected_text(app.quantity.label())
+        .show_ui(ui, |ui| {
+            for q in [
+                Quantity::Tau,
+                Quantity::K,
+                Quantity::Sigma,
+                Quantity::BigSigma,
+            ] {
+                ui.selectable_value(&mut app.quantity, q, q.label());
+            }
+        });
     ui.horizontal(|ui| {
         ui.radio_value(&mut app.colormap, Colormap::Turbo, "turbo");
         ui.radio_value(&mut app.colormap, Colormap::Viridis, "viridis");
@@ -173,7 +230,8 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
 
 fn legend(app: &EditorApp, ui: &mut egui::Ui) {
     let [lo, hi] = app.value_range();
-    let (rect, _) = ui.allocate_exact_size(egui::vec2(ui.available_width(), 14.0), egui::Sense::hover());
+    let (rect, _) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 14.0), egui::Sense::hover());
     let n = 48;
     for i in 0..n {
         let t = i as f32 / (n - 1) as f32;
@@ -181,14 +239,23 @@ fn legend(app: &EditorApp, ui: &mut egui::Ui) {
         let x0 = rect.left() + rect.width() * i as f32 / n as f32;
         let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
         ui.painter().rect_filled(
-            egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1 + 0.5, rect.bottom())),
+            egui::Rect::from_min_max(
+                egui::pos2(x0, rect.top()),
+                egui::pos2(x1 + 0.5, rect.bottom()),
+            ),
             0.0,
-            egui::Color32::from_rgb((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8),
+            egui::Color32::from_rgb(
+                (c[0] * 255.0) as u8,
+                (c[1] * 255.0) as u8,
+                (c[2] * 255.0) as u8,
+            ),
         );
     }
     ui.horizontal(|ui| {
         ui.label(format!("{lo:.2}"));
-        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| ui.label(format!("{hi:.2}")));
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            ui.label(format!("{hi:.2}"))
+        });
     });
 }
 
@@ -205,7 +272,8 @@ fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
         counts[(t * bins as f32) as usize] += 1;
     }
     let max = counts.iter().copied().max().unwrap_or(1).max(1) as f32;
-    let (rect, _) = ui.allocate_exact_size(egui::vec2(ui.available_width(), 80.0), egui::Sense::hover());
+    let (rect, _) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 80.0), egui::Sense::hover());
     for (i, &c) in counts.iter().enumerate() {
         let w = rect.width() / bins as f32;
         let h = rect.height() * c as f32 / max;
@@ -216,10 +284,18 @@ fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
                 egui::pos2(rect.left() + (i + 1) as f32 * w - 1.0, rect.bottom()),
             ),
             0.0,
-            egui::Color32::from_rgb((col[0] * 255.0) as u8, (col[1] * 255.0) as u8, (col[2] * 255.0) as u8),
+            egui::Color32::from_rgb(
+                (col[0] * 255.0) as u8,
+                (col[1] * 255.0) as u8,
+                (col[2] * 255.0) as u8,
+            ),
         );
     }
-    ui.label(format!("{} vertices, {} from {lo:.2} to {hi:.2}", values.len(), app.quantity.label()));
+    ui.label(format!(
+        "{} vertices, {} from {lo:.2} to {hi:.2}",
+        values.len(),
+        app.quantity.label()
+    ));
 }
 
 /// Solver status, timings, certificate.
@@ -237,14 +313,16 @@ pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
                 ui.separator();
                 ui.label(format!("solver {} · {} iterations", s.status, s.iterations));
                 ui.separator();
-                ui.label(&s.timings);
-                ui.separator();
-                ui.label(format!(
-                    "latency {:.0} ms · frame {:.1} ms (worst {:.1})",
-                    app.last_latency_ms.unwrap_or(s.latency_ms),
-                    app.last_frame_ms,
-                    app.worst_frame_ms
-                ));
+                if app.show_timings {
+                    ui.label(&s.timings);
+                    ui.separator();
+                    ui.label(format!(
+                        "latency {:.0} ms · frame {:.1} ms (worst {:.1})",
+                        app.last_latency_ms.unwrap_or(s.latency_ms),
+                        app.last_frame_ms,
+                        app.worst_frame_ms
+                    ));
+                }
                 if s.generation != app.generation {
                     ui.separator();
                     ui.label("updating…");

@@ -1,0 +1,196 @@
+//! The editor driven as a person would, through egui_kittest with the wgpu renderer (llvmpipe
+//! or lavapipe on machines without a GPU).
+
+use std::time::{Duration, Instant};
+
+use editor::EditorApp;
+use editor::app::Mode;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+fn harness() -> Harness<'static, EditorApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| EditorApp::new(cc, None));
+    h.state_mut().show_timings = false;
+    settle(&mut h);
+    h
+}
+
+/// Steps frames until the newest request's result (or an error) is on screen.
+fn settle(h: &mut Harness<'static, EditorApp>) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        h.step();
+        let s = h.state();
+        let done = s
+            .solution
+            .as_ref()
+            .is_some_and(|x| x.generation == s.generation)
+            && s.pending.is_empty();
+        if done {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no result in time; error: {:?}",
+            s.error
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.step();
+    h.step();
+}
+
+#[test]
+fn starts_on_the_built_in_shape_and_switches_space() {
+    let mut h = harness();
+    h.get_by_label("space h");
+    assert!(h.state().solution.as_ref().unwrap().bounds_hold);
+    h.get_by_label("Lψ").click();
+    settle(&mut h);
+    h.get_by_label("space lpsi");
+    h.get_by_label("Lν").click();
+    settle(&mut h);
+    h.get_by_label("space lnu");
+    h.get_by_label_contains("certificate: bounds hold");
+}
+
+#[test]
+fn dragging_a_cage_vertex_deforms_and_undo_restores() {
+    let mut h = harness();
+    let before = h.state().solution.as_ref().unwrap().deformed.clone();
+    let original_scene = h.state().doc.scene.clone();
+    let (start, end) = {
+        let app = h.state();
+        let target = app.doc.cage_targets().unwrap()[4];
+        let p = editor::ui::canvas::to_screen(app, app.canvas_rect, target);
+        (p, p + egui::vec2(40.0, -30.0))
+    };
+    h.hover_at(start);
+    h.step();
+    h.drag_at(start);
+    h.step();
+    for k in 1..=8 {
+        h.hover_at(start + (end - start) * (k as f32 / 8.0));
+        h.step();
+    }
+    h.drop_at(end);
+    settle(&mut h);
+    let after = h.state().solution.as_ref().unwrap().deformed.clone();
+    assert_ne!(
+        h.state().doc.scene,
+        original_scene,
+        "the drag edited the scene"
+    );
+    assert_ne!(after, before, "the deformed mesh changed");
+    // Undo restores the scene exactly, and the mesh with it.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut h);
+    assert_eq!(h.state().doc.scene, original_scene);
+    assert_eq!(h.state().solution.as_ref().unwrap().deformed, before);
+}
+
+#[test]
+fn points_mode_adds_a_constraint_by_click() {
+    let mut h = harness();
+    h.state_mut().mode = Mode::Points;
+    let count = h.state().doc.scene.handles.len();
+    // Click on the deformed image of the source point (3, 0.5): the constraint's source is the
+    // preimage of the click.
+    let (p, image) = {
+        let app = h.state();
+        let s = app.solution.as_ref().unwrap();
+        let v = s
+            .source
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                let d = |p: &[f32; 2]| (p[0] - 3.0).powi(2) + (p[1] - 0.5).powi(2);
+                d(a.1).total_cmp(&d(b.1))
+            })
+            .unwrap()
+            .0;
+        let image = [s.deformed[v][0] as f64, s.deformed[v][1] as f64];
+        (
+            editor::ui::canvas::to_screen(app, app.canvas_rect, image),
+            s.source[v],
+        )
+    };
+    h.hover_at(p);
+    h.step();
+    h.drag_at(p);
+    h.step();
+    h.drop_at(p);
+    settle(&mut h);
+    let handles = &h.state().doc.scene.handles;
+    assert_eq!(handles.len(), count + 1);
+    let added = handles.last().unwrap().source;
+    let d = ((added[0] - image[0] as f64).powi(2) + (added[1] - image[1] as f64).powi(2)).sqrt();
+    assert!(d < 0.05, "source {added:?} should be near {image:?}");
+    // Right-click on it removes it again.
+    h.hover_at(p);
+    h.step();
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Secondary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.step();
+    }
+    settle(&mut h);
+    assert_eq!(h.state().doc.scene.handles.len(), count);
+}
+
+#[test]
+fn a_bad_file_shows_an_error_and_keeps_the_scene() {
+    let mut h = harness();
+    let scene = h.state().doc.scene.clone();
+    let dir = std::env::temp_dir().join(format!("bdh-editor-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bowtie.json");
+    std::fs::write(&bad, "[[0,0],[1,1],[1,0],[0,1]]").unwrap();
+    h.state_mut().open(&bad);
+    h.step();
+    h.step();
+    h.get_by_label_contains("intersect");
+    assert_eq!(h.state().doc.scene, scene);
+    let missing = dir.join("missing.json");
+    h.state_mut().open(&missing);
+    h.step();
+    h.get_by_label_contains("cannot read");
+    assert_eq!(h.state().doc.scene, scene);
+}
+
+#[test]
+fn bounds_typed_into_the_fields_are_applied() {
+    let mut h = harness();
+    let field = h.get_by_label("sigma min");
+    field.focus();
+    h.step();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.step();
+    h.get_by_label("sigma min").type_text("0.35");
+    h.step();
+    h.key_press(egui::Key::Enter);
+    settle(&mut h);
+    assert_eq!(h.state().doc.scene.bounds.sigma_min, 0.35);
+    assert!(
+        h.state()
+            .solution
+            .as_ref()
+            .unwrap()
+            .certificate
+            .contains("σ_min"),
+        "certified again"
+    );
+}
+
+#[test]
+fn window_snapshot() {
+    let mut h = harness();
+    h.snapshot("editor_built_in");
+}
