@@ -9,11 +9,14 @@ struct View {
     range: vec2<f32>,
     // 0 turbo, 1 viridis, 2 jet
     colormap: u32,
-    // 1 = checkerboard on
+    // 0 none, 1 checkerboard, 2 image
     texture: u32,
 };
 
 @group(0) @binding(0) var<uniform> view: View;
+// The texture image, mapped by the source positions normalised to their bounding box.
+@group(1) @binding(0) var image_texture: texture_2d<f32>;
+@group(1) @binding(1) var image_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec2<f32>,
@@ -75,6 +78,11 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
         color = jet(t);
     } else {
         color = turbo(t);
+    }
+    // Sampled unconditionally: textureSample needs uniform control flow.
+    let texel = textureSample(image_texture, image_sampler, vec2<f32>(in.uv.x, 1.0 - in.uv.y)).rgb;
+    if (view.texture == 2u) {
+        color = color * texel;
     }
     if (view.texture == 1u) {
         let cells = floor(in.uv * 16.0);

@@ -46,7 +46,9 @@ pub enum ShapeError {
     Json { reason: String },
     #[error("invalid OBJ shape, line {line}: {reason}")]
     Obj { line: usize, reason: String },
-    #[error("unsupported shape file {path}: expected .json or .obj")]
+    #[error("invalid SVG shape: {reason}")]
+    Svg { reason: String },
+    #[error("unsupported shape file {path}: expected .json, .obj or .svg")]
     UnsupportedFormat { path: PathBuf },
     #[error("invalid polygon: {0}")]
     Polygon(#[from] PolygonError),
@@ -120,7 +122,79 @@ impl Polygon {
         Ok(Self::new(&points)?)
     }
 
-    /// Reads a `.json` or `.obj` shape file.
+    /// Reads a polygon from SVG: the outline of the first closed subpath of the first path in
+    /// document order (after usvg resolves shapes, `use` and transforms), with quadratic and cubic
+    /// Bézier segments flattened to 16 chords each. SVG's y axis points down; it is flipped so the
+    /// shape appears as drawn.
+    pub fn from_svg_str(text: &str) -> Result<Self, ShapeError> {
+        let err = |reason: String| ShapeError::Svg { reason };
+        let tree = usvg::Tree::from_str(text, &usvg::Options::default())
+            .map_err(|e| err(e.to_string()))?;
+        fn first_path(g: &usvg::Group) -> Option<&usvg::Path> {
+            g.children().iter().find_map(|n| match n {
+                usvg::Node::Path(p) => Some(p.as_ref()),
+                usvg::Node::Group(g) => first_path(g),
+                _ => None,
+            })
+        }
+        let path = first_path(tree.root()).ok_or_else(|| err("the document has no path".into()))?;
+        let tf = path.abs_transform();
+        let map = |p: usvg::tiny_skia_path::Point| {
+            let mut q = p;
+            tf.map_point(&mut q);
+            [q.x as f64, -(q.y as f64)]
+        };
+        const CHORDS: usize = 16;
+        let mut pts: Vec<[f64; 2]> = Vec::new();
+        let mut current = usvg::tiny_skia_path::Point::zero();
+        for seg in path.data().segments() {
+            use usvg::tiny_skia_path::PathSegment as S;
+            match seg {
+                S::MoveTo(p) => {
+                    if !pts.is_empty() {
+                        break;
+                    }
+                    pts.push(map(p));
+                    current = p;
+                }
+                S::LineTo(p) => {
+                    pts.push(map(p));
+                    current = p;
+                }
+                S::QuadTo(c, p) => {
+                    for k in 1..=CHORDS {
+                        let t = k as f32 / CHORDS as f32;
+                        let u = 1.0 - t;
+                        let q = usvg::tiny_skia_path::Point::from_xy(
+                            u * u * current.x + 2.0 * u * t * c.x + t * t * p.x,
+                            u * u * current.y + 2.0 * u * t * c.y + t * t * p.y,
+                        );
+                        pts.push(map(q));
+                    }
+                    current = p;
+                }
+                S::CubicTo(c1, c2, p) => {
+                    for k in 1..=CHORDS {
+                        let t = k as f32 / CHORDS as f32;
+                        let u = 1.0 - t;
+                        let (a, b, cc, d) =
+                            (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
+                        let q = usvg::tiny_skia_path::Point::from_xy(
+                            a * current.x + b * c1.x + cc * c2.x + d * p.x,
+                            a * current.y + b * c1.y + cc * c2.y + d * p.y,
+                        );
+                        pts.push(map(q));
+                    }
+                    current = p;
+                }
+                S::Close => break,
+            }
+        }
+        // The closing point repeats the first; Polygon::new drops it as a duplicate.
+        Ok(Self::new(&pts)?)
+    }
+
+    /// Reads a `.json`, `.obj` or `.svg` shape file.
     pub fn from_file(path: &Path) -> Result<Self, ShapeError> {
         let ext = path
             .extension()
@@ -135,6 +209,7 @@ impl Polygon {
         match ext.as_deref() {
             Some("json") => Self::from_json_str(&read()?),
             Some("obj") => Self::from_obj_str(&read()?),
+            Some("svg") => Self::from_svg_str(&read()?),
             _ => Err(ShapeError::UnsupportedFormat {
                 path: path.to_path_buf(),
             }),
@@ -768,6 +843,38 @@ mod tests {
         assert!(matches!(
             Polygon::from_obj_str("v 0 0\n"),
             Err(ShapeError::Obj { .. })
+        ));
+    }
+
+    #[test]
+    fn svg_outline_with_curves() {
+        let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10">
+            <g transform="translate(1,1)">
+              <path d="M 0 0 L 4 0 C 5 0 6 1 6 2 L 6 4 Q 3 6 0 4 Z"/>
+            </g></svg>"#;
+        let p = Polygon::from_svg_str(svg).unwrap();
+        assert!(p.len() > 20, "curves are flattened: {}", p.len());
+        let (lo, hi) = p.bounding_box();
+        assert!(
+            (lo.re - 1.0).abs() < 1e-6 && (hi.re - 7.0).abs() < 1e-6,
+            "{lo} {hi}"
+        );
+        // y is flipped: the path spans SVG y in [1, 6], so y in [-6, -1] here (the quadratic
+        // peaks at SVG y = 5 + 1 - its control point pulls to 6 at most).
+        assert!(hi.im <= -1.0 + 1e-6 && lo.im >= -7.0, "{lo} {hi}");
+        let rect = Polygon::from_svg_str(
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><rect x="0" y="0" width="3" height="2"/></svg>"#,
+        )
+        .unwrap();
+        assert_eq!(rect.len(), 4);
+        assert!((rect.area() - 6.0).abs() < 1e-9);
+        assert!(matches!(
+            Polygon::from_svg_str("<svg xmlns=\"http://www.w3.org/2000/svg\"></svg>"),
+            Err(ShapeError::Svg { .. })
+        ));
+        assert!(matches!(
+            Polygon::from_svg_str("not svg"),
+            Err(ShapeError::Svg { .. })
         ));
     }
 

@@ -128,6 +128,9 @@ pub enum ReferenceSpec {
     /// Cauchy cage deformation `g = Σ C_j w_j` on the scene's cage, one target `w_j` per cage
     /// vertex (Weber et al. 2009). Holomorphic.
     Cage { targets: Vec<[f64; 2]> },
+    /// Point-to-point Cauchy-Green coordinates: the holomorphic map on the scene's cage that best
+    /// meets the scene's `handles` ([`crate::reference::p2p`]).
+    P2p {},
 }
 
 impl ReferenceSpec {
@@ -136,6 +139,7 @@ impl ReferenceSpec {
         match self {
             ReferenceSpec::Harmonic { .. } => "harmonic",
             ReferenceSpec::Cage { .. } => "cage",
+            ReferenceSpec::P2p {} => "p2p",
         }
     }
 }
@@ -157,8 +161,6 @@ pub enum SceneError {
     Shape(#[from] ShapeError),
     #[error("shape: give exactly one of \"points\" and \"file\"")]
     ShapeSpec,
-    #[error("shape file {0}: SVG shapes are not supported by bdh-core yet; use .json or .obj")]
-    SvgShape(PathBuf),
     #[error("cage: give either \"points\" or \"offset\"/\"min_vertices\", not both")]
     CageSpec,
     #[error("cage: {0}")]
@@ -229,16 +231,7 @@ impl Scene {
     pub fn polygon(&self, base: &Path) -> Result<Polygon, SceneError> {
         match (&self.shape.points, &self.shape.file) {
             (Some(points), None) => Ok(Polygon::new(points).map_err(ShapeError::from)?),
-            (None, Some(file)) => {
-                let path = base.join(file);
-                if path
-                    .extension()
-                    .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
-                {
-                    return Err(SceneError::SvgShape(path));
-                }
-                Ok(Polygon::from_file(&path)?)
-            }
+            (None, Some(file)) => Ok(Polygon::from_file(&base.join(file))?),
             _ => Err(SceneError::ShapeSpec),
         }
     }
@@ -352,6 +345,23 @@ impl Scene {
         cage: &Cage,
     ) -> Result<Box<dyn ReferenceMap>, SceneError> {
         match &self.reference {
+            ReferenceSpec::P2p {} => {
+                let samples = 400;
+                let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
+                let sources: Vec<Complex64> = self.handles.iter().map(|h| cx(h.source)).collect();
+                let targets: Vec<Complex64> = self.handles.iter().map(|h| cx(h.target)).collect();
+                let system = crate::reference::p2p::P2pSystem::new(
+                    cage.vertices(),
+                    &a,
+                    polygon.perimeter() / samples as f64,
+                    &sources,
+                    polygon.diameter(),
+                );
+                let map = system.solve(&targets).ok_or_else(|| {
+                    SceneError::Reference("p2p: the system could not be factored".into())
+                })?;
+                Ok(Box::new(map))
+            }
             ReferenceSpec::Cage { targets } => {
                 if targets.len() != cage.len() {
                     return Err(SceneError::Reference(format!(
@@ -445,6 +455,46 @@ mod tests {
         // Round trip.
         let back = Scene::from_json_str(&serde_json::to_string(&scene).unwrap()).unwrap();
         assert_eq!(back, scene);
+    }
+
+    #[test]
+    fn cage_and_p2p_references_with_untouched_handles_are_the_identity() {
+        for reference in [r#"{"kind": "p2p"}"#, r#"{"kind": "cage", "targets": []}"#] {
+            let text = MINIMAL
+                .replace(
+                    r#"{"kind": "harmonic", "cage": [[-1,-1],[3,-1],[3,2],[-1,2]],
+                      "phi": [[-1,-1],[3,-1],[3,2],[-1,2]], "psi": [[0,0],[0,0],[0,0],[0,0]]}"#,
+                    reference,
+                )
+                .replace(
+                    r#""samples""#,
+                    r#""handles": [{"source": [0.5, 0.5], "target": [0.5, 0.5]}], "samples""#,
+                );
+            let mut scene = Scene::from_json_str(&text).unwrap();
+            if matches!(scene.reference, ReferenceSpec::Cage { .. }) {
+                let poly = scene.polygon(Path::new(".")).unwrap();
+                let targets = scene
+                    .cage(&poly)
+                    .unwrap()
+                    .vertices()
+                    .iter()
+                    .map(|z| [z.re, z.im])
+                    .collect();
+                scene.reference = ReferenceSpec::Cage { targets };
+            }
+            let setup = scene
+                .setup(Path::new("."), ProjectionSettings::default())
+                .unwrap();
+            for z in [Complex64::new(0.3, 0.2), Complex64::new(1.7, 0.8)] {
+                assert!(
+                    (setup.reference.eval(z) - z).norm() < 1e-9,
+                    "{}",
+                    scene.reference.kind()
+                );
+                let w = setup.reference.derivatives(z);
+                assert!((w.fz - 1.0).norm() < 1e-9 && w.fzbar.norm() < 1e-12);
+            }
+        }
     }
 
     #[test]

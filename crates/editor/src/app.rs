@@ -69,7 +69,10 @@ pub struct EditorApp {
     pub show_cage: bool,
     pub show_samples: bool,
     pub show_zeros: bool,
+    /// Texture: checkerboard (when no image is loaded) or the loaded image.
     pub texture: bool,
+    /// A texture image loaded from file, mapped by the source positions.
+    pub image: Option<Arc<render::TextureImage>>,
     /// Solve while dragging (else on release).
     pub continuous: bool,
     pub mesh: Arc<MeshData>,
@@ -127,6 +130,7 @@ impl EditorApp {
             show_samples: false,
             show_zeros: true,
             texture: true,
+            image: None,
             continuous: true,
             mesh: Arc::new(MeshData::default()),
             dragging: None,
@@ -333,6 +337,24 @@ impl EditorApp {
             &s.triangles,
         )
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    }
+
+    /// Loads a texture image (PNG or JPEG).
+    pub fn load_image(&mut self, path: &Path) {
+        match image::open(path) {
+            Ok(img) => {
+                let rgba = img.to_rgba8();
+                let version = self.image.as_ref().map_or(1, |i| i.version + 1);
+                self.image = Some(Arc::new(render::TextureImage {
+                    width: rgba.width(),
+                    height: rgba.height(),
+                    rgba: rgba.into_raw(),
+                    version,
+                }));
+                self.texture = true;
+            }
+            Err(e) => self.error = Some(format!("cannot read image {}: {e}", path.display())),
+        }
     }
 
     /// Asks for a screenshot of the window; it is saved as PNG when it arrives.

@@ -38,6 +38,9 @@ pub enum Command {
     RemoveHandle {
         index: usize,
     },
+    /// Switch the reference kind: `true` for point-to-point (from the handles), `false` for the
+    /// Cauchy cage deformation (starting from the identity).
+    SetP2p(bool),
     /// Back to the identity: cage targets at the cage, handle targets at their sources.
     Reset,
 }
@@ -123,7 +126,22 @@ impl Command {
                 }
                 scene.handles.remove(*index);
             }
+            Command::SetP2p(p2p) => {
+                scene.reference = if *p2p {
+                    ReferenceSpec::P2p {}
+                } else {
+                    ReferenceSpec::Cage {
+                        targets: cage.iter().map(|z| [z.re, z.im]).collect(),
+                    }
+                };
+            }
             Command::Reset => {
+                if matches!(scene.reference, ReferenceSpec::P2p {}) {
+                    for h in &mut scene.handles {
+                        h.target = h.source;
+                    }
+                    return Ok(());
+                }
                 scene.reference = ReferenceSpec::Cage {
                     targets: cage.iter().map(|z| [z.re, z.im]).collect(),
                 };

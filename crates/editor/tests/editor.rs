@@ -194,3 +194,79 @@ fn window_snapshot() {
     let mut h = harness();
     h.snapshot("editor_built_in");
 }
+
+/// Not a check but a measurement (`cargo test --release -p editor --test editor -- --ignored
+/// --nocapture`): UI frame times while a cage 150 / |A| 1000 solve runs, and the time from an
+/// edit to its result on screen at cage 50 / |A| 300.
+#[test]
+#[ignore]
+fn measure_frames_and_latency() {
+    use bdh_core::scene::{CageSpec, ReferenceSpec, SamplesSpec};
+    for (cage, samples) in [(150usize, 1000usize), (50, 300)] {
+        let mut h = harness();
+        let mut doc = h.state().doc.clone();
+        doc.scene.cage = Some(CageSpec {
+            offset: Some(0.001),
+            min_vertices: Some(cage),
+            points: None,
+        });
+        doc.scene.samples = Some(SamplesSpec { boundary: samples });
+        doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 10_000 });
+        doc.scene.reference = ReferenceSpec::Cage { targets: vec![] };
+        let cage_vertices = {
+            let poly = doc.polygon().unwrap();
+            doc.scene.cage(&poly).unwrap().vertices().to_vec()
+        };
+        // A bend of the cage so that the reference violates the bounds.
+        let theta = 250f64.to_radians();
+        let r = 6.0 / theta;
+        let targets = cage_vertices
+            .iter()
+            .map(|z| {
+                let w = bdh_core::c(0.0, r)
+                    + (r - z.im)
+                        * bdh_core::Complex64::from_polar(
+                            1.0,
+                            z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2,
+                        );
+                [w.re, w.im]
+            })
+            .collect();
+        doc.scene.reference = ReferenceSpec::Cage { targets };
+        h.state_mut()
+            .pending
+            .push(editor::command::Command::Load(Box::new(doc)));
+        settle(&mut h);
+        // Now nudge one cage target and time frames until the result arrives.
+        let mut worst: f64 = 0.0;
+        let t0 = Instant::now();
+        let target = h.state().doc.cage_targets().unwrap()[3];
+        h.state_mut()
+            .pending
+            .push(editor::command::Command::MoveCageTarget {
+                index: 3,
+                target: [target[0] + 0.05, target[1]],
+            });
+        let mut frames = 0;
+        loop {
+            let t = Instant::now();
+            h.step();
+            worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
+            frames += 1;
+            let s = h.state();
+            if s.solution
+                .as_ref()
+                .is_some_and(|x| x.generation == s.generation)
+            {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let latency = t0.elapsed().as_secs_f64() * 1e3;
+        let s = h.state().solution.as_ref().unwrap();
+        eprintln!(
+            "cage {cage} |A| {samples}: drag-to-screen {latency:.0} ms over {frames} frames, worst frame {worst:.1} ms; {} ; {}",
+            s.timings, s.certificate
+        );
+    }
+}

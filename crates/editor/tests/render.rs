@@ -44,13 +44,16 @@ fn device() -> (wgpu::Device, wgpu::Queue) {
     })
 }
 
-#[test]
-fn offscreen_render_matches_the_colormap() {
-    let (device, queue) = device();
-    let (w, h) = (256u32, 64u32);
+/// Draws a quad over [0, 1]² whose value is x into a `w × h` texture and reads it back.
+fn draw(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    pipeline: &MeshPipeline,
+    view: View,
+    w: u32,
+    h: u32,
+) -> (Vec<u8>, u32) {
     let format = wgpu::TextureFormat::Rgba8Unorm;
-    let pipeline = MeshPipeline::new(&device, format);
-    // A quad over [0, 1] x [0, 1] whose value is x.
     let quad = |x: f32, y: f32| Vertex {
         position: [x, y],
         uv: [x, y],
@@ -67,16 +70,8 @@ fn offscreen_render_matches_the_colormap() {
         version: 1,
     };
     let mut buffers = None;
-    MeshBuffers::upload(&mut buffers, &device, &queue, &mesh);
+    MeshBuffers::upload(&mut buffers, device, queue, &mesh);
     let b = buffers.unwrap();
-    // World [0,1]² to clip [-1,1]².
-    let view = View {
-        scale: [2.0, 2.0],
-        offset: [-1.0, -1.0],
-        range: [0.0, 1.0],
-        colormap: Colormap::Turbo as u32,
-        texture: 0,
-    };
     queue.write_buffer(&pipeline.uniform, 0, bytemuck::bytes_of(&view));
     let target = device.create_texture(&wgpu::TextureDescriptor {
         label: None,
@@ -120,6 +115,7 @@ fn offscreen_render_matches_the_colormap() {
         });
         pass.set_pipeline(&pipeline.pipeline);
         pass.set_bind_group(0, &pipeline.bind_group, &[]);
+        pass.set_bind_group(1, &pipeline.texture_group, &[]);
         pass.set_vertex_buffer(0, b.vertices.slice(..));
         pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..b.index_count, 0, 0..1);
@@ -150,16 +146,67 @@ fn offscreen_render_matches_the_colormap() {
         .get_mapped_range()
         .expect("mapped")
         .to_vec();
+    (data, bytes_per_row)
+}
+
+#[test]
+fn offscreen_render_matches_the_colormap() {
+    let (device, queue) = device();
+    let (w, h) = (256u32, 64u32);
+    let mut pipeline = MeshPipeline::new(&device, wgpu::TextureFormat::Rgba8Unorm);
+    // World [0,1]² to clip [-1,1]².
+    let view = View {
+        scale: [2.0, 2.0],
+        offset: [-1.0, -1.0],
+        range: [0.0, 1.0],
+        colormap: Colormap::Turbo as u32,
+        texture: 0,
+    };
+    let pixel = |data: &[u8], bpr: u32, px: u32| {
+        let i = ((h / 2) * bpr + px * 4) as usize;
+        [data[i], data[i + 1], data[i + 2]].map(|c| c as f32 / 255.0)
+    };
+    let (data, bpr) = draw(&device, &queue, &pipeline, view, w, h);
     for px in [8u32, 64, 128, 200, 250] {
-        let row = h / 2;
-        let i = (row * bytes_per_row + px * 4) as usize;
-        let got = [data[i], data[i + 1], data[i + 2]].map(|c| c as f32 / 255.0);
+        let got = pixel(&data, bpr, px);
         // Pixel centers: x = (px + 0.5) / w is the interpolated value.
         let want = colormap(Colormap::Turbo, (px as f32 + 0.5) / w as f32);
         for k in 0..3 {
             assert!(
                 (got[k] - want[k]).abs() < 3.0 / 255.0,
                 "pixel {px}: {got:?} vs {want:?}"
+            );
+        }
+    }
+    // A loaded image multiplies the colormap: a uniform sRGB (255, 128, 0) image.
+    let image = editor::render::TextureImage {
+        width: 2,
+        height: 2,
+        rgba: [255u8, 128, 0, 255].repeat(4),
+        version: 7,
+    };
+    pipeline.set_texture(&device, &queue, &image);
+    let (data, bpr) = draw(
+        &device,
+        &queue,
+        &pipeline,
+        View {
+            texture: 2,
+            colormap: Colormap::Jet as u32,
+            ..view
+        },
+        w,
+        h,
+    );
+    let srgb_half = ((128.0f32 / 255.0 + 0.055) / 1.055).powf(2.4);
+    for px in [40u32, 128, 220] {
+        let got = pixel(&data, bpr, px);
+        let c = colormap(Colormap::Jet, (px as f32 + 0.5) / w as f32);
+        let want = [c[0], c[1] * srgb_half, 0.0];
+        for k in 0..3 {
+            assert!(
+                (got[k] - want[k]).abs() < 4.0 / 255.0,
+                "textured pixel {px}: {got:?} vs {want:?}"
             );
         }
     }

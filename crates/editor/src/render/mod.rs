@@ -131,11 +131,25 @@ pub fn colormap(map: Colormap, t: f32) -> [f32; 3] {
     rgb.map(|c| c.clamp(0.0, 1.0))
 }
 
-/// The pipeline and its uniform buffer, created once per target format.
+/// An RGBA8 texture image; `version` changes whenever the pixels do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextureImage {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+    pub version: u64,
+}
+
+/// The pipeline, its uniform buffer and the texture bind group, created once per target format.
 pub struct MeshPipeline {
     pub pipeline: wgpu::RenderPipeline,
     pub bind_group: wgpu::BindGroup,
     pub uniform: wgpu::Buffer,
+    texture_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    /// Bind group of the current texture image (a white pixel until one is loaded).
+    pub texture_group: wgpu::BindGroup,
+    texture_version: u64,
 }
 
 impl MeshPipeline {
@@ -158,9 +172,30 @@ impl MeshPipeline {
                 count: None,
             }],
         });
+        let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bdh mesh texture"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("bdh mesh"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&layout), Some(&texture_layout)],
             immediate_size: 0,
         });
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -202,11 +237,100 @@ impl MeshPipeline {
                 resource: uniform.as_entire_binding(),
             }],
         });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("bdh mesh texture"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let white = TextureImage {
+            width: 1,
+            height: 1,
+            rgba: vec![255; 4],
+            version: 0,
+        };
+        let texture_group = Self::texture_group(device, &texture_layout, &sampler, None, &white);
         Self {
             pipeline,
             bind_group,
             uniform,
+            texture_layout,
+            sampler,
+            texture_group,
+            texture_version: 0,
         }
+    }
+
+    fn texture_group(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        sampler: &wgpu::Sampler,
+        queue: Option<&wgpu::Queue>,
+        image: &TextureImage,
+    ) -> wgpu::BindGroup {
+        let size = wgpu::Extent3d {
+            width: image.width.max(1),
+            height: image.height.max(1),
+            depth_or_array_layers: 1,
+        };
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("bdh mesh texture"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        if let Some(queue) = queue {
+            queue.write_texture(
+                texture.as_image_copy(),
+                &image.rgba,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * size.width),
+                    rows_per_image: Some(size.height),
+                },
+                size,
+            );
+        }
+        let view = texture.create_view(&Default::default());
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("bdh mesh texture"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(sampler),
+                },
+            ],
+        })
+    }
+
+    /// Uploads `image` when its version differs from the one bound (a white pixel at first; the
+    /// white pixel is written on the first upload of any image).
+    pub fn set_texture(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        image: &TextureImage,
+    ) {
+        if image.version == self.texture_version {
+            return;
+        }
+        self.texture_group = Self::texture_group(
+            device,
+            &self.texture_layout,
+            &self.sampler,
+            Some(queue),
+            image,
+        );
+        self.texture_version = image.version;
     }
 }
 
@@ -286,6 +410,8 @@ pub struct Resources {
 pub struct MeshCallback {
     pub mesh: Arc<MeshData>,
     pub view: View,
+    /// The texture image to bind, if one is loaded.
+    pub image: Option<Arc<TextureImage>>,
 }
 
 impl egui_wgpu::CallbackTrait for MeshCallback {
@@ -298,6 +424,9 @@ impl egui_wgpu::CallbackTrait for MeshCallback {
         resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(r) = resources.get_mut::<Resources>() {
+            if let Some(image) = &self.image {
+                r.pipeline.set_texture(device, queue, image);
+            }
             queue.write_buffer(&r.pipeline.uniform, 0, bytemuck::bytes_of(&self.view));
             MeshBuffers::upload(&mut r.buffers, device, queue, &self.mesh);
         }
@@ -319,6 +448,7 @@ impl egui_wgpu::CallbackTrait for MeshCallback {
         }
         pass.set_pipeline(&r.pipeline.pipeline);
         pass.set_bind_group(0, &r.pipeline.bind_group, &[]);
+        pass.set_bind_group(1, &r.pipeline.texture_group, &[]);
         pass.set_vertex_buffer(0, b.vertices.slice(..));
         pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..b.index_count, 0, 0..1);

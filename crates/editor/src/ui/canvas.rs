@@ -110,13 +110,18 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
             ],
             range: [lo, hi],
             colormap: app.colormap as u32,
-            texture: u32::from(app.texture),
+            texture: match (app.texture, &app.image) {
+                (false, _) => 0,
+                (true, None) => 1,
+                (true, Some(_)) => 2,
+            },
         };
         painter.add(egui_wgpu::Callback::new_paint_callback(
             rect,
             MeshCallback {
                 mesh: app.mesh.clone(),
                 view,
+                image: app.image.clone(),
             },
         ));
     }

@@ -13,7 +13,7 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
         ui.menu_button("File", |ui| {
             if ui.button("Open scene or shape…").clicked() {
                 if let Some(p) = rfd::FileDialog::new()
-                    .add_filter("scene or shape", &["json", "obj"])
+                    .add_filter("scene or shape", &["json", "obj", "svg"])
                     .pick_file()
                 {
                     app.open(&p);
@@ -107,7 +107,30 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     });
     ui.label(match app.mode {
         Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation.",
-        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. Constraints act through Lψ.",
+        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point reference every space follows them; Lψ also imposes them (softly). ARAP and harmonic ARAP are still to come.",
+    });
+    ui.horizontal(|ui| {
+        ui.label("reference");
+        let p2p = matches!(
+            app.doc.scene.reference,
+            bdh_core::scene::ReferenceSpec::P2p {}
+        );
+        if ui
+            .selectable_label(
+                !p2p && matches!(
+                    app.doc.scene.reference,
+                    bdh_core::scene::ReferenceSpec::Cage { .. }
+                ),
+                "cage deformation",
+            )
+            .clicked()
+            && p2p
+        {
+            app.pending.push(Command::SetP2p(false));
+        }
+        if ui.selectable_label(p2p, "point-to-point").clicked() && !p2p {
+            app.pending.push(Command::SetP2p(true));
+        }
     });
     ui.separator();
     ui.heading("Space");
@@ -218,7 +241,26 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         app.rebuild_mesh();
     }
     legend(app, ui);
-    ui.checkbox(&mut app.texture, "checkerboard texture");
+    ui.horizontal(|ui| {
+        ui.checkbox(
+            &mut app.texture,
+            if app.image.is_some() {
+                "texture image"
+            } else {
+                "checkerboard texture"
+            },
+        );
+        if ui.button("Load image…").clicked()
+            && let Some(p) = rfd::FileDialog::new()
+                .add_filter("image", &["png", "jpg", "jpeg"])
+                .pick_file()
+        {
+            app.load_image(&p);
+        }
+        if app.image.is_some() && ui.button("Checkerboard").clicked() {
+            app.image = None;
+        }
+    });
     ui.checkbox(&mut app.show_edges, "mesh edges");
     ui.checkbox(&mut app.show_cage, "cage");
     ui.checkbox(&mut app.show_samples, "boundary samples");

@@ -51,3 +51,5 @@ impl ReferenceMap for HarmonicMap {
         })
     }
 }
+
+pub mod p2p;
