@@ -197,6 +197,9 @@ impl EditorApp {
                         }
                         self.view.fit_pending = true;
                         self.solution = None;
+                        if matches!(next.scene.reference, bdh_core::scene::ReferenceSpec::P2p {}) {
+                            self.mode = Mode::Points;
+                        }
                     }
                     self.history.record(&self.doc, &cmd);
                     self.doc = next;

@@ -143,8 +143,9 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
             }
         }
         if app.show_zeros {
-            for z in &s.zeros {
-                let c = to_screen(app, rect, *z);
+            // Zeros live in the source domain: draw them where the map takes them.
+            for z in s.zeros.iter().filter_map(|z| forward(s, *z)) {
+                let c = to_screen(app, rect, z);
                 painter.circle_stroke(
                     c,
                     6.0,
@@ -299,9 +300,25 @@ fn handle_positions_for_cage(app: &EditorApp) -> Vec<[f64; 2]> {
 
 /// The source point that the deformed mesh of `s` maps to `w`, if `w` lies on it.
 pub fn preimage(s: &crate::worker::Solution, w: [f64; 2]) -> Option<[f64; 2]> {
+    locate(&s.deformed, &s.source, &s.triangles, w)
+}
+
+/// Where the piecewise-linear mesh map of `s` takes the source point `z`.
+pub fn forward(s: &crate::worker::Solution, z: [f64; 2]) -> Option<[f64; 2]> {
+    locate(&s.source, &s.deformed, &s.triangles, z)
+}
+
+/// Finds the triangle of `from` containing `w` and returns the point with the same barycentric
+/// coordinates in `to`.
+fn locate(
+    from: &[[f32; 2]],
+    to: &[[f32; 2]],
+    triangles: &[[u32; 3]],
+    w: [f64; 2],
+) -> Option<[f64; 2]> {
     let q = [w[0] as f32, w[1] as f32];
-    for t in &s.triangles {
-        let [a, b, c] = t.map(|i| s.deformed[i as usize]);
+    for t in triangles {
+        let [a, b, c] = t.map(|i| from[i as usize]);
         let det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
         if det == 0.0 {
             continue;
@@ -309,7 +326,7 @@ pub fn preimage(s: &crate::worker::Solution, w: [f64; 2]) -> Option<[f64; 2]> {
         let l1 = ((q[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (q[1] - a[1])) / det;
         let l2 = ((b[0] - a[0]) * (q[1] - a[1]) - (q[0] - a[0]) * (b[1] - a[1])) / det;
         if l1 >= 0.0 && l2 >= 0.0 && l1 + l2 <= 1.0 {
-            let [sa, sb, sc] = t.map(|i| s.source[i as usize]);
+            let [sa, sb, sc] = t.map(|i| to[i as usize]);
             let l0 = 1.0 - l1 - l2;
             return Some([
                 (l0 * sa[0] + l1 * sb[0] + l2 * sc[0]) as f64,
