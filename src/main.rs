@@ -449,6 +449,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             "winding_number": projection.as_ref().and_then(|p| p.diagnostics.winding),
             "winding_number_at_samples": projection.as_ref().and_then(|p| p.diagnostics.winding_at_samples),
             "argument_adjusted": projection.as_ref().map(|p| p.diagnostics.argument_adjusted),
+            "argument_ms": projection.as_ref().and_then(|p| p.diagnostics.argument_ms),
             "sigma_max_constraint_active": projection.as_ref().and_then(|p| p.diagnostics.sigma_max_active),
             "handle_errors": projection.as_ref().map(|p| p.diagnostics.handle_errors.clone()),
             "reference_handle_errors": scene.handles.iter().map(|h| {
@@ -494,8 +495,10 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         let d = &p.diagnostics;
         if let Some(w) = d.winding {
             println!(
-                "argument extraction: {} zeros of g_z inside, winding number {w} along the boundary ({} from the samples alone){}",
+                "argument extraction: {} zeros of g_z inside ({:.1} ms over {} triangles), winding number {w} along the boundary ({} from the samples alone){}",
                 d.zeros.len(),
+                d.argument_ms.unwrap_or(0.0),
+                disc.mesh.triangles().len(),
                 d.winding_at_samples.unwrap_or(0),
                 if d.argument_adjusted {
                     " (they disagree: the winding number decides)"

@@ -233,8 +233,10 @@ pub fn project(
 ) -> Projection {
     let refs = ReferenceSamples::new(disc, g);
     let gamma = gamma_of(disc, g, &refs);
+    let started = std::time::Instant::now();
     let (zeros, integrated) = argument::find_zeros(&gamma, &disc.mesh);
-    project_with_resampling(
+    let argument_ms = started.elapsed().as_secs_f64() * 1e3;
+    let mut p = project_with_resampling(
         disc,
         g,
         bounds,
@@ -250,5 +252,7 @@ pub fn project(
             );
             solve_once(disc, refs, &arg, imposed, solver, records)
         },
-    )
+    );
+    p.diagnostics.argument_ms = Some(argument_ms);
+    p
 }

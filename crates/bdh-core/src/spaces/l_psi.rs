@@ -184,7 +184,9 @@ pub fn project(
 ) -> Projection {
     let refs = ReferenceSamples::new(disc, g);
     let gamma = gamma_of(disc, g, &refs);
+    let started = std::time::Instant::now();
     let (zeros, integrated) = argument::find_zeros(&gamma, &disc.mesh);
+    let argument_ms = started.elapsed().as_secs_f64() * 1e3;
     let mut p = project_with_resampling(
         disc,
         g,
@@ -202,6 +204,7 @@ pub fn project(
             solve_once(disc, refs, &arg, handles, imposed, solver, records)
         },
     );
+    p.diagnostics.argument_ms = Some(argument_ms);
     if let Some(r) = &p.result {
         p.diagnostics.handle_errors = handles
             .iter()

@@ -723,6 +723,8 @@ pub struct Diagnostics {
     pub sigma_max_active: Option<usize>,
     /// `|f(c_i) - f_i|` for each positional constraint (Lψ).
     pub handle_errors: Vec<f64>,
+    /// Milliseconds spent finding the zeros of `Γ` over the mesh (Lν, Lψ).
+    pub argument_ms: Option<f64>,
 }
 
 /// What one solve round produces: the map, where Φ is pinned, and diagnostics.
