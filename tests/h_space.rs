@@ -2,82 +2,14 @@
 //! character, checked on the certificate's dense samples, and the SOCP's optimality checked by its
 //! KKT conditions.
 
-use bdh_core::cage::{Cage, CageParams};
 use bdh_core::conic::{Clarabel, ConicSolver};
 use bdh_core::distortion::Bounds;
 use bdh_core::harmonic_map::HarmonicMap;
-use bdh_core::mesh::{Mesh, MeshParams};
-use bdh_core::polygon::Polygon;
-use bdh_core::spaces::{Discretization, ProjectionSettings, ReferenceSamples, h};
+use bdh_core::spaces::{ReferenceSamples, h};
 use bdh_core::{Complex64, c};
 
-fn bar() -> Polygon {
-    Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap()
-}
-
-fn disk(n: usize) -> Polygon {
-    let pts: Vec<[f64; 2]> = (0..n)
-        .map(|k| {
-            let t = std::f64::consts::TAU * k as f64 / n as f64;
-            [t.cos(), t.sin()]
-        })
-        .collect();
-    Polygon::new(&pts).unwrap()
-}
-
-/// A discretization with a 2k-triangle mesh rooted near `anchor`.
-fn discretize(
-    poly: &Polygon,
-    cage_vertices: usize,
-    samples: usize,
-    anchor: Complex64,
-) -> Discretization {
-    let cage = Cage::offset(
-        poly,
-        &CageParams {
-            min_vertices: cage_vertices,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let mesh = Mesh::build(
-        poly,
-        &MeshParams {
-            triangles: 2000,
-            extra_vertices: vec![anchor],
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let root = mesh.extra_vertices()[0];
-    Discretization::new(
-        poly.clone(),
-        cage,
-        mesh,
-        root,
-        ProjectionSettings {
-            boundary_samples: samples,
-            ..Default::default()
-        },
-    )
-}
-
-/// A Cauchy cage deformation bending the bar [0,6]x[0,1] along an arc of `degrees`, plus an
-/// anti-holomorphic part `conj(psi_scale · z)`.
-fn bent_bar(cage: &[Complex64], degrees: f64, psi_scale: f64) -> HarmonicMap {
-    let theta = degrees.to_radians();
-    let radius = 6.0 / theta;
-    let bend = |z: Complex64| {
-        c(0.0, radius)
-            + (radius - z.im)
-                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
-    };
-    HarmonicMap {
-        cage: cage.to_vec(),
-        phi: cage.iter().map(|&z| bend(z)).collect(),
-        psi: cage.iter().map(|&z| psi_scale * z).collect(),
-    }
-}
+mod common;
+use common::{bar, bent_bar, discretize, disk};
 
 fn assert_holds(p: &bdh_core::spaces::Projection) -> &bdh_core::spaces::ProjectedMap {
     let r = p
@@ -91,7 +23,7 @@ fn assert_holds(p: &bdh_core::spaces::Projection) -> &bdh_core::spaces::Projecte
 
 #[test]
 fn bent_bar_far_outside_the_bounds_is_brought_inside() {
-    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
     let bounds = Bounds {
         sigma: 0.5,
@@ -118,7 +50,7 @@ fn vanishing_derivative_is_repaired() {
     // g = (z - 0.05)² on the unit disk: g_z = 2(z - 0.05) vanishes inside, the boundary image
     // winds twice.
     let poly = disk(64);
-    let mut disc = discretize(&poly, 64, 400, c(0.5, 0.0));
+    let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
     let cage = disc.cage.vertices().to_vec();
     let g = HarmonicMap {
         phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
@@ -137,7 +69,7 @@ fn vanishing_derivative_is_repaired() {
 
 #[test]
 fn k_zero_gives_a_conformal_map() {
-    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
     let g = bent_bar(disc.cage.vertices(), 200.0, 0.3);
     let bounds = Bounds {
         sigma: 0.2,
@@ -157,7 +89,7 @@ fn k_zero_gives_a_conformal_map() {
 #[test]
 fn reference_inside_the_bounds_comes_back_unchanged() {
     // An affine map inside the bounds is represented exactly by the basis: f = g.
-    let mut disc = discretize(&bar(), 40, 200, c(3.0, 0.5));
+    let mut disc = discretize(&bar(), 40, 200, vec![c(3.0, 0.5)]);
     let cage = disc.cage.vertices().to_vec();
     let (a, b) = (Complex64::from_polar(1.2, 0.7), c(0.05, -0.08));
     let g = HarmonicMap {
@@ -183,7 +115,7 @@ fn reference_inside_the_bounds_comes_back_unchanged() {
     assert!(err < 1e-6, "max |f - g| = {err}");
 
     // A bend inside the bounds: the fit of ln|g_z| in the Cauchy basis is not exact, but close.
-    let mut disc = discretize(&bar(), 50, 300, c(3.0, 0.5));
+    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
     assert!(disc.certify_reference(&g, &bounds).bounds_hold);
     let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
@@ -200,7 +132,7 @@ fn reference_inside_the_bounds_comes_back_unchanged() {
 
 #[test]
 fn h_socp_optimum_satisfies_kkt() {
-    let disc = discretize(&bar(), 30, 120, c(3.0, 0.5));
+    let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
     let bounds = Bounds {
         sigma: 0.5,
@@ -242,7 +174,7 @@ mod feasibility {
     /// always converges and produces a valid mapping"): over random bends and bounds, including
     /// σ = Σ and k = 0, the projection solves and its certificate holds.
     fn check(degrees: f64, psi_scale: f64, sigma: f64, ratio: f64, k: f64) {
-        let mut disc = discretize(&bar(), 30, 120, c(3.0, 0.5));
+        let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
         let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
         let bounds = Bounds {
             sigma,

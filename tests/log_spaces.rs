@@ -1,80 +1,15 @@
 //! Whole projections through the logarithmic spaces Lν (Algorithm 2) and Lψ (Algorithm 3), with
 //! argument extraction (Algorithm 4).
 
-use bdh_core::cage::{Cage, CageParams};
 use bdh_core::conic::Clarabel;
 use bdh_core::distortion::Bounds;
 use bdh_core::harmonic_map::HarmonicMap;
-use bdh_core::mesh::{Mesh, MeshParams};
-use bdh_core::polygon::Polygon;
 use bdh_core::spaces::l_psi::PositionalConstraint;
-use bdh_core::spaces::{Discretization, ProjectedMap, Projection, ProjectionSettings, l_nu, l_psi};
+use bdh_core::spaces::{Discretization, ProjectedMap, Projection, l_nu, l_psi};
 use bdh_core::{Complex64, c};
 
-fn bar() -> Polygon {
-    Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap()
-}
-
-fn disk(n: usize) -> Polygon {
-    let pts: Vec<[f64; 2]> = (0..n)
-        .map(|k| {
-            let t = std::f64::consts::TAU * k as f64 / n as f64;
-            [t.cos(), t.sin()]
-        })
-        .collect();
-    Polygon::new(&pts).unwrap()
-}
-
-fn discretize(
-    poly: &Polygon,
-    cage_vertices: usize,
-    samples: usize,
-    extra: Vec<Complex64>,
-) -> Discretization {
-    let cage = Cage::offset(
-        poly,
-        &CageParams {
-            min_vertices: cage_vertices,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let mesh = Mesh::build(
-        poly,
-        &MeshParams {
-            triangles: 2000,
-            extra_vertices: extra,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let root = mesh.extra_vertices()[0];
-    Discretization::new(
-        poly.clone(),
-        cage,
-        mesh,
-        root,
-        ProjectionSettings {
-            boundary_samples: samples,
-            ..Default::default()
-        },
-    )
-}
-
-fn bent_bar(cage: &[Complex64], degrees: f64, psi_scale: f64) -> HarmonicMap {
-    let theta = degrees.to_radians();
-    let radius = 6.0 / theta;
-    let bend = |z: Complex64| {
-        c(0.0, radius)
-            + (radius - z.im)
-                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
-    };
-    HarmonicMap {
-        cage: cage.to_vec(),
-        phi: cage.iter().map(|&z| bend(z)).collect(),
-        psi: cage.iter().map(|&z| psi_scale * z).collect(),
-    }
-}
+mod common;
+use common::{bar, bent_bar, discretize, disk};
 
 fn holds(p: &Projection) -> &ProjectedMap {
     let r = p

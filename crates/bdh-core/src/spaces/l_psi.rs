@@ -17,10 +17,10 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use super::{
-    Discretization, Projection, QuadraticTerm, ReferenceSamples, SolveRecord, Solved, Space,
-    gamma_of, project_with_resampling, push_l1_fit, solve_psi_given_r, timed_solve,
+    Discretization, Projection, QuadraticTerm, ReferenceSamples, ReferenceZeros, SolveRecord,
+    Solved, Space, project_with_resampling, push_l1_fit, solve_psi_given_r, timed_solve,
 };
-use crate::argument::{self, ArgumentExtraction};
+use crate::argument::ArgumentExtraction;
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
 use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
@@ -182,29 +182,25 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
-    let refs = ReferenceSamples::new(disc, g);
-    let gamma = gamma_of(disc, g, &refs);
-    let started = std::time::Instant::now();
-    let (zeros, integrated) = argument::find_zeros(&gamma, &disc.mesh);
-    let argument_ms = started.elapsed().as_secs_f64() * 1e3;
+    let zeros = ReferenceZeros::new(disc, g);
     let mut p = project_with_resampling(
         disc,
         g,
         bounds,
         Space::Lpsi,
         |disc, refs, imposed, records| {
-            let arg = argument::branch(
-                &gamma,
-                zeros.clone(),
-                integrated,
-                &disc.a,
-                &disc.a_gaps(),
-                &refs.gz_a,
-            );
-            solve_once(disc, refs, &arg, handles, imposed, solver, records)
+            solve_once(
+                disc,
+                refs,
+                &zeros.branch(disc, refs),
+                handles,
+                imposed,
+                solver,
+                records,
+            )
         },
     );
-    p.diagnostics.argument_ms = Some(argument_ms);
+    p.diagnostics.argument_ms = Some(zeros.ms);
     if let Some(r) = &p.result {
         p.diagnostics.handle_errors = handles
             .iter()

@@ -1083,3 +1083,44 @@ pub(crate) fn gamma_of(
         order: Order::Value,
     }
 }
+
+/// The first half of Algorithm 4 for a projection, which does not depend on A: `Γ ≈ g_z` and its
+/// zeros over the mesh, found once before the resampling rounds.
+pub(crate) struct ReferenceZeros {
+    gamma: crate::argument::CauchyFunction,
+    zeros: Vec<Complex64>,
+    integrated: usize,
+    /// Time spent finding the zeros.
+    pub ms: f64,
+}
+
+impl ReferenceZeros {
+    pub(crate) fn new(disc: &Discretization, g: &dyn ReferenceMap) -> Self {
+        let refs = ReferenceSamples::new(disc, g);
+        let gamma = gamma_of(disc, g, &refs);
+        let started = Instant::now();
+        let (zeros, integrated) = crate::argument::find_zeros(&gamma, &disc.mesh);
+        Self {
+            gamma,
+            zeros,
+            integrated,
+            ms: ms(started),
+        }
+    }
+
+    /// The second half on the current samples: the branch θ.
+    pub(crate) fn branch(
+        &self,
+        disc: &Discretization,
+        refs: &ReferenceSamples,
+    ) -> crate::argument::ArgumentExtraction {
+        crate::argument::branch(
+            &self.gamma,
+            self.zeros.clone(),
+            self.integrated,
+            &disc.a,
+            &disc.a_gaps(),
+            &refs.gz_a,
+        )
+    }
+}
