@@ -292,3 +292,27 @@ fn project_through_the_log_spaces() {
         assert!(r["handle_errors"].is_array());
     }
 }
+
+/// Every reference kind loads from one of our scenes and projects in every space.
+#[test]
+fn every_reference_kind_projects_in_every_space() {
+    for scene in ["bar_bend", "editor_default", "fish_p2p", "spiral_arap"] {
+        for space in ["h", "lnu", "lpsi"] {
+            let o = bdh(&[
+                "project",
+                &format!("assets/scenes/{scene}.json"),
+                "--space",
+                space,
+                "--triangles",
+                "800",
+            ]);
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "{scene} via {space}: {}{}",
+                stdout(&o),
+                stderr(&o)
+            );
+        }
+    }
+}

@@ -131,6 +131,9 @@ pub enum ReferenceSpec {
     /// Point-to-point Cauchy-Green coordinates: the holomorphic map on the scene's cage that best
     /// meets the scene's `handles` ([`crate::reference::p2p`]).
     P2p {},
+    /// As-rigid-as-possible deformation of the mesh with the `handles` as hard constraints
+    /// (Sorkine & Alexa 2007), a piecewise-linear reference ([`crate::reference::arap`]).
+    Arap {},
 }
 
 impl ReferenceSpec {
@@ -140,6 +143,7 @@ impl ReferenceSpec {
             ReferenceSpec::Harmonic { .. } => "harmonic",
             ReferenceSpec::Cage { .. } => "cage",
             ReferenceSpec::P2p {} => "p2p",
+            ReferenceSpec::Arap {} => "arap",
         }
     }
 }
@@ -297,7 +301,7 @@ impl Scene {
             Some(_) => mesh.extra_vertices()[0],
             None => deepest_vertex(&mesh, &polygon),
         };
-        let reference = self.reference_map(&polygon, &cage)?;
+        let reference = self.reference_map(&polygon, &cage, Some((&mesh, &handle_vertices)))?;
         Ok(SceneSetup {
             discretization: Discretization::new(polygon, cage, mesh, anchor_vertex, settings),
             reference,
@@ -338,13 +342,37 @@ impl Scene {
         })
     }
 
-    /// The reference map of the scene (`cage` is the scene's cage, for the `cage` kind).
+    /// The reference map of the scene (`cage` is the scene's cage, for the `cage` kind; the mesh
+    /// and the mesh vertex of each handle are needed by mesh-based kinds such as `arap`).
     pub fn reference_map(
         &self,
         polygon: &Polygon,
         cage: &Cage,
+        mesh: Option<(&Mesh, &[u32])>,
     ) -> Result<Box<dyn ReferenceMap>, SceneError> {
         match &self.reference {
+            ReferenceSpec::Arap {} => {
+                let (mesh, handle_vertices) =
+                    mesh.ok_or_else(|| SceneError::Reference("arap: needs the mesh".into()))?;
+                if handle_vertices.is_empty() {
+                    return Err(SceneError::Reference(
+                        "arap: needs at least one handle".into(),
+                    ));
+                }
+                let arap = crate::reference::arap::Arap::new(
+                    mesh.vertices(),
+                    mesh.triangles(),
+                    handle_vertices,
+                )
+                .map_err(SceneError::Reference)?;
+                let targets: Vec<Complex64> = self.handles.iter().map(|h| cx(h.target)).collect();
+                let solution = arap.solve(&targets, None, 50, 1e-6);
+                Ok(Box::new(crate::reference::arap::PlMap::new(
+                    mesh.vertices(),
+                    &solution.positions,
+                    mesh.triangles(),
+                )))
+            }
             ReferenceSpec::P2p {} => {
                 let samples = 400;
                 let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
@@ -458,8 +486,12 @@ mod tests {
     }
 
     #[test]
-    fn cage_and_p2p_references_with_untouched_handles_are_the_identity() {
-        for reference in [r#"{"kind": "p2p"}"#, r#"{"kind": "cage", "targets": []}"#] {
+    fn cage_p2p_and_arap_references_with_untouched_handles_are_the_identity() {
+        for reference in [
+            r#"{"kind": "p2p"}"#,
+            r#"{"kind": "arap"}"#,
+            r#"{"kind": "cage", "targets": []}"#,
+        ] {
             let text = MINIMAL
                 .replace(
                     r#"{"kind": "harmonic", "cage": [[-1,-1],[3,-1],[3,2],[-1,2]],

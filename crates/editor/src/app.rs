@@ -197,7 +197,11 @@ impl EditorApp {
                         }
                         self.view.fit_pending = true;
                         self.solution = None;
-                        if matches!(next.scene.reference, bdh_core::scene::ReferenceSpec::P2p {}) {
+                        if matches!(
+                            next.scene.reference,
+                            bdh_core::scene::ReferenceSpec::P2p {}
+                                | bdh_core::scene::ReferenceSpec::Arap {}
+                        ) {
                             self.mode = Mode::Points;
                         }
                     }

@@ -6,6 +6,26 @@ use bdh_core::spaces::Space;
 
 use crate::document::Document;
 
+/// The reference kinds the panel offers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceKind {
+    Cage,
+    P2p,
+    Arap,
+}
+
+impl ReferenceKind {
+    /// The kind of a scene's reference (harmonic references count as none of these).
+    pub fn of(spec: &ReferenceSpec) -> Option<Self> {
+        match spec {
+            ReferenceSpec::Cage { .. } => Some(Self::Cage),
+            ReferenceSpec::P2p {} => Some(Self::P2p),
+            ReferenceSpec::Arap {} => Some(Self::Arap),
+            ReferenceSpec::Harmonic { .. } => None,
+        }
+    }
+}
+
 /// An edit of the document.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
@@ -38,9 +58,9 @@ pub enum Command {
     RemoveHandle {
         index: usize,
     },
-    /// Switch the reference kind: `true` for point-to-point (from the handles), `false` for the
-    /// Cauchy cage deformation (starting from the identity).
-    SetP2p(bool),
+    /// Switch the reference kind: the Cauchy cage deformation (starting from the identity),
+    /// point-to-point or ARAP (both from the handles).
+    SetReference(ReferenceKind),
     /// Back to the identity: cage targets at the cage, handle targets at their sources.
     Reset,
 }
@@ -126,17 +146,20 @@ impl Command {
                 }
                 scene.handles.remove(*index);
             }
-            Command::SetP2p(p2p) => {
-                scene.reference = if *p2p {
-                    ReferenceSpec::P2p {}
-                } else {
-                    ReferenceSpec::Cage {
+            Command::SetReference(kind) => {
+                scene.reference = match kind {
+                    ReferenceKind::Cage => ReferenceSpec::Cage {
                         targets: cage.iter().map(|z| [z.re, z.im]).collect(),
-                    }
+                    },
+                    ReferenceKind::P2p => ReferenceSpec::P2p {},
+                    ReferenceKind::Arap => ReferenceSpec::Arap {},
                 };
             }
             Command::Reset => {
-                if matches!(scene.reference, ReferenceSpec::P2p {}) {
+                if matches!(
+                    scene.reference,
+                    ReferenceSpec::P2p {} | ReferenceSpec::Arap {}
+                ) {
                     for h in &mut scene.handles {
                         h.target = h.source;
                     }

@@ -65,9 +65,12 @@ impl Document {
     pub fn cage_vertices(&self) -> Result<Vec<Complex64>, String> {
         let polygon = self.polygon()?;
         let cage = self.scene.cage(&polygon).map_err(|e| e.to_string())?;
-        self.scene
-            .reference_map(&polygon, &cage)
-            .map_err(|e| e.to_string())?;
+        // Mesh-based references (ARAP) are checked by the worker, which has the mesh.
+        if !matches!(self.scene.reference, ReferenceSpec::Arap {}) {
+            self.scene
+                .reference_map(&polygon, &cage, None)
+                .map_err(|e| e.to_string())?;
+        }
         Ok(cage.vertices().to_vec())
     }
 

@@ -177,7 +177,13 @@ fn solve(
     } else {
         let disc = cache.as_ref().expect("cached").2.clone();
         let polygon = disc.polygon.clone();
-        let reference = match req.scene.reference_map(&polygon, &disc.cage) {
+        let offset = usize::from(req.scene.anchor.is_some());
+        let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
+        let reference = match req.scene.reference_map(
+            &polygon,
+            &disc.cage,
+            Some((&disc.mesh, &handle_vertices)),
+        ) {
             Ok(r) => r,
             Err(e) => return fail(e.to_string()),
         };
@@ -185,8 +191,6 @@ fn solve(
             Ok(b) => b,
             Err(e) => return fail(e.to_string()),
         };
-        let offset = usize::from(req.scene.anchor.is_some());
-        let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
         SceneSetup {
             discretization: disc,
             reference,

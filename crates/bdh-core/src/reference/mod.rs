@@ -52,4 +52,5 @@ impl ReferenceMap for HarmonicMap {
     }
 }
 
+pub mod arap;
 pub mod p2p;

@@ -107,29 +107,19 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     });
     ui.label(match app.mode {
         Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation.",
-        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point reference every space follows them; Lψ also imposes them (softly). ARAP and harmonic ARAP are still to come.",
+        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point or ARAP reference every space follows them; Lψ also imposes them (softly). Harmonic ARAP is still to come.",
     });
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.label("reference");
-        let p2p = matches!(
-            app.doc.scene.reference,
-            bdh_core::scene::ReferenceSpec::P2p {}
-        );
-        if ui
-            .selectable_label(
-                !p2p && matches!(
-                    app.doc.scene.reference,
-                    bdh_core::scene::ReferenceSpec::Cage { .. }
-                ),
-                "cage deformation",
-            )
-            .clicked()
-            && p2p
-        {
-            app.pending.push(Command::SetP2p(false));
-        }
-        if ui.selectable_label(p2p, "point-to-point").clicked() && !p2p {
-            app.pending.push(Command::SetP2p(true));
+        let current = crate::command::ReferenceKind::of(&app.doc.scene.reference);
+        for (kind, name) in [
+            (crate::command::ReferenceKind::Cage, "cage deformation"),
+            (crate::command::ReferenceKind::P2p, "point-to-point"),
+            (crate::command::ReferenceKind::Arap, "ARAP"),
+        ] {
+            if ui.selectable_label(current == Some(kind), name).clicked() && current != Some(kind) {
+                app.pending.push(Command::SetReference(kind));
+            }
         }
     });
     ui.separator();
