@@ -1,0 +1,92 @@
+//! Benches of the references on the bar at 10k triangles: ARAP factorisation, one local/global
+//! iteration, a full solve after a drag warm-started from the previous solution; P2P system and
+//! solve (cage 50).
+
+use std::hint::black_box;
+
+use bdh_core::cage::{Cage, CageParams};
+use bdh_core::mesh::{Mesh, MeshParams};
+use bdh_core::polygon::Polygon;
+use bdh_core::reference::arap::Arap;
+use bdh_core::reference::p2p::P2pSystem;
+use bdh_core::samples::BoundarySamples;
+use bdh_core::{Complex64, c};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn references(cr: &mut Criterion) {
+    let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+    let sources = vec![c(0.5, 0.5), c(5.5, 0.5), c(3.0, 0.5)];
+    let mesh = Mesh::build(
+        &poly,
+        &MeshParams {
+            extra_vertices: sources.clone(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let handles = mesh.extra_vertices().to_vec();
+    let targets = vec![c(0.5, 0.5), c(3.5, 3.0), c(2.5, 1.2)];
+    let moved = vec![c(0.5, 0.5), c(3.6, 3.1), c(2.5, 1.2)];
+    let mut group = cr.benchmark_group("references");
+    group.sample_size(10);
+    eprintln!(
+        "mesh: {} triangles, {} vertices",
+        mesh.triangles().len(),
+        mesh.vertices().len()
+    );
+    group.bench_function("arap_factor_10k", |b| {
+        b.iter(|| Arap::new(black_box(mesh.vertices()), mesh.triangles(), &handles).unwrap())
+    });
+    let arap = Arap::new(mesh.vertices(), mesh.triangles(), &handles).unwrap();
+    let previous = arap.solve(&targets, None, 200, 1e-6);
+    eprintln!(
+        "arap from the similarity start: {} iterations",
+        previous.energies.len()
+    );
+    group.bench_function("arap_one_iteration_10k", |b| {
+        b.iter(|| arap.solve(black_box(&targets), Some(&previous.positions), 1, 0.0))
+    });
+    let after = arap.solve(&moved, Some(&previous.positions), 200, 1e-6);
+    eprintln!(
+        "arap after a drag, warm start: {} iterations",
+        after.energies.len()
+    );
+    group.bench_function("arap_drag_warm_10k", |b| {
+        b.iter(|| arap.solve(black_box(&moved), Some(&previous.positions), 200, 1e-6))
+    });
+    let cage = Cage::offset(
+        &poly,
+        &CageParams {
+            min_vertices: 50,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let a = BoundarySamples::uniform(&poly, 400).points;
+    group.bench_function("p2p_system_cage50", |b| {
+        b.iter(|| {
+            P2pSystem::new(
+                cage.vertices(),
+                black_box(&a),
+                poly.perimeter() / 400.0,
+                &sources,
+                poly.diameter(),
+            )
+        })
+    });
+    let sys = P2pSystem::new(
+        cage.vertices(),
+        &a,
+        poly.perimeter() / 400.0,
+        &sources,
+        poly.diameter(),
+    );
+    group.bench_function("p2p_solve_cage50", |b| {
+        b.iter(|| sys.solve(black_box(&targets)))
+    });
+    group.finish();
+    let _ = Complex64::new(0.0, 0.0);
+}
+
+criterion_group!(benches, references);
+criterion_main!(benches);
