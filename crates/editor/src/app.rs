@@ -364,11 +364,17 @@ impl EditorApp {
         }
     }
 
-    /// Asks for a screenshot of the window; it is saved as PNG when it arrives.
+    /// Asks for a screenshot; the canvas part is saved as PNG when it arrives.
     pub fn export_png(&mut self, ctx: &egui::Context, path: std::path::PathBuf) {
         let errors = self.async_errors.clone();
         let repaint = ctx.clone();
-        let callback = egui::ScreenshotCallback::new(move |image| {
+        let (canvas, ppp) = (self.canvas_rect, ctx.pixels_per_point());
+        let callback = egui::ScreenshotCallback::new(move |window| {
+            let image = if canvas.is_positive() {
+                window.region(&canvas, Some(ppp))
+            } else {
+                (*window).clone()
+            };
             let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
             let saved = image::save_buffer(
                 &path,

@@ -270,3 +270,40 @@ fn measure_frames_and_latency() {
         );
     }
 }
+
+#[test]
+fn export_png_and_obj_of_the_canvas() {
+    let mut h = harness();
+    let dir = std::env::temp_dir().join(format!("bdh-editor-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("canvas.png");
+    let ctx = h.ctx.clone();
+    h.state_mut().export_png(&ctx, png.clone());
+    for _ in 0..4 {
+        h.step();
+    }
+    let img = image::open(&png).expect("the PNG was written").to_rgba8();
+    let canvas = h.state().canvas_rect;
+    let ppp = ctx.pixels_per_point();
+    assert_eq!(img.width(), (canvas.width() * ppp) as u32);
+    assert_eq!(img.height(), (canvas.height() * ppp) as u32);
+    // The mesh is on it: some pixels are not the canvas background.
+    let background = img.get_pixel(2, 2).0;
+    assert!(img.pixels().filter(|p| p.0 != background).count() > 1000);
+    let obj = dir.join("mesh.obj");
+    h.state().export_obj(&obj).unwrap();
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let s = h.state().solution.as_ref().unwrap();
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("v ")).count(),
+        s.deformed.len()
+    );
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("vt ")).count(),
+        s.deformed.len()
+    );
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("f ")).count(),
+        s.triangles.len()
+    );
+}
