@@ -9,7 +9,7 @@ use bdh_core::spaces::{ReferenceSamples, h};
 use bdh_core::{Complex64, c};
 
 mod common;
-use common::{bar, bent_bar, discretize, disk};
+use common::{PAPER_BOUNDS, bar, bent_bar, discretize, disk, square_with_a_zero};
 
 fn assert_holds(p: &bdh_core::spaces::Projection) -> &bdh_core::spaces::ProjectedMap {
     let r = p
@@ -51,17 +51,8 @@ fn vanishing_derivative_is_repaired() {
     // winds twice.
     let poly = disk(64);
     let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
-    let cage = disc.cage.vertices().to_vec();
-    let g = HarmonicMap {
-        phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
-        psi: vec![c(0.0, 0.0); cage.len()],
-        cage,
-    };
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.7,
-    };
+    let g = square_with_a_zero(disc.cage.vertices());
+    let bounds = PAPER_BOUNDS;
     assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
     let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
     assert_holds(&p);

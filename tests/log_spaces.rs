@@ -3,13 +3,12 @@
 
 use bdh_core::conic::Clarabel;
 use bdh_core::distortion::Bounds;
-use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::spaces::l_psi::PositionalConstraint;
 use bdh_core::spaces::{Discretization, ProjectedMap, Projection, l_nu, l_psi};
 use bdh_core::{Complex64, c};
 
 mod common;
-use common::{bar, bent_bar, discretize, disk};
+use common::{PAPER_BOUNDS, bar, bent_bar, discretize, disk, square_with_a_zero};
 
 fn holds(p: &Projection) -> &ProjectedMap {
     let r = p
@@ -42,17 +41,8 @@ fn turning_number(pts: &[Complex64]) -> f64 {
 fn square_with_a_zero_on_the_disk() {
     let poly = disk(64);
     let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
-    let cage = disc.cage.vertices().to_vec();
-    let g = HarmonicMap {
-        phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
-        psi: vec![c(0.0, 0.0); cage.len()],
-        cage,
-    };
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.7,
-    };
+    let g = square_with_a_zero(disc.cage.vertices());
+    let bounds = PAPER_BOUNDS;
     let boundary: Vec<usize> = disc.mesh.boundary().iter().map(|&v| v as usize).collect();
     let image = g.eval_many(disc.mesh.vertices());
     let input_turns = turning_number(&boundary.iter().map(|&v| image[v]).collect::<Vec<_>>());

@@ -77,3 +77,19 @@ pub fn bent_bar(cage: &[Complex64], degrees: f64, psi_scale: f64) -> HarmonicMap
         psi: cage.iter().map(|&z| psi_scale * z).collect(),
     }
 }
+
+/// `g = (z - 0.05)²` in Cauchy coordinates of `cage`: `g_z = 2(z - 0.05)` vanishes at 0.05.
+pub fn square_with_a_zero(cage: &[Complex64]) -> HarmonicMap {
+    HarmonicMap {
+        phi: cage.iter().map(|z| (z - 0.05) * (z - 0.05)).collect(),
+        psi: vec![c(0.0, 0.0); cage.len()],
+        cage: cage.to_vec(),
+    }
+}
+
+/// The bounds the paper uses throughout: σ = 0.2, Σ = 5, k = 0.7.
+pub const PAPER_BOUNDS: bdh_core::distortion::Bounds = bdh_core::distortion::Bounds {
+    sigma: 0.2,
+    big_sigma: 5.0,
+    k: 0.7,
+};
