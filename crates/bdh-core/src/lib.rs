@@ -12,8 +12,16 @@
 //! - [`mesh`]: the constrained Delaunay triangulation M of P, its adjacency and spanning tree.
 //! - [`samples`]: the boundary samples A and interior samples B (Section 5.1).
 //! - [`cauchy`]: Cauchy coordinates `C_j`, `C'_j`, `C''_j` (Eqs. (11)-(12)).
-//! - [`harmonic_map`]: `f = Φ + conj(Ψ)` from coefficients `φ, ψ`, or from `l = log Φ'` and `ψ`.
+//! - [`harmonic_map`]: `f = Φ + conj(Ψ)` from coefficients `φ, ψ`, or from `l = log Φ'` and `ψ`
+//!   or `ν`.
 //! - [`distortion`]: `k_f, σ_f, Σ_f, τ_f` (Eqs. (4)-(5), Definition 1) and piecewise-linear checks.
+//! - [`reference`]: reference maps g (harmonic, Cauchy cage, point-to-point, ARAP, PL maps).
+//! - [`argument`]: argument extraction (Section 6.3, Algorithm 4).
+//! - [`conic`]: the solver-neutral conic problem and the clarabel back end.
+//! - [`integration`]: Gauss-Legendre integration of `Φ'` along the spanning tree.
+//! - [`certificate`]: distortion measured where the bounds were not imposed.
+//! - [`spaces`]: the projections via H, Lν and Lψ (Algorithms 1-3) and their precomputation.
+//! - [`scene`]: the scene format `bdh-scene/1`.
 //! - [`obj`]: Wavefront OBJ output of meshes and their deformations.
 //!
 //! Points of the plane are complex numbers `z = x + iy` ([`num_complex::Complex64`]) throughout.

@@ -147,7 +147,8 @@ pub struct MeshPipeline {
     pub uniform: wgpu::Buffer,
     texture_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
-    /// Bind group of the current texture image (a white pixel until one is loaded).
+    /// Bind group of the current texture image: a 1×1 placeholder until one is loaded (the
+    /// shader uses the texel only in image mode).
     pub texture_group: wgpu::BindGroup,
     texture_version: u64,
 }
@@ -243,13 +244,14 @@ impl MeshPipeline {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        let white = TextureImage {
+        let placeholder = TextureImage {
             width: 1,
             height: 1,
             rgba: vec![255; 4],
             version: 0,
         };
-        let texture_group = Self::texture_group(device, &texture_layout, &sampler, None, &white);
+        let texture_group =
+            Self::texture_group(device, &texture_layout, &sampler, None, &placeholder);
         Self {
             pipeline,
             bind_group,
@@ -312,8 +314,7 @@ impl MeshPipeline {
         })
     }
 
-    /// Uploads `image` when its version differs from the one bound (a white pixel at first; the
-    /// white pixel is written on the first upload of any image).
+    /// Uploads `image` when its version differs from the one bound.
     pub fn set_texture(
         &mut self,
         device: &wgpu::Device,
