@@ -15,7 +15,7 @@
 //! - [`harmonic_map`]: `f = Φ + conj(Ψ)` from coefficients `φ, ψ`, or from `l = log Φ'` and `ψ`
 //!   or `ν`.
 //! - [`distortion`]: `k_f, σ_f, Σ_f, τ_f` (Eqs. (4)-(5), Definition 1) and piecewise-linear checks.
-//! - [`reference`]: reference maps g (harmonic, Cauchy cage, point-to-point, ARAP, PL maps).
+//! - [`reference`](mod@reference): reference maps g (harmonic, Cauchy cage, point-to-point, ARAP, PL maps).
 //! - [`argument`]: argument extraction (Section 6.3, Algorithm 4).
 //! - [`conic`]: the solver-neutral conic problem and the clarabel back end.
 //! - [`integration`]: Gauss-Legendre integration of `Φ'` along the spanning tree.
