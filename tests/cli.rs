@@ -296,7 +296,16 @@ fn project_through_the_log_spaces() {
 /// Every reference kind loads from one of our scenes and projects in every space.
 #[test]
 fn every_reference_kind_projects_in_every_space() {
-    for scene in ["bar_bend", "editor_default", "fish_p2p", "spiral_arap"] {
+    for scene in [
+        "bar_bend",
+        "editor_default",
+        "star_cage_pull",
+        "fish_p2p",
+        "spiral_arap",
+        "lshape_arap",
+        "bar_har_arap",
+        "lshape_harmonic_coordinates",
+    ] {
         for space in ["h", "lnu", "lpsi"] {
             let o = bdh(&[
                 "project",
@@ -314,5 +323,49 @@ fn every_reference_kind_projects_in_every_space() {
                 stderr(&o)
             );
         }
+    }
+}
+
+/// For every reference kind one of our scenes has a reference that violates the paper's bounds
+/// (σ = 0.2, Σ = 5, k = 0.7), and the report says so.
+#[test]
+fn every_reference_kind_has_a_violating_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    for (scene, kind) in [
+        ("bar_bend", "harmonic"),
+        ("star_cage_pull", "cage"),
+        ("fish_p2p", "p2p"),
+        ("lshape_arap", "arap"),
+        ("bar_har_arap", "har_arap"),
+        ("lshape_harmonic_coordinates", "harmonic_coordinates"),
+    ] {
+        let text = std::fs::read_to_string(format!("assets/scenes/{scene}.json")).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(json["reference"]["kind"], kind, "{scene}");
+        assert_eq!(json["bounds"]["sigma_min"], 0.2, "{scene}");
+        assert_eq!(json["bounds"]["sigma_max"], 5.0, "{scene}");
+        assert_eq!(json["bounds"]["k"], 0.7, "{scene}");
+        let report = dir.path().join(format!("{scene}.json"));
+        let o = bdh(&[
+            "project",
+            &format!("assets/scenes/{scene}.json"),
+            "--space",
+            "none",
+            "--triangles",
+            "1500",
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(1),
+            "{scene}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(r["certificate"]["bounds_hold"], false, "{scene}: {r}");
+        assert!(r["certificate"]["worst"].is_object(), "{scene}: {r}");
     }
 }

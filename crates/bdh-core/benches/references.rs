@@ -1,6 +1,6 @@
 //! Benches of the references on the bar at 10k triangles: ARAP factorisation, one local/global
 //! iteration, a full solve after a drag warm-started from the previous solution; P2P system and
-//! solve (cage 50).
+//! solve, harmonic ARAP system, cold solve and warm drag, harmonic coordinates (all cage 50).
 
 use std::hint::black_box;
 
@@ -8,6 +8,8 @@ use bdh_core::cage::{Cage, CageParams};
 use bdh_core::mesh::{Mesh, MeshParams};
 use bdh_core::polygon::Polygon;
 use bdh_core::reference::arap::Arap;
+use bdh_core::reference::har_arap::HarArap;
+use bdh_core::reference::harmonic_coordinates::HarmonicCoordinates;
 use bdh_core::reference::p2p::P2pSystem;
 use bdh_core::samples::BoundarySamples;
 use bdh_core::{Complex64, c};
@@ -84,8 +86,49 @@ fn references(cr: &mut Criterion) {
     group.bench_function("p2p_solve_cage50", |b| {
         b.iter(|| sys.solve(black_box(&targets)))
     });
+    let areas = mesh.areas();
+    let barycenters = mesh.barycenters();
+    let har = |sources: &[Complex64]| {
+        HarArap::new(
+            cage.vertices(),
+            &barycenters,
+            &areas,
+            sources,
+            poly.area(),
+            poly.diameter(),
+        )
+        .unwrap()
+    };
+    group.bench_function("har_arap_system_cage50_10k", |b| {
+        b.iter(|| har(black_box(&sources)))
+    });
+    let system = har(&sources);
+    let cold = system.solve(&targets, None, 200, 1e-6);
+    eprintln!(
+        "har_arap from the identity: {} iterations",
+        cold.energies.len()
+    );
+    group.bench_function("har_arap_solve_cage50_10k", |b| {
+        b.iter(|| system.solve(black_box(&targets), None, 200, 1e-6))
+    });
+    let warm = system.solve(&moved, Some(&cold.map), 200, 1e-6);
+    eprintln!(
+        "har_arap after a drag, warm start: {} iterations",
+        warm.energies.len()
+    );
+    group.bench_function("har_arap_drag_warm_cage50_10k", |b| {
+        b.iter(|| system.solve(black_box(&moved), Some(&cold.map), 200, 1e-6))
+    });
+    group.bench_function("harmonic_coordinates_cage50_10k", |b| {
+        b.iter(|| HarmonicCoordinates::new(black_box(cage.vertices()), 10_000).unwrap())
+    });
+    let hc = HarmonicCoordinates::new(cage.vertices(), 10_000).unwrap();
+    let mut cage_targets = cage.vertices().to_vec();
+    cage_targets[0] += c(0.5, 0.5);
+    group.bench_function("harmonic_coordinates_deform_cage50_10k", |b| {
+        b.iter(|| hc.deform(black_box(&cage_targets)))
+    });
     group.finish();
-    let _ = Complex64::new(0.0, 0.0);
 }
 
 criterion_group!(benches, references);

@@ -189,6 +189,17 @@ impl Mesh {
         self.triangles[t].map(|i| self.vertices[i as usize])
     }
 
+    /// Triangle areas `½ (b - a) × (c - a)` (positive: triangles are counterclockwise), the
+    /// quadrature weights of the barycenters.
+    pub fn areas(&self) -> Vec<f64> {
+        (0..self.triangles.len())
+            .map(|t| {
+                let [a, b, c] = self.corners(t);
+                0.5 * crate::cross(b - a, c - a)
+            })
+            .collect()
+    }
+
     /// Triangle barycenters `(a + b + c) / 3`: the interior samples B.
     pub fn barycenters(&self) -> Vec<Complex64> {
         (0..self.triangles.len())

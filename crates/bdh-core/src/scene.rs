@@ -134,9 +134,44 @@ pub enum ReferenceSpec {
     /// As-rigid-as-possible deformation of the mesh with the `handles` as hard constraints
     /// (Sorkine & Alexa 2007), a piecewise-linear reference ([`crate::reference::arap`]).
     Arap {},
+    /// ARAP over the harmonic maps of the scene's cage with the `handles` as soft constraints
+    /// (the paper's unconstrained har-ARAP, [`crate::reference::har_arap`]).
+    HarArap {},
+    /// Harmonic coordinates of the scene's cage (Joshi et al. 2007), one target per cage vertex:
+    /// a piecewise-linear reference on a mesh of the cage's interior
+    /// ([`crate::reference::harmonic_coordinates`]).
+    HarmonicCoordinates { targets: Vec<[f64; 2]> },
 }
 
 impl ReferenceSpec {
+    /// Whether the kind is built on the mesh (and is only checked once the mesh exists).
+    pub fn needs_mesh(&self) -> bool {
+        matches!(
+            self,
+            ReferenceSpec::Arap {}
+                | ReferenceSpec::HarArap {}
+                | ReferenceSpec::HarmonicCoordinates { .. }
+        )
+    }
+
+    /// Whether the kind follows the `handles` (and the editor edits it in points mode).
+    pub fn uses_handles(&self) -> bool {
+        matches!(
+            self,
+            ReferenceSpec::P2p {} | ReferenceSpec::Arap {} | ReferenceSpec::HarArap {}
+        )
+    }
+
+    /// The per-cage-vertex targets of the `cage` and `harmonic_coordinates` kinds.
+    pub fn cage_targets(&self) -> Option<&Vec<[f64; 2]>> {
+        match self {
+            ReferenceSpec::Cage { targets } | ReferenceSpec::HarmonicCoordinates { targets } => {
+                Some(targets)
+            }
+            _ => None,
+        }
+    }
+
     /// The kind's name.
     pub fn kind(&self) -> &'static str {
         match self {
@@ -144,6 +179,8 @@ impl ReferenceSpec {
             ReferenceSpec::Cage { .. } => "cage",
             ReferenceSpec::P2p {} => "p2p",
             ReferenceSpec::Arap {} => "arap",
+            ReferenceSpec::HarArap {} => "har_arap",
+            ReferenceSpec::HarmonicCoordinates { .. } => "harmonic_coordinates",
         }
     }
 }
@@ -258,8 +295,20 @@ impl Scene {
     pub fn setup(
         &self,
         base: &Path,
-        mut settings: ProjectionSettings,
+        settings: ProjectionSettings,
     ) -> Result<SceneSetup, SceneError> {
+        self.setup_cached(base, settings, &mut ReferenceCache::default())
+    }
+
+    /// [`Scene::setup`] that leaves the reference's precomputation in `cache` for later
+    /// [`Scene::reference_map_cached`] calls on the same shape (it is reset first).
+    pub fn setup_cached(
+        &self,
+        base: &Path,
+        mut settings: ProjectionSettings,
+        cache: &mut ReferenceCache,
+    ) -> Result<SceneSetup, SceneError> {
+        *cache = ReferenceCache::default();
         let bounds = self.bounds()?;
         let polygon = self.polygon(base)?;
         let cage = self.cage(&polygon)?;
@@ -301,7 +350,8 @@ impl Scene {
             Some(_) => mesh.extra_vertices()[0],
             None => deepest_vertex(&mesh, &polygon),
         };
-        let reference = self.reference_map(&polygon, &cage, Some((&mesh, &handle_vertices)))?;
+        let reference =
+            self.reference_map_cached(&polygon, &cage, Some((&mesh, &handle_vertices)), cache)?;
         Ok(SceneSetup {
             discretization: Discretization::new(polygon, cage, mesh, anchor_vertex, settings),
             reference,
@@ -350,6 +400,35 @@ impl Scene {
         cage: &Cage,
         mesh: Option<(&Mesh, &[u32])>,
     ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        self.reference_map_cached(polygon, cage, mesh, &mut ReferenceCache::default())
+    }
+
+    /// [`Scene::reference_map`] reusing what `cache` holds from the previous call with the same
+    /// kind, cage, mesh and handle sources: the P2P and har-ARAP normal matrices, the ARAP
+    /// factorisation, the harmonic coordinates; ARAP and har-ARAP start from the previous
+    /// solution (a drag is then a few iterations). The cache is only valid for one polygon, cage
+    /// and mesh; callers drop it when those change.
+    pub fn reference_map_cached(
+        &self,
+        polygon: &Polygon,
+        cage: &Cage,
+        mesh: Option<(&Mesh, &[u32])>,
+        cache: &mut ReferenceCache,
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        let sources: Vec<Complex64> = self.handles.iter().map(|h| cx(h.source)).collect();
+        let targets: Vec<Complex64> = self.handles.iter().map(|h| cx(h.target)).collect();
+        let key = ReferenceKey {
+            kind: self.reference.kind(),
+            cage: cage.vertices().to_vec(),
+            triangles: mesh.map(|(m, _)| m.triangles().len()),
+            sources: sources.clone(),
+        };
+        if cache.key.as_ref() != Some(&key) {
+            *cache = ReferenceCache {
+                key: Some(key),
+                ..Default::default()
+            };
+        }
         match &self.reference {
             ReferenceSpec::Arap {} => {
                 let (mesh, handle_vertices) =
@@ -359,59 +438,83 @@ impl Scene {
                         "arap: needs at least one handle".into(),
                     ));
                 }
-                let arap = crate::reference::arap::Arap::new(
-                    mesh.vertices(),
-                    mesh.triangles(),
-                    handle_vertices,
-                )
-                .map_err(SceneError::Reference)?;
-                let targets: Vec<Complex64> = self.handles.iter().map(|h| cx(h.target)).collect();
-                let solution = arap.solve(&targets, None, 50, 1e-6);
-                Ok(Box::new(crate::reference::arap::PlMap::new(
+                if cache.arap.is_none() {
+                    let arap = crate::reference::arap::Arap::new(
+                        mesh.vertices(),
+                        mesh.triangles(),
+                        handle_vertices,
+                    )
+                    .map_err(SceneError::Reference)?;
+                    cache.arap = Some((arap, None));
+                }
+                let (arap, previous) = cache.arap.as_mut().expect("just set");
+                let solution = arap.solve(&targets, previous.as_deref(), 200, 1e-6);
+                let map = crate::reference::arap::PlMap::new(
                     mesh.vertices(),
                     &solution.positions,
                     mesh.triangles(),
-                )))
+                );
+                *previous = Some(solution.positions);
+                Ok(Box::new(map))
+            }
+            ReferenceSpec::HarArap {} => {
+                let (mesh, _) =
+                    mesh.ok_or_else(|| SceneError::Reference("har_arap: needs the mesh".into()))?;
+                if cache.har_arap.is_none() {
+                    let system = crate::reference::har_arap::HarArap::new(
+                        cage.vertices(),
+                        &mesh.barycenters(),
+                        &mesh.areas(),
+                        &sources,
+                        polygon.area(),
+                        polygon.diameter(),
+                    )
+                    .map_err(SceneError::Reference)?;
+                    cache.har_arap = Some((system, None));
+                }
+                let (system, previous) = cache.har_arap.as_mut().expect("just set");
+                let map = system.solve(&targets, previous.as_ref(), 200, 1e-6).map;
+                *previous = Some(map.clone());
+                Ok(Box::new(map))
+            }
+            ReferenceSpec::HarmonicCoordinates { targets } => {
+                let targets = cage_targets("harmonic_coordinates", targets, cage)?;
+                if cache.harmonic_coordinates.is_none() {
+                    let triangles = mesh.map_or(10_000, |(m, _)| m.triangles().len());
+                    cache.harmonic_coordinates = Some(
+                        crate::reference::harmonic_coordinates::HarmonicCoordinates::new(
+                            cage.vertices(),
+                            triangles,
+                        )
+                        .map_err(SceneError::Reference)?,
+                    );
+                }
+                let coordinates = cache.harmonic_coordinates.as_ref().expect("just set");
+                Ok(Box::new(coordinates.deform(&targets)))
             }
             ReferenceSpec::P2p {} => {
-                let samples = 400;
-                let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
-                let sources: Vec<Complex64> = self.handles.iter().map(|h| cx(h.source)).collect();
-                let targets: Vec<Complex64> = self.handles.iter().map(|h| cx(h.target)).collect();
-                let system = crate::reference::p2p::P2pSystem::new(
-                    cage.vertices(),
-                    &a,
-                    polygon.perimeter() / samples as f64,
-                    &sources,
-                    polygon.diameter(),
-                );
+                if cache.p2p.is_none() {
+                    let samples = 400;
+                    let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
+                    cache.p2p = Some(crate::reference::p2p::P2pSystem::new(
+                        cage.vertices(),
+                        &a,
+                        polygon.perimeter() / samples as f64,
+                        &sources,
+                        polygon.diameter(),
+                    ));
+                }
+                let system = cache.p2p.as_ref().expect("just set");
                 let map = system.solve(&targets).ok_or_else(|| {
                     SceneError::Reference("p2p: the system could not be factored".into())
                 })?;
                 Ok(Box::new(map))
             }
-            ReferenceSpec::Cage { targets } => {
-                if targets.len() != cage.len() {
-                    return Err(SceneError::Reference(format!(
-                        "cage: {} targets for a cage of {} vertices",
-                        targets.len(),
-                        cage.len()
-                    )));
-                }
-                if let Some(i) = targets
-                    .iter()
-                    .position(|t| !(t[0].is_finite() && t[1].is_finite()))
-                {
-                    return Err(SceneError::Reference(format!(
-                        "cage: target {i} is not finite"
-                    )));
-                }
-                Ok(Box::new(HarmonicMap {
-                    cage: cage.vertices().to_vec(),
-                    phi: targets.iter().map(|&p| cx(p)).collect(),
-                    psi: vec![Complex64::new(0.0, 0.0); cage.len()],
-                }))
-            }
+            ReferenceSpec::Cage { targets } => Ok(Box::new(HarmonicMap {
+                cage: cage.vertices().to_vec(),
+                phi: cage_targets("cage", targets, cage)?,
+                psi: vec![Complex64::new(0.0, 0.0); cage.len()],
+            })),
             ReferenceSpec::Harmonic { cage, phi, psi } => {
                 if phi.len() != cage.len() || psi.len() != cage.len() {
                     return Err(SceneError::Reference(format!(
@@ -441,6 +544,49 @@ impl Scene {
             }
         }
     }
+}
+
+/// What [`Scene::reference_map_cached`] keeps between calls.
+#[derive(Default)]
+pub struct ReferenceCache {
+    key: Option<ReferenceKey>,
+    p2p: Option<crate::reference::p2p::P2pSystem>,
+    arap: Option<(crate::reference::arap::Arap, Option<Vec<Complex64>>)>,
+    har_arap: Option<(crate::reference::har_arap::HarArap, Option<HarmonicMap>)>,
+    harmonic_coordinates: Option<crate::reference::harmonic_coordinates::HarmonicCoordinates>,
+}
+
+/// What the cached systems depend on besides the polygon and mesh themselves.
+#[derive(PartialEq)]
+struct ReferenceKey {
+    kind: &'static str,
+    cage: Vec<Complex64>,
+    triangles: Option<usize>,
+    sources: Vec<Complex64>,
+}
+
+/// One finite target per cage vertex, for the `kind` that needs them.
+fn cage_targets(
+    kind: &str,
+    targets: &[[f64; 2]],
+    cage: &Cage,
+) -> Result<Vec<Complex64>, SceneError> {
+    if targets.len() != cage.len() {
+        return Err(SceneError::Reference(format!(
+            "{kind}: {} targets for a cage of {} vertices",
+            targets.len(),
+            cage.len()
+        )));
+    }
+    if let Some(i) = targets
+        .iter()
+        .position(|t| !(t[0].is_finite() && t[1].is_finite()))
+    {
+        return Err(SceneError::Reference(format!(
+            "{kind}: target {i} is not finite"
+        )));
+    }
+    Ok(targets.iter().map(|&p| cx(p)).collect())
 }
 
 /// The mesh vertex farthest from the boundary: a default anchor well inside the shape.
@@ -486,11 +632,13 @@ mod tests {
     }
 
     #[test]
-    fn cage_p2p_and_arap_references_with_untouched_handles_are_the_identity() {
+    fn every_reference_kind_with_untouched_handles_is_the_identity() {
         for reference in [
             r#"{"kind": "p2p"}"#,
             r#"{"kind": "arap"}"#,
+            r#"{"kind": "har_arap"}"#,
             r#"{"kind": "cage", "targets": []}"#,
+            r#"{"kind": "harmonic_coordinates", "targets": []}"#,
         ] {
             let text = MINIMAL
                 .replace(
@@ -503,16 +651,18 @@ mod tests {
                     r#""handles": [{"source": [0.5, 0.5], "target": [0.5, 0.5]}], "samples""#,
                 );
             let mut scene = Scene::from_json_str(&text).unwrap();
-            if matches!(scene.reference, ReferenceSpec::Cage { .. }) {
-                let poly = scene.polygon(Path::new(".")).unwrap();
-                let targets = scene
-                    .cage(&poly)
-                    .unwrap()
-                    .vertices()
-                    .iter()
-                    .map(|z| [z.re, z.im])
-                    .collect();
-                scene.reference = ReferenceSpec::Cage { targets };
+            let poly = scene.polygon(Path::new(".")).unwrap();
+            let cage: Vec<[f64; 2]> = scene
+                .cage(&poly)
+                .unwrap()
+                .vertices()
+                .iter()
+                .map(|z| [z.re, z.im])
+                .collect();
+            match &mut scene.reference {
+                ReferenceSpec::Cage { targets }
+                | ReferenceSpec::HarmonicCoordinates { targets } => *targets = cage,
+                _ => {}
             }
             let setup = scene
                 .setup(Path::new("."), ProjectionSettings::default())
@@ -524,9 +674,24 @@ mod tests {
                     scene.reference.kind()
                 );
                 let w = setup.reference.derivatives(z);
-                assert!((w.fz - 1.0).norm() < 1e-9 && w.fzbar.norm() < 1e-12);
+                assert!((w.fz - 1.0).norm() < 1e-9 && w.fzbar.norm() < 1e-9);
             }
         }
+        // Targets that do not match the cage are named.
+        let text = MINIMAL.replace(
+            r#"{"kind": "harmonic", "cage": [[-1,-1],[3,-1],[3,2],[-1,2]],
+                      "phi": [[-1,-1],[3,-1],[3,2],[-1,2]], "psi": [[0,0],[0,0],[0,0],[0,0]]}"#,
+            r#"{"kind": "harmonic_coordinates", "targets": [[0, 0]]}"#,
+        );
+        let e = Scene::from_json_str(&text)
+            .unwrap()
+            .setup(Path::new("."), ProjectionSettings::default())
+            .err()
+            .unwrap();
+        assert!(
+            e.to_string().contains("harmonic_coordinates: 1 targets"),
+            "{e}"
+        );
     }
 
     #[test]

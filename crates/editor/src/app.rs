@@ -197,11 +197,7 @@ impl EditorApp {
                         }
                         self.view.fit_pending = true;
                         self.solution = None;
-                        if matches!(
-                            next.scene.reference,
-                            bdh_core::scene::ReferenceSpec::P2p {}
-                                | bdh_core::scene::ReferenceSpec::Arap {}
-                        ) {
+                        if next.scene.reference.uses_handles() {
                             self.mode = Mode::Points;
                         }
                     }

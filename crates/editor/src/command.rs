@@ -10,8 +10,10 @@ use crate::document::Document;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReferenceKind {
     Cage,
+    HarmonicCoordinates,
     P2p,
     Arap,
+    HarArap,
 }
 
 impl ReferenceKind {
@@ -21,6 +23,8 @@ impl ReferenceKind {
             ReferenceSpec::Cage { .. } => Some(Self::Cage),
             ReferenceSpec::P2p {} => Some(Self::P2p),
             ReferenceSpec::Arap {} => Some(Self::Arap),
+            ReferenceSpec::HarArap {} => Some(Self::HarArap),
+            ReferenceSpec::HarmonicCoordinates { .. } => Some(Self::HarmonicCoordinates),
             ReferenceSpec::Harmonic { .. } => None,
         }
     }
@@ -119,15 +123,20 @@ impl Command {
                 })
             }
             Command::MoveCageTarget { index, target } => {
-                let mut targets = match &scene.reference {
-                    ReferenceSpec::Cage { targets } if targets.len() == cage.len() => {
-                        targets.clone()
-                    }
+                let mut targets = match scene.reference.cage_targets() {
+                    Some(targets) if targets.len() == cage.len() => targets.clone(),
                     _ => cage.iter().map(|z| [z.re, z.im]).collect(),
                 };
                 let slot = targets.get_mut(*index).ok_or("no such cage vertex")?;
                 *slot = *target;
-                scene.reference = ReferenceSpec::Cage { targets };
+                // Harmonic coordinates stay harmonic coordinates; anything else becomes the
+                // Cauchy cage deformation.
+                scene.reference = match scene.reference {
+                    ReferenceSpec::HarmonicCoordinates { .. } => {
+                        ReferenceSpec::HarmonicCoordinates { targets }
+                    }
+                    _ => ReferenceSpec::Cage { targets },
+                };
             }
             Command::AddHandle { source, target } => scene.handles.push(Handle {
                 source: *source,
@@ -151,22 +160,30 @@ impl Command {
                     ReferenceKind::Cage => ReferenceSpec::Cage {
                         targets: cage.iter().map(|z| [z.re, z.im]).collect(),
                     },
+                    ReferenceKind::HarmonicCoordinates => ReferenceSpec::HarmonicCoordinates {
+                        targets: match scene.reference.cage_targets() {
+                            Some(t) if t.len() == cage.len() => t.clone(),
+                            _ => cage.iter().map(|z| [z.re, z.im]).collect(),
+                        },
+                    },
                     ReferenceKind::P2p => ReferenceSpec::P2p {},
                     ReferenceKind::Arap => ReferenceSpec::Arap {},
+                    ReferenceKind::HarArap => ReferenceSpec::HarArap {},
                 };
             }
             Command::Reset => {
-                if matches!(
-                    scene.reference,
-                    ReferenceSpec::P2p {} | ReferenceSpec::Arap {}
-                ) {
+                if scene.reference.uses_handles() {
                     for h in &mut scene.handles {
                         h.target = h.source;
                     }
                     return Ok(());
                 }
-                scene.reference = ReferenceSpec::Cage {
-                    targets: cage.iter().map(|z| [z.re, z.im]).collect(),
+                let targets = cage.iter().map(|z| [z.re, z.im]).collect();
+                scene.reference = match scene.reference {
+                    ReferenceSpec::HarmonicCoordinates { .. } => {
+                        ReferenceSpec::HarmonicCoordinates { targets }
+                    }
+                    _ => ReferenceSpec::Cage { targets },
                 };
                 for h in &mut scene.handles {
                     h.target = h.source;

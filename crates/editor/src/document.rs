@@ -65,8 +65,9 @@ impl Document {
     pub fn cage_vertices(&self) -> Result<Vec<Complex64>, String> {
         let polygon = self.polygon()?;
         let cage = self.scene.cage(&polygon).map_err(|e| e.to_string())?;
-        // Mesh-based references (ARAP) are checked by the worker, which has the mesh.
-        if !matches!(self.scene.reference, ReferenceSpec::Arap {}) {
+        // Mesh-based references (ARAP, har-ARAP, harmonic coordinates) are checked by the worker,
+        // which has the mesh.
+        if !self.scene.reference.needs_mesh() {
             self.scene
                 .reference_map(&polygon, &cage, None)
                 .map_err(|e| e.to_string())?;
@@ -74,12 +75,9 @@ impl Document {
         Ok(cage.vertices().to_vec())
     }
 
-    /// Cage targets of a cage-deformation reference.
+    /// Cage targets of a cage-deformation or harmonic-coordinates reference.
     pub fn cage_targets(&self) -> Option<&[[f64; 2]]> {
-        match &self.scene.reference {
-            ReferenceSpec::Cage { targets } => Some(targets),
-            _ => None,
-        }
+        self.scene.reference.cage_targets().map(Vec::as_slice)
     }
 
     /// Saves atomically (temporary file, then rename).

@@ -14,7 +14,7 @@ use std::time::Instant;
 use bdh_core::Complex64;
 use bdh_core::conic::Clarabel;
 use bdh_core::distortion::PointDistortion;
-use bdh_core::scene::{Scene, SceneSetup};
+use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
 use bdh_core::spaces::l_psi::PositionalConstraint;
 use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
 
@@ -104,6 +104,7 @@ impl Worker {
             .name("bdh-worker".into())
             .spawn(move || {
                 let mut cache: Option<(String, PathBuf, Discretization)> = None;
+                let mut references = ReferenceCache::default();
                 while let Ok(mut req) = requests.recv() {
                     counters.received.fetch_add(1, Ordering::Relaxed);
                     // Only the newest request matters.
@@ -113,7 +114,7 @@ impl Worker {
                     }
                     flag.store(false, Ordering::Relaxed);
                     counters.solves.fetch_add(1, Ordering::Relaxed);
-                    let outcome = solve(&req, &mut cache, &flag, &counters);
+                    let outcome = solve(&req, &mut cache, &mut references, &flag, &counters);
                     if results.send(outcome).is_err() {
                         return;
                     }
@@ -148,6 +149,7 @@ fn c32(z: Complex64) -> [f32; 2] {
 fn solve(
     req: &Request,
     cache: &mut Option<(String, PathBuf, Discretization)>,
+    references: &mut ReferenceCache,
     cancel: &Arc<AtomicBool>,
     stats: &Stats,
 ) -> Outcome {
@@ -166,7 +168,10 @@ fn solve(
         handle_vertices,
         ..
     } = if fresh {
-        match req.scene.setup(&req.base, ProjectionSettings::default()) {
+        match req
+            .scene
+            .setup_cached(&req.base, ProjectionSettings::default(), references)
+        {
             Ok(s) => {
                 stats.setups.fetch_add(1, Ordering::Relaxed);
                 *cache = Some((key, req.base.clone(), s.discretization.clone()));
@@ -179,10 +184,11 @@ fn solve(
         let polygon = disc.polygon.clone();
         let offset = usize::from(req.scene.anchor.is_some());
         let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
-        let reference = match req.scene.reference_map(
+        let reference = match req.scene.reference_map_cached(
             &polygon,
             &disc.cage,
             Some((&disc.mesh, &handle_vertices)),
+            references,
         ) {
             Ok(r) => r,
             Err(e) => return fail(e.to_string()),

@@ -307,3 +307,46 @@ fn export_png_and_obj_of_the_canvas() {
         s.triangles.len()
     );
 }
+
+/// Every reference kind of the panel gives a certified result, and moving a handle or a cage
+/// vertex changes it.
+#[test]
+fn every_reference_kind_in_the_panel_solves() {
+    use editor::command::Command;
+    let mut h = harness();
+    for (step, (label, kind)) in [
+        ("harmonic ARAP", "har_arap"),
+        ("ARAP", "arap"),
+        ("point-to-point", "p2p"),
+        ("harmonic coordinates", "harmonic_coordinates"),
+        ("cage deformation", "cage"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let shift = 0.1 * (step + 1) as f64;
+        h.get_by_label(label).click();
+        settle(&mut h);
+        assert_eq!(h.state().doc.scene.reference.kind(), kind);
+        assert!(h.state().error.is_none(), "{label}: {:?}", h.state().error);
+        let before = h.state().solution.as_ref().unwrap().deformed.clone();
+        let command = if h.state().doc.scene.reference.uses_handles() {
+            Command::MoveHandle {
+                index: 1,
+                target: [4.0 + shift, 2.0],
+            }
+        } else {
+            let z = h.state().cage[3];
+            Command::MoveCageTarget {
+                index: 3,
+                target: [z.re + 0.3, z.im + shift],
+            }
+        };
+        h.state_mut().pending.push(command);
+        settle(&mut h);
+        let s = h.state().solution.as_ref().unwrap();
+        assert!(h.state().error.is_none(), "{label}: {:?}", h.state().error);
+        assert!(s.deformed != before, "{label}: the edit changed nothing");
+        assert!(s.bounds_hold, "{label}: {}", s.certificate);
+    }
+}

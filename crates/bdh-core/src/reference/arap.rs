@@ -7,13 +7,14 @@
 //! Local step: `R_t = normalize(Σ w_ab (x_a - x_b) conj(p_a - p_b))`. Global step: the cotangent
 //! Laplacian system `L x = b`, `b_a = Σ w_ab R_t (p_a - p_b)`, with the handles as hard
 //! constraints (their rows eliminated); `L_ff` is factored once per mesh and handle set (sparse
-//! Cholesky, nalgebra-sparse) and reused by every iteration and drag. Weights are clamped below at
+//! Cholesky with a fill-reducing ordering, [`super::laplacian`]) and reused by every iteration
+//! and drag. Weights are clamped below at
 //! `1e-6 · mean` so that obtuse boundary triangles cannot make `L_ff` indefinite.
 
 use nalgebra::DMatrix;
-use nalgebra_sparse::factorization::CscCholesky;
-use nalgebra_sparse::{CooMatrix, CscMatrix};
 use num_complex::Complex64;
+
+use super::laplacian::{SparseCholesky, corner_weights};
 
 use crate::distortion::affine_wirtinger;
 use crate::harmonic_map::Wirtinger;
@@ -29,9 +30,9 @@ pub struct Arap {
     /// Position of each vertex among the free ones (`usize::MAX` for handles).
     free_index: Vec<usize>,
     free: Vec<u32>,
-    cholesky: CscCholesky<f64>,
-    /// `L_fc`: free × handles.
-    l_fc: CscMatrix<f64>,
+    cholesky: SparseCholesky,
+    /// `L_fc` as (free row, handle column, value) entries.
+    l_fc: Vec<(usize, usize, f64)>,
 }
 
 /// The result of [`Arap::solve`].
@@ -53,17 +54,7 @@ impl Arap {
             return Err("arap needs at least one handle".into());
         }
         let n = source.len();
-        let mut weights: Vec<[f64; 3]> = triangles
-            .iter()
-            .map(|t| {
-                let p = t.map(|i| source[i as usize]);
-                std::array::from_fn(|k| {
-                    // Corner k, opposite edge (k+1, k+2).
-                    let (u, v) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
-                    0.5 * crate::dot(u, v) / crate::cross(u, v).abs().max(1e-300)
-                })
-            })
-            .collect();
+        let mut weights = corner_weights(source, triangles);
         let mean = weights.iter().flatten().map(|w| w.abs()).sum::<f64>()
             / (3 * triangles.len()).max(1) as f64;
         for w in weights.iter_mut().flatten() {
@@ -82,8 +73,8 @@ impl Arap {
         }
         let handle_index: std::collections::HashMap<u32, usize> =
             handles.iter().enumerate().map(|(k, &h)| (h, k)).collect();
-        let mut ff = CooMatrix::new(free.len(), free.len());
-        let mut fc = CooMatrix::new(free.len(), handles.len());
+        let mut ff = Vec::new();
+        let mut fc = Vec::new();
         for (t, tri) in triangles.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
@@ -93,16 +84,16 @@ impl Arap {
                     if fi == usize::MAX {
                         continue;
                     }
-                    ff.push(fi, fi, w);
+                    ff.push((fi, fi, w));
                     match free_index[j as usize] {
-                        usize::MAX => fc.push(fi, handle_index[&j], -w),
-                        fj => ff.push(fi, fj, -w),
+                        usize::MAX => fc.push((fi, handle_index[&j], -w)),
+                        fj => ff.push((fi, fj, -w)),
                     }
                 }
             }
         }
-        let cholesky = CscCholesky::factor(&CscMatrix::from(&ff))
-            .map_err(|e| format!("arap: the Laplacian could not be factored: {e:?}"))?;
+        let cholesky = SparseCholesky::factor(free.len(), &ff)
+            .map_err(|e| format!("arap: the Laplacian could not be factored: {e}"))?;
         Ok(Self {
             source: source.to_vec(),
             triangles: triangles.to_vec(),
@@ -111,7 +102,7 @@ impl Arap {
             free_index,
             free,
             cholesky,
-            l_fc: CscMatrix::from(&fc),
+            l_fc: fc,
         })
     }
 
@@ -201,12 +192,11 @@ impl Arap {
             x[h as usize] = t;
         }
         // The handles' contribution -L_fc x_c, in real and imaginary columns.
-        let mut xc = DMatrix::zeros(self.handles.len(), 2);
-        for (k, t) in targets.iter().enumerate() {
-            xc[(k, 0)] = t.re;
-            xc[(k, 1)] = t.im;
+        let mut fixed = DMatrix::zeros(self.free.len(), 2);
+        for &(i, k, w) in &self.l_fc {
+            fixed[(i, 0)] += w * targets[k].re;
+            fixed[(i, 1)] += w * targets[k].im;
         }
-        let fixed = &self.l_fc * &xc;
         let mut energies = Vec::new();
         for _ in 0..max_iter {
             let rotations = self.rotations(&x);
@@ -231,11 +221,7 @@ impl Arap {
                 x[v as usize] = Complex64::new(sol[(fi, 0)], sol[(fi, 1)]);
             }
             let e = self.energy(&x);
-            let done = energies
-                .last()
-                .is_some_and(|&prev: &f64| (prev - e).abs() <= tol * prev.max(1e-300));
-            energies.push(e);
-            if done {
+            if super::record_energy(&mut energies, e, tol) {
                 break;
             }
         }

@@ -52,5 +52,18 @@ impl ReferenceMap for HarmonicMap {
     }
 }
 
+/// Appends `e` to the energies of an alternating (local/global) iteration and says whether it
+/// has converged: the relative change from the previous energy is at most `tol`.
+fn record_energy(energies: &mut Vec<f64>, e: f64, tol: f64) -> bool {
+    let done = energies
+        .last()
+        .is_some_and(|&prev| (prev - e).abs() <= tol * prev.max(1e-300));
+    energies.push(e);
+    done
+}
+
 pub mod arap;
+pub mod har_arap;
+pub mod harmonic_coordinates;
+pub mod laplacian;
 pub mod p2p;

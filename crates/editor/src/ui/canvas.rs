@@ -1,8 +1,6 @@
 //! The canvas: the mesh drawn by the wgpu callback, cage and handles on top; dragging handles
 //! emits commands; pan (middle or right drag, or space + drag), zoom at the cursor, fit (F).
 
-use bdh_core::scene::ReferenceSpec;
-
 use crate::app::{EditorApp, Mode};
 use crate::command::Command;
 use crate::render::{MeshCallback, View};
@@ -63,12 +61,7 @@ fn fit(app: &mut EditorApp, rect: egui::Rect) {
 fn handle_positions(app: &EditorApp) -> Vec<(Drag, [f64; 2])> {
     match app.mode {
         Mode::Cage => {
-            let targets: Vec<[f64; 2]> = match &app.doc.scene.reference {
-                ReferenceSpec::Cage { targets } if targets.len() == app.cage.len() => {
-                    targets.clone()
-                }
-                _ => app.cage.iter().map(|z| [z.re, z.im]).collect(),
-            };
+            let targets = handle_positions_for_cage(app);
             targets
                 .into_iter()
                 .enumerate()
@@ -292,8 +285,8 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
 }
 
 fn handle_positions_for_cage(app: &EditorApp) -> Vec<[f64; 2]> {
-    match &app.doc.scene.reference {
-        ReferenceSpec::Cage { targets } if targets.len() == app.cage.len() => targets.clone(),
+    match app.doc.scene.reference.cage_targets() {
+        Some(targets) if targets.len() == app.cage.len() => targets.clone(),
         _ => app.cage.iter().map(|z| [z.re, z.im]).collect(),
     }
 }

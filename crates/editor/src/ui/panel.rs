@@ -106,16 +106,21 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         ui.radio_value(&mut app.mode, Mode::Points, "points");
     });
     ui.label(match app.mode {
-        Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation.",
-        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point or ARAP reference every space follows them; Lψ also imposes them (softly). Harmonic ARAP is still to come.",
+        Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation, or harmonic coordinates when chosen below.",
+        Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point, ARAP or harmonic ARAP reference every space follows them; Lψ also imposes them (softly).",
     });
     ui.horizontal_wrapped(|ui| {
         ui.label("reference");
         let current = crate::command::ReferenceKind::of(&app.doc.scene.reference);
         for (kind, name) in [
             (crate::command::ReferenceKind::Cage, "cage deformation"),
+            (
+                crate::command::ReferenceKind::HarmonicCoordinates,
+                "harmonic coordinates",
+            ),
             (crate::command::ReferenceKind::P2p, "point-to-point"),
             (crate::command::ReferenceKind::Arap, "ARAP"),
+            (crate::command::ReferenceKind::HarArap, "harmonic ARAP"),
         ] {
             if ui.selectable_label(current == Some(kind), name).clicked() && current != Some(kind) {
                 app.pending.push(Command::SetReference(kind));
