@@ -103,6 +103,16 @@ struct ProjectArgs {
     /// Write a JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Conic back end: the structure-exploiting interior-point method (with clarabel for the
+    /// exponential cones of Lν and as a fallback), or clarabel alone.
+    #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
+    solver: SolverArg,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SolverArg {
+    Ipm,
+    Clarabel,
 }
 
 /// A failure to report: its message and exit code.
@@ -318,7 +328,11 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     if let Some(b) = &bar {
         b.set_message(format!("projecting via {}", scene.space.name()));
     }
-    let solver = Clarabel::default();
+    let (ipm, clarabel) = (bdh_core::ipm::Ipm::default(), Clarabel::default());
+    let solver: &dyn bdh_core::conic::ConicSolver = match args.solver {
+        SolverArg::Ipm => &ipm,
+        SolverArg::Clarabel => &clarabel,
+    };
     let handles: Vec<PositionalConstraint> = scene
         .handles
         .iter()
@@ -334,9 +348,9 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         &setup.bounds,
     );
     let projection = match scene.space {
-        Space::H => Some(spaces::h::project(disc, g, bounds, &solver)),
-        Space::Lnu => Some(spaces::l_nu::project(disc, g, bounds, &solver)),
-        Space::Lpsi => Some(spaces::l_psi::project(disc, g, &handles, bounds, &solver)),
+        Space::H => Some(spaces::h::project(disc, g, bounds, solver)),
+        Space::Lnu => Some(spaces::l_nu::project(disc, g, bounds, solver)),
+        Space::Lpsi => Some(spaces::l_psi::project(disc, g, &handles, bounds, solver)),
         Space::None => None,
     };
     if let Some(b) = bar {
@@ -436,7 +450,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
                 "status": status,
                 "iterations": projection.as_ref().map_or(0, |p| p.iterations()),
                 "solves": projection.as_ref().map_or(vec![], |p| p.solves.iter().map(|s| serde_json::json!({
-                    "name": s.name, "status": s.status.name(), "iterations": s.iterations, "ms": s.ms,
+                    "name": s.name, "status": s.status.name(), "iterations": s.iterations, "ms": s.ms, "backend": s.backend,
                 })).collect()),
             },
             "resampling_rounds": projection.as_ref().map_or(0, |p| p.resampling_rounds),

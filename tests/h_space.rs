@@ -2,7 +2,7 @@
 //! character, checked on the certificate's dense samples, and the SOCP's optimality checked by its
 //! KKT conditions.
 
-use bdh_core::conic::{Clarabel, ConicSolver};
+use bdh_core::conic::ConicSolver;
 use bdh_core::distortion::Bounds;
 use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::spaces::{ReferenceSamples, h};
@@ -23,137 +23,154 @@ fn assert_holds(p: &bdh_core::spaces::Projection) -> &bdh_core::spaces::Projecte
 
 #[test]
 fn bent_bar_far_outside_the_bounds_is_brought_inside() {
-    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
-    let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
-    let bounds = Bounds {
-        sigma: 0.5,
-        big_sigma: 1.5,
-        k: 0.3,
-    };
-    let reference = disc.certify_reference(&g, &bounds);
-    assert!(
-        !reference.bounds_hold && reference.sigma_min < 0.1 && reference.k_max > 0.9,
-        "{}",
-        reference.describe()
-    );
-    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-    let r = assert_holds(&p);
-    assert!(r.certificate.boundary.count >= 3000);
-    assert_eq!(r.certificate.bad_angle_vertices, 0);
-    // f(z0) = g(z0).
-    let z0 = disc.mesh.vertices()[disc.tree.root as usize];
-    assert!((r.vertices[disc.tree.root as usize] - g.eval(z0)).norm() < 1e-9);
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
+        let bounds = Bounds {
+            sigma: 0.5,
+            big_sigma: 1.5,
+            k: 0.3,
+        };
+        let reference = disc.certify_reference(&g, &bounds);
+        assert!(
+            !reference.bounds_hold && reference.sigma_min < 0.1 && reference.k_max > 0.9,
+            "{}",
+            reference.describe()
+        );
+        let p = h::project(&mut disc, &g, &bounds, solver);
+        let r = assert_holds(&p);
+        assert!(r.certificate.boundary.count >= 3000);
+        assert_eq!(r.certificate.bad_angle_vertices, 0);
+        // f(z0) = g(z0).
+        let z0 = disc.mesh.vertices()[disc.tree.root as usize];
+        assert!((r.vertices[disc.tree.root as usize] - g.eval(z0)).norm() < 1e-9);
+    }
 }
 
 #[test]
 fn vanishing_derivative_is_repaired() {
-    // g = (z - 0.05)² on the unit disk: g_z = 2(z - 0.05) vanishes inside, the boundary image
-    // winds twice.
-    let poly = disk(64);
-    let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
-    let g = square_with_a_zero(disc.cage.vertices());
-    let bounds = PAPER_BOUNDS;
-    assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
-    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-    assert_holds(&p);
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        // g = (z - 0.05)² on the unit disk: g_z = 2(z - 0.05) vanishes inside, the boundary image
+        // winds twice.
+        let poly = disk(64);
+        let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
+        let g = square_with_a_zero(disc.cage.vertices());
+        let bounds = PAPER_BOUNDS;
+        assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+        let p = h::project(&mut disc, &g, &bounds, solver);
+        assert_holds(&p);
+    }
 }
 
 #[test]
 fn k_zero_gives_a_conformal_map() {
-    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
-    let g = bent_bar(disc.cage.vertices(), 200.0, 0.3);
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.0,
-    };
-    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-    let r = assert_holds(&p);
-    assert!(
-        r.certificate.boundary.k_max < 1e-6,
-        "k_max {}",
-        r.certificate.boundary.k_max
-    );
-    assert!(r.certificate.k_max < 1e-6);
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), 200.0, 0.3);
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.0,
+        };
+        let p = h::project(&mut disc, &g, &bounds, solver);
+        let r = assert_holds(&p);
+        assert!(
+            r.certificate.boundary.k_max < 1e-6,
+            "k_max {}",
+            r.certificate.boundary.k_max
+        );
+        assert!(r.certificate.k_max < 1e-6);
+    }
 }
 
 #[test]
 fn reference_inside_the_bounds_comes_back_unchanged() {
-    // An affine map inside the bounds is represented exactly by the basis: f = g.
-    let mut disc = discretize(&bar(), 40, 200, vec![c(3.0, 0.5)]);
-    let cage = disc.cage.vertices().to_vec();
-    let (a, b) = (Complex64::from_polar(1.2, 0.7), c(0.05, -0.08));
-    let g = HarmonicMap {
-        phi: cage.iter().map(|z| a * z + c(1.0, -2.0)).collect(),
-        psi: cage.iter().map(|z| b.conj() * z).collect(),
-        cage,
-    };
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.7,
-    };
-    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-    let r = assert_holds(&p);
-    assert_eq!(p.resampling_rounds, 0);
-    let expect = g.eval_many(disc.mesh.vertices());
-    let err = r
-        .vertices
-        .iter()
-        .zip(&expect)
-        .map(|(f, g)| (f - g).norm())
-        .fold(0.0, f64::max);
-    assert!(err < 1e-6, "max |f - g| = {err}");
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        // An affine map inside the bounds is represented exactly by the basis: f = g.
+        let mut disc = discretize(&bar(), 40, 200, vec![c(3.0, 0.5)]);
+        let cage = disc.cage.vertices().to_vec();
+        let (a, b) = (Complex64::from_polar(1.2, 0.7), c(0.05, -0.08));
+        let g = HarmonicMap {
+            phi: cage.iter().map(|z| a * z + c(1.0, -2.0)).collect(),
+            psi: cage.iter().map(|z| b.conj() * z).collect(),
+            cage,
+        };
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        let p = h::project(&mut disc, &g, &bounds, solver);
+        let r = assert_holds(&p);
+        assert_eq!(p.resampling_rounds, 0);
+        let expect = g.eval_many(disc.mesh.vertices());
+        let err = r
+            .vertices
+            .iter()
+            .zip(&expect)
+            .map(|(f, g)| (f - g).norm())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "max |f - g| = {err}");
 
-    // A bend inside the bounds: the fit of ln|g_z| in the Cauchy basis is not exact, but close.
-    let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
-    let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
-    assert!(disc.certify_reference(&g, &bounds).bounds_hold);
-    let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-    let r = assert_holds(&p);
-    let expect = g.eval_many(disc.mesh.vertices());
-    let err = r
-        .vertices
-        .iter()
-        .zip(&expect)
-        .map(|(f, g)| (f - g).norm())
-        .fold(0.0, f64::max);
-    assert!(err < 0.01 * disc.polygon.diameter(), "max |f - g| = {err}");
+        // A bend inside the bounds: the fit of ln|g_z| in the Cauchy basis is not exact, but close.
+        let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
+        assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+        let p = h::project(&mut disc, &g, &bounds, solver);
+        let r = assert_holds(&p);
+        let expect = g.eval_many(disc.mesh.vertices());
+        let err = r
+            .vertices
+            .iter()
+            .zip(&expect)
+            .map(|(f, g)| (f - g).norm())
+            .fold(0.0, f64::max);
+        assert!(err < 0.01 * disc.polygon.diameter(), "max |f - g| = {err}");
+    }
 }
 
 #[test]
 fn h_socp_optimum_satisfies_kkt() {
-    let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
-    let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
-    let bounds = Bounds {
-        sigma: 0.5,
-        big_sigma: 1.5,
-        k: 0.3,
-    };
-    let refs = ReferenceSamples::new(&disc, &g);
-    let prob = h::socp_problem(&disc, &refs, &bounds);
-    let sol = Clarabel::default().solve(&prob);
-    assert!(sol.status.is_usable(), "{:?}", sol.status);
-    let kkt = prob.kkt_residuals(&sol.x, &sol.s, &sol.z);
-    let scale = 1.0 + prob.q.iter().map(|q| q.abs()).fold(0.0, f64::max);
-    assert!(kkt.stationarity < 1e-5 * scale, "{kkt:?}");
-    assert!(kkt.primal < 1e-7 && kkt.cone < 1e-7, "{kkt:?}");
-    assert!(
-        kkt.complementarity < 1e-5 * (1.0 + sol.objective.abs()),
-        "{kkt:?}"
-    );
-    // The bounds hold at every sample: t_i >= |Ψ'(p_i)| and the three linear rows.
-    let m = prob.num_vars() - 2 * disc.a.len();
-    for i in 0..disc.a.len() {
-        let (r, t) = (sol.x[m + i], sol.x[m + disc.a.len() + i]);
+    for (backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), 270.0, 0.4);
+        let bounds = Bounds {
+            sigma: 0.5,
+            big_sigma: 1.5,
+            k: 0.3,
+        };
+        let refs = ReferenceSamples::new(&disc, &g);
+        let prob = h::socp_problem(&disc, &refs, &bounds);
+        let sol = solver.solve(&prob);
+        assert!(sol.status.is_usable(), "{backend}: {:?}", sol.status);
+        let kkt = prob.kkt_residuals(&sol.x, &sol.s, &sol.z);
+        let scale = 1.0 + prob.q.iter().map(|q| q.abs()).fold(0.0, f64::max);
+        assert!(kkt.stationarity < 1e-5 * scale, "{kkt:?}");
+        assert!(kkt.primal < 1e-7 && kkt.cone < 1e-7, "{kkt:?}");
         assert!(
-            t <= bounds.k * r + 1e-7
-                && t <= bounds.big_sigma - r + 1e-7
-                && t <= r - bounds.sigma + 1e-7
+            kkt.complementarity < 1e-5 * (1.0 + sol.objective.abs()),
+            "{kkt:?}"
+        );
+        // The bounds hold at every sample: t_i >= |Ψ'(p_i)| and the three linear rows.
+        let m = prob.num_vars() - 2 * disc.a.len();
+        for i in 0..disc.a.len() {
+            let (r, t) = (sol.x[m + i], sol.x[m + disc.a.len() + i]);
+            assert!(
+                t <= bounds.k * r + 1e-7
+                    && t <= bounds.big_sigma - r + 1e-7
+                    && t <= r - bounds.sigma + 1e-7
+            );
+        }
+        // Objective agrees with an independent evaluation of (14) at the solution.
+        assert!(
+            (prob.objective(&sol.x) - sol.objective).abs() < 1e-6 * (1.0 + sol.objective.abs())
         );
     }
-    // Objective agrees with an independent evaluation of (14) at the solution.
-    assert!((prob.objective(&sol.x) - sol.objective).abs() < 1e-6 * (1.0 + sol.objective.abs()));
 }
 
 mod feasibility {
@@ -165,23 +182,25 @@ mod feasibility {
     /// always converges and produces a valid mapping"): over random bends and bounds, including
     /// σ = Σ and k = 0, the projection solves and its certificate holds.
     fn check(degrees: f64, psi_scale: f64, sigma: f64, ratio: f64, k: f64) {
-        let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
-        let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
-        let bounds = Bounds {
-            sigma,
-            big_sigma: sigma * ratio,
-            k,
-        };
-        let p = h::project(&mut disc, &g, &bounds, &Clarabel::default());
-        let r = p
-            .result
-            .as_ref()
-            .unwrap_or_else(|| panic!("{bounds:?}: {:?}", p.status));
-        assert!(
-            r.certificate.bounds_hold,
-            "{bounds:?} {degrees}° ψ {psi_scale}: {}",
-            r.certificate.describe()
-        );
+        for (backend, solver) in common::solvers() {
+            let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+            let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
+            let bounds = Bounds {
+                sigma,
+                big_sigma: sigma * ratio,
+                k,
+            };
+            let p = h::project(&mut disc, &g, &bounds, solver.as_ref());
+            let r = p
+                .result
+                .as_ref()
+                .unwrap_or_else(|| panic!("{backend} {bounds:?}: {:?}", p.status));
+            assert!(
+                r.certificate.bounds_hold,
+                "{backend} {bounds:?} {degrees}° ψ {psi_scale}: {}",
+                r.certificate.describe()
+            );
+        }
     }
 
     #[test]
@@ -202,6 +221,40 @@ mod feasibility {
             k in 0.0f64..0.95,
         ) {
             check(degrees, psi_scale, sigma, ratio, k);
+        }
+    }
+}
+
+/// The interior-point back end and clarabel reach the same optimum (to 1e-6 relative) on the
+/// H SOCP (13) and the Lψ LP (28) of hard bends, at two sizes.
+#[test]
+fn ipm_and_clarabel_agree_on_the_space_problems() {
+    use bdh_core::conic::Clarabel;
+    use bdh_core::ipm::Ipm;
+    use bdh_core::spaces::l_psi;
+    for (cage, samples, degrees) in [(30, 120, 270.0), (50, 300, 330.0)] {
+        let disc = discretize(&bar(), cage, samples, vec![c(3.0, 0.5)]);
+        let g = bent_bar(disc.cage.vertices(), degrees, 0.4);
+        let refs = ReferenceSamples::new(&disc, &g);
+        let ln_gz: Vec<f64> = refs.gz_a.iter().map(|z| z.norm().ln()).collect();
+        let theta = vec![0.0; disc.a.len()];
+        for (name, problem) in [
+            ("h_socp", h::socp_problem(&disc, &refs, &PAPER_BOUNDS)),
+            (
+                "lpsi_lp",
+                l_psi::log_lp(&disc, &ln_gz, &theta, &PAPER_BOUNDS),
+            ),
+        ] {
+            let a = Ipm::default().solve(&problem);
+            let b = Clarabel::default().solve(&problem);
+            assert_eq!(a.status, b.status, "{name} cage {cage}");
+            let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+            assert!(
+                rel < 1e-6,
+                "{name} cage {cage}: ipm {} vs clarabel {} ({rel:.1e})",
+                a.objective,
+                b.objective
+            );
         }
     }
 }

@@ -39,108 +39,116 @@ fn turning_number(pts: &[Complex64]) -> f64 {
 
 #[test]
 fn square_with_a_zero_on_the_disk() {
-    let poly = disk(64);
-    let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
-    let g = square_with_a_zero(disc.cage.vertices());
-    let bounds = PAPER_BOUNDS;
-    let boundary: Vec<usize> = disc.mesh.boundary().iter().map(|&v| v as usize).collect();
-    let image = g.eval_many(disc.mesh.vertices());
-    let input_turns = turning_number(&boundary.iter().map(|&v| image[v]).collect::<Vec<_>>());
-    assert!((input_turns - 2.0).abs() < 1e-6, "{input_turns}");
-    let solver = Clarabel::default();
-    let mut disc2 = disc.clone();
-    for p in [
-        l_nu::project(&mut disc, &g, &bounds, &solver),
-        l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
-    ] {
-        assert_eq!(p.diagnostics.zeros.len(), 1, "{:?}", p.diagnostics);
-        assert!(
-            (p.diagnostics.zeros[0] - c(0.05, 0.0)).norm() < 1e-3,
-            "{:?}",
-            p.diagnostics.zeros
-        );
-        assert_eq!(p.diagnostics.winding, Some(1));
-        let r = holds(&p);
-        let turns = turning_number(&boundary.iter().map(|&v| r.vertices[v]).collect::<Vec<_>>());
-        assert!(
-            (turns - 1.0).abs() < 1e-6,
-            "{:?}: turning number {turns}",
-            p.space
-        );
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let poly = disk(64);
+        let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
+        let g = square_with_a_zero(disc.cage.vertices());
+        let bounds = PAPER_BOUNDS;
+        let boundary: Vec<usize> = disc.mesh.boundary().iter().map(|&v| v as usize).collect();
+        let image = g.eval_many(disc.mesh.vertices());
+        let input_turns = turning_number(&boundary.iter().map(|&v| image[v]).collect::<Vec<_>>());
+        assert!((input_turns - 2.0).abs() < 1e-6, "{input_turns}");
+        let mut disc2 = disc.clone();
+        for p in [
+            l_nu::project(&mut disc, &g, &bounds, solver),
+            l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+        ] {
+            assert_eq!(p.diagnostics.zeros.len(), 1, "{:?}", p.diagnostics);
+            assert!(
+                (p.diagnostics.zeros[0] - c(0.05, 0.0)).norm() < 1e-3,
+                "{:?}",
+                p.diagnostics.zeros
+            );
+            assert_eq!(p.diagnostics.winding, Some(1));
+            let r = holds(&p);
+            let turns =
+                turning_number(&boundary.iter().map(|&v| r.vertices[v]).collect::<Vec<_>>());
+            assert!(
+                (turns - 1.0).abs() < 1e-6,
+                "{:?}: turning number {turns}",
+                p.space
+            );
+        }
     }
 }
 
 #[test]
 fn bent_bar_keeps_its_rotation() {
-    let far = [c(5.5, 0.5), c(6.0, 0.5)];
-    let mut disc = discretize(&bar(), 50, 300, vec![c(0.5, 0.5), far[0], far[1]]);
-    let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.7,
-    };
-    assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
-    let (a, b) = (
-        disc.mesh.extra_vertices()[1] as usize,
-        disc.mesh.extra_vertices()[2] as usize,
-    );
-    let gdir = (g.eval(far[1]) - g.eval(far[0])).arg();
-    let solver = Clarabel::default();
-    let mut disc2 = disc.clone();
-    for p in [
-        l_nu::project(&mut disc, &g, &bounds, &solver),
-        l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
-    ] {
-        let r = holds(&p);
-        let fdir = (r.vertices[b] - r.vertices[a]).arg();
-        let diff = ((fdir - gdir + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI)
-            .to_degrees();
-        assert!(
-            diff.abs() < 10.0,
-            "{:?}: far end turned {diff:.1}° away from the reference",
-            p.space
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let far = [c(5.5, 0.5), c(6.0, 0.5)];
+        let mut disc = discretize(&bar(), 50, 300, vec![c(0.5, 0.5), far[0], far[1]]);
+        let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+        let (a, b) = (
+            disc.mesh.extra_vertices()[1] as usize,
+            disc.mesh.extra_vertices()[2] as usize,
         );
-        eprintln!(
-            "{:?}: far end within {diff:.2}°, {} rounds, Σ active {:?}",
-            p.space, p.resampling_rounds, p.diagnostics.sigma_max_active
-        );
+        let gdir = (g.eval(far[1]) - g.eval(far[0])).arg();
+        let mut disc2 = disc.clone();
+        for p in [
+            l_nu::project(&mut disc, &g, &bounds, solver),
+            l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+        ] {
+            let r = holds(&p);
+            let fdir = (r.vertices[b] - r.vertices[a]).arg();
+            let diff = ((fdir - gdir + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI)
+                .to_degrees();
+            assert!(
+                diff.abs() < 10.0,
+                "{:?}: far end turned {diff:.1}° away from the reference",
+                p.space
+            );
+            eprintln!(
+                "{:?}: far end within {diff:.2}°, {} rounds, Σ active {:?}",
+                p.space, p.resampling_rounds, p.diagnostics.sigma_max_active
+            );
+        }
     }
 }
 
 #[test]
 fn lpsi_meets_positional_constraints_of_an_admissible_map() {
-    let sources = [c(0.3, 0.5), c(3.0, 0.2), c(5.7, 0.8), c(2.0, 0.9)];
-    let mut disc = discretize(&bar(), 50, 300, sources.to_vec());
-    let g = bent_bar(disc.cage.vertices(), 150.0, 0.05);
-    let bounds = Bounds {
-        sigma: 0.2,
-        big_sigma: 5.0,
-        k: 0.7,
-    };
-    assert!(disc.certify_reference(&g, &bounds).bounds_hold);
-    let handles: Vec<PositionalConstraint> = sources
-        .iter()
-        .zip(disc.mesh.extra_vertices())
-        .map(|(&s, &v)| PositionalConstraint {
-            vertex: v,
-            target: g.eval(s),
-        })
-        .collect();
-    let p = l_psi::project(&mut disc, &g, &handles, &bounds, &Clarabel::default());
-    holds(&p);
-    let diameter = disc.polygon.diameter();
-    for (i, e) in p.diagnostics.handle_errors.iter().enumerate() {
+    for (_backend, solver) in common::solvers() {
+        let solver = solver.as_ref();
+        let sources = [c(0.3, 0.5), c(3.0, 0.2), c(5.7, 0.8), c(2.0, 0.9)];
+        let mut disc = discretize(&bar(), 50, 300, sources.to_vec());
+        let g = bent_bar(disc.cage.vertices(), 150.0, 0.05);
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+        let handles: Vec<PositionalConstraint> = sources
+            .iter()
+            .zip(disc.mesh.extra_vertices())
+            .map(|(&s, &v)| PositionalConstraint {
+                vertex: v,
+                target: g.eval(s),
+            })
+            .collect();
+        let p = l_psi::project(&mut disc, &g, &handles, &bounds, solver);
+        holds(&p);
+        let diameter = disc.polygon.diameter();
+        for (i, e) in p.diagnostics.handle_errors.iter().enumerate() {
+            assert!(
+                *e < 1e-3 * diameter,
+                "handle {i}: error {e} (diameter {diameter})"
+            );
+        }
         assert!(
-            *e < 1e-3 * diameter,
-            "handle {i}: error {e} (diameter {diameter})"
+            p.diagnostics.handle_errors[0] < 1e-9,
+            "the first constraint is exact"
         );
     }
-    assert!(
-        p.diagnostics.handle_errors[0] < 1e-9,
-        "the first constraint is exact"
-    );
 }
 
 /// E_ν on a farthest-point subsample S (|S| = 500, weight |B|/|S|) against all of B: the full
@@ -207,29 +215,30 @@ mod feasibility {
     /// Proposition 9 and its Lψ counterpart: for any 0 < σ <= Σ, 0 <= k < 1 both problems are
     /// feasible, and the results hold their bounds.
     fn check(degrees: f64, psi_scale: f64, sigma: f64, ratio: f64, k: f64) {
-        let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+        let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
         let g = bent_bar(disc.cage.vertices(), degrees, psi_scale);
         let bounds = Bounds {
             sigma,
             big_sigma: sigma * ratio,
             k,
         };
-        let solver = Clarabel::default();
-        let mut disc2 = disc.clone();
-        for p in [
-            l_nu::project(&mut disc, &g, &bounds, &solver),
-            l_psi::project(&mut disc2, &g, &[], &bounds, &solver),
-        ] {
-            let r = p
-                .result
-                .as_ref()
-                .unwrap_or_else(|| panic!("{:?} {bounds:?}: {:?}", p.space, p.status));
-            assert!(
-                r.certificate.bounds_hold,
-                "{:?} {bounds:?} {degrees}° ψ {psi_scale}: {}",
-                p.space,
-                r.certificate.describe()
-            );
+        for (backend, solver) in common::solvers() {
+            let (mut disc, mut disc2) = (disc.clone(), disc.clone());
+            let solver = solver.as_ref();
+            for p in [
+                l_nu::project(&mut disc, &g, &bounds, solver),
+                l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+            ] {
+                let r = p.result.as_ref().unwrap_or_else(|| {
+                    panic!("{backend} {:?} {bounds:?}: {:?}", p.space, p.status)
+                });
+                assert!(
+                    r.certificate.bounds_hold,
+                    "{:?} {bounds:?} {degrees}° ψ {psi_scale}: {}",
+                    p.space,
+                    r.certificate.describe()
+                );
+            }
         }
     }
 

@@ -93,3 +93,12 @@ pub const PAPER_BOUNDS: bdh_core::distortion::Bounds = bdh_core::distortion::Bou
     big_sigma: 5.0,
     k: 0.7,
 };
+
+/// Both conic back ends: the structure-exploiting interior-point method and clarabel, the
+/// reference. Every space's tests run on each.
+pub fn solvers() -> Vec<(&'static str, Box<dyn bdh_core::conic::ConicSolver>)> {
+    vec![
+        ("ipm", Box::new(bdh_core::ipm::Ipm::default())),
+        ("clarabel", Box::new(bdh_core::conic::Clarabel::default())),
+    ]
+}

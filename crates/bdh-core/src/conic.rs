@@ -202,6 +202,8 @@ pub struct ConicSolution {
     pub iterations: u32,
     pub objective: f64,
     pub seconds: f64,
+    /// The back end that produced it ("clarabel", "ipm", or "ipm+clarabel" after a fallback).
+    pub backend: &'static str,
 }
 
 /// A back end that solves [`ConicProblem`]s.
@@ -247,6 +249,7 @@ impl ConicSolver for Clarabel {
             iterations: 0,
             objective: f64::NAN,
             seconds: 0.0,
+            backend: "clarabel",
         };
         let cones: Vec<SupportedConeT<f64>> = problem
             .cones
@@ -305,6 +308,7 @@ impl ConicSolver for Clarabel {
             iterations: sol.iterations,
             objective: sol.obj_val,
             seconds: sol.solve_time,
+            backend: "clarabel",
         }
     }
 }

@@ -34,6 +34,7 @@ pub mod conic;
 pub mod distortion;
 pub mod harmonic_map;
 pub mod integration;
+pub mod ipm;
 pub mod mesh;
 pub mod obj;
 pub mod polygon;

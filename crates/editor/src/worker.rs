@@ -12,7 +12,6 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use bdh_core::Complex64;
-use bdh_core::conic::Clarabel;
 use bdh_core::distortion::PointDistortion;
 use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
 use bdh_core::spaces::l_psi::PositionalConstraint;
@@ -207,10 +206,7 @@ fn solve(
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
-    let solver = Clarabel {
-        cancel: Some(cancel.clone()),
-        ..Default::default()
-    };
+    let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone());
     let handles: Vec<PositionalConstraint> = req
         .scene
         .handles

@@ -696,6 +696,8 @@ pub struct SolveRecord {
     pub status: SolveStatus,
     pub iterations: u32,
     pub ms: f64,
+    /// The back end that solved it ([`crate::conic::ConicSolution::backend`]).
+    pub backend: &'static str,
 }
 
 /// Milliseconds per stage of a projection.
@@ -897,6 +899,7 @@ pub(crate) fn timed_solve(
         status: sol.status,
         iterations: sol.iterations,
         ms: start.elapsed().as_secs_f64() * 1e3,
+        backend: sol.backend,
     });
     sol
 }
@@ -994,10 +997,14 @@ pub(crate) fn solve_psi_given_r(
     let mut g = Triplets::new(3 * na, m);
     let mut h = vec![0.0; 3 * na];
     for i in 0..na {
+        // A radius of exactly zero (r_i on a bound, where (15) put Re l) leaves the cone
+        // without interior: clarabel then needs 150-200 iterations and the interior-point back
+        // end does not converge. A floor of 1e-6 σ moves σ_f, Σ_f by at most 1e-6 relative and
+        // k_f by 1e-6, far below the certificate's tolerance (1e-4).
         let radius = (bounds.k * r[i])
             .min(bounds.big_sigma - r[i])
             .min(r[i] - bounds.sigma)
-            .max(0.0);
+            .max(1e-6 * bounds.sigma);
         h[3 * i] = radius;
         for j in 0..m {
             g.push(3 * i + 1, j, -basis.e_re[(i, j)]);

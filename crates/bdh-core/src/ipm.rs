@@ -1,0 +1,1172 @@
+//! A primal-dual interior-point method for the conic problems of the spaces, built around their
+//! structure: `min ½xᵀPx + qᵀx  s.t.  Gx + s = h,  s ∈ K` with `K` a product of nonnegative
+//! orthants and second-order cones (the exponential cone and equality rows are passed to
+//! clarabel, see [`Ipm::fallback`]).
+//!
+//! Method (Vandenberghe 2010, "The CVXOPT linear and quadratic cone program solvers"):
+//! Nesterov-Todd scaling `W` with `W z = W⁻¹ s = λ`, Mehrotra predictor-corrector, and each
+//! Newton step by the normal equations
+//!
+//! `(P + Gᵀ W⁻² G) dx = b_x + Gᵀ W⁻² (b_z - W c)`,  `dz = W⁻² (G dx - b_z + W c)`,  `ds = b_z - G dx`
+//!
+//! for `P dx + Gᵀ dz = b_x`, `G dx + ds = b_z`, `λ ∘ (W⁻¹ ds + W dz) = λ ∘ c`. For an SOC with
+//! `s̄ = s/√(sᵀJs)`, `z̄ = z/√(zᵀJz)`, `γ = √((1 + z̄ᵀs̄)/2)`, `w̄ = (s̄ + J z̄)/(2γ)` and
+//! `η = (sᵀJs / zᵀJz)^{1/4}`: `W = η [[w̄₀, w̄₁ᵀ], [w̄₁, I + w̄₁w̄₁ᵀ/(1 + w̄₀)]]`; `W⁻¹` is the same
+//! with `1/η` and `-w̄₁`. For the orthant, `W = diag(√(s/z))`.
+//!
+//! The structure: in every space a few columns of G are dense (the coefficients ξ of the basis,
+//! which every boundary sample sees) and the rest are local (the `r_i`, `t_i` of one sample). The
+//! normal matrix is assembled as a sparse matrix whose dense block `Σ_b (W_b⁻¹G_b)ᵀ(W_b⁻¹G_b)`
+//! restricted to the dense columns is one matrix product `RᵀR` over the stacked scaled rows; the
+//! local pairs are scattered per cone. It is factored by faer's supernodal sparse Cholesky with
+//! an AMD ordering computed once per problem (the pattern does not change between iterations):
+//! the local variables are eliminated first and the dense block is a dense Cholesky at the end.
+//!
+//! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
+//! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`
+//! dual infeasibility (unboundedness); the iterates of an infeasible-start method diverge along
+//! these certificates.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use faer::Side;
+use faer::linalg::solvers::SolveCore;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
+use nalgebra::DMatrix;
+
+use crate::conic::{Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus};
+
+/// Clarabel's reduced feasibility and gap tolerances, for `AlmostSolved`.
+const REDUCED_FEAS: f64 = 1e-4;
+const REDUCED_GAP: f64 = 5e-5;
+
+/// Columns of G with more nonzeros than this are treated as dense.
+const DENSE_COLUMN: usize = 16;
+
+/// The interior-point back end.
+#[derive(Debug, Clone)]
+pub struct Ipm {
+    pub max_iter: u32,
+    /// Absolute and relative duality gap tolerance.
+    pub tol_gap: f64,
+    /// Relative primal and dual residual tolerance.
+    pub tol_feas: f64,
+    /// Tolerance of the infeasibility certificates.
+    pub tol_infeas: f64,
+    /// When raised, the solve stops at the next iteration with `Cancelled`.
+    pub cancel: Option<Arc<AtomicBool>>,
+    /// Used for problems with zero or exponential cones, which this method does not handle,
+    /// and (when `fallback_on_failure`) for problems it ends without a solution or a
+    /// certificate of infeasibility on (`MaxIterations`, `NumericalError`).
+    pub fallback: Clarabel,
+    pub fallback_on_failure: bool,
+}
+
+impl Default for Ipm {
+    fn default() -> Self {
+        Self {
+            max_iter: 100,
+            tol_gap: 1e-8,
+            tol_feas: 1e-8,
+            tol_infeas: 1e-8,
+            cancel: None,
+            fallback: Clarabel::default(),
+            fallback_on_failure: true,
+        }
+    }
+}
+
+impl Ipm {
+    /// The same settings cancelled by `flag` (for this solver and its fallback).
+    pub fn with_cancel(flag: Arc<AtomicBool>) -> Self {
+        Self {
+            cancel: Some(flag.clone()),
+            fallback: Clarabel {
+                cancel: Some(flag),
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    /// Whether the problem's cones are all handled here (otherwise the fallback solves it).
+    pub fn handles(problem: &ConicProblem) -> bool {
+        problem
+            .cones
+            .iter()
+            .all(|c| matches!(c, Cone::Nonnegative(_) | Cone::SecondOrder(_)))
+    }
+}
+
+/// One scaling block: a single orthant row or one second-order cone.
+#[derive(Debug, Clone, Copy)]
+enum Block {
+    Orthant(usize),
+    Soc { start: usize, dim: usize },
+}
+
+impl Block {
+    fn range(&self) -> std::ops::Range<usize> {
+        match *self {
+            Block::Orthant(i) => i..i + 1,
+            Block::Soc { start, dim } => start..start + dim,
+        }
+    }
+}
+
+/// The Nesterov-Todd scaling of one block.
+#[derive(Debug, Clone)]
+enum Scaling {
+    /// `W = diag(d)`.
+    Orthant(f64),
+    /// `η` and `w̄`.
+    Soc { eta: f64, w: Vec<f64> },
+}
+
+impl Scaling {
+    /// `W u` (or `W⁻¹ u` when `inverse`), in place.
+    fn apply(&self, u: &mut [f64], inverse: bool) {
+        match self {
+            Scaling::Orthant(d) => u[0] *= if inverse { 1.0 / d } else { *d },
+            Scaling::Soc { eta, w } => {
+                let sign = if inverse { -1.0 } else { 1.0 };
+                let scale = if inverse { 1.0 / eta } else { *eta };
+                let w1u1: f64 = w[1..].iter().zip(&u[1..]).map(|(a, b)| a * b).sum();
+                let u0 = u[0];
+                let coef = sign * u0 + w1u1 / (1.0 + w[0]);
+                u[0] = scale * (w[0] * u0 + sign * w1u1);
+                for k in 1..u.len() {
+                    u[k] = scale * (u[k] + coef * w[k]);
+                }
+            }
+        }
+    }
+}
+
+/// `u ∘ v` (Jordan product) on one block.
+fn jordan(block: &Block, u: &[f64], v: &[f64], out: &mut [f64]) {
+    match block {
+        Block::Orthant(_) => out[0] = u[0] * v[0],
+        Block::Soc { .. } => {
+            out[0] = u.iter().zip(v).map(|(a, b)| a * b).sum();
+            for k in 1..u.len() {
+                out[k] = u[0] * v[k] + v[0] * u[k];
+            }
+        }
+    }
+}
+
+/// Solves `λ ∘ u = d` for `u` on one block.
+fn jordan_divide(block: &Block, lambda: &[f64], d: &[f64], out: &mut [f64]) {
+    match block {
+        Block::Orthant(_) => out[0] = d[0] / lambda[0],
+        Block::Soc { .. } => {
+            let l1d1: f64 = lambda[1..].iter().zip(&d[1..]).map(|(a, b)| a * b).sum();
+            let det = lambda[0] * lambda[0] - lambda[1..].iter().map(|a| a * a).sum::<f64>();
+            let u0 = (lambda[0] * d[0] - l1d1) / det;
+            out[0] = u0;
+            for k in 1..lambda.len() {
+                out[k] = (d[k] - u0 * lambda[k]) / lambda[0];
+            }
+        }
+    }
+}
+
+/// Largest `α` with `u + α du` in the block's cone (`u` interior), `f64::INFINITY` if unbounded.
+fn max_step(block: &Block, u: &[f64], du: &[f64]) -> f64 {
+    match block {
+        Block::Orthant(_) => {
+            if du[0] < 0.0 {
+                -u[0] / du[0]
+            } else {
+                f64::INFINITY
+            }
+        }
+        Block::Soc { .. } => {
+            // f(α) = (u0 + α du0)² - |u1 + α du1|² = a α² + b α + c, c > 0.
+            let a = du[0] * du[0] - du[1..].iter().map(|x| x * x).sum::<f64>();
+            let b =
+                2.0 * (u[0] * du[0] - u[1..].iter().zip(&du[1..]).map(|(x, y)| x * y).sum::<f64>());
+            let c = (u[0] * u[0] - u[1..].iter().map(|x| x * x).sum::<f64>()).max(0.0);
+            let disc = b * b - 4.0 * a * c;
+            let mut best = f64::INFINITY;
+            if a.abs() < 1e-14 * (b.abs() + c).max(1e-300) {
+                if b < 0.0 {
+                    best = -c / b;
+                }
+            } else if disc >= 0.0 {
+                let sq = disc.sqrt();
+                // Stable roots.
+                let qq = -0.5 * (b + b.signum() * sq);
+                for r in [qq / a, if qq != 0.0 { c / qq } else { f64::INFINITY }] {
+                    if r > 0.0 {
+                        best = best.min(r);
+                    }
+                }
+            }
+            // Leaving through the apex side: u0 + α du0 must stay positive.
+            if du[0] < 0.0 {
+                best = best.min(-u[0] / du[0]);
+            }
+            best
+        }
+    }
+}
+
+/// `inf{α : u + α e ∈ K}` on one block (negative when `u` is interior).
+fn cone_violation(block: &Block, u: &[f64]) -> f64 {
+    match block {
+        Block::Orthant(_) => -u[0],
+        Block::Soc { .. } => u[1..].iter().map(|x| x * x).sum::<f64>().sqrt() - u[0],
+    }
+}
+
+/// The scaling point of `s`, `z` (both interior) and `λ = W z`.
+fn nt_scaling(block: &Block, s: &[f64], z: &[f64], lambda: &mut [f64]) -> Scaling {
+    match block {
+        Block::Orthant(_) => {
+            let d = (s[0] / z[0]).sqrt();
+            lambda[0] = (s[0] * z[0]).sqrt();
+            Scaling::Orthant(d)
+        }
+        Block::Soc { dim, .. } => {
+            let jnorm = |u: &[f64]| {
+                (u[0] * u[0] - u[1..].iter().map(|x| x * x).sum::<f64>())
+                    .max(1e-300)
+                    .sqrt()
+            };
+            let (ns, nz) = (jnorm(s), jnorm(z));
+            let sb: Vec<f64> = s.iter().map(|x| x / ns).collect();
+            let zb: Vec<f64> = z.iter().map(|x| x / nz).collect();
+            let dot: f64 = sb.iter().zip(&zb).map(|(a, b)| a * b).sum();
+            let gamma = ((1.0 + dot) / 2.0).max(1e-300).sqrt();
+            let mut w = vec![0.0; *dim];
+            w[0] = (sb[0] + zb[0]) / (2.0 * gamma);
+            for k in 1..*dim {
+                w[k] = (sb[k] - zb[k]) / (2.0 * gamma);
+            }
+            let eta = (ns / nz).sqrt();
+            let scaling = Scaling::Soc { eta, w };
+            lambda.copy_from_slice(z);
+            scaling.apply(lambda, false);
+            scaling
+        }
+    }
+}
+
+/// The problem in the layout the iteration needs, and the normal matrix's fixed pattern.
+struct Structure {
+    n: usize,
+    m: usize,
+    blocks: Vec<Block>,
+    /// Rows of G: (column, value), sorted by column.
+    rows: Vec<Vec<(usize, f64)>>,
+    /// Columns of each block (sorted, unique).
+    block_cols: Vec<Vec<usize>>,
+    /// Dense columns D and sparse (local) columns S, and each column's position in its set.
+    dense: Vec<usize>,
+    sparse: Vec<usize>,
+    position: Vec<usize>,
+    is_dense: Vec<bool>,
+    /// Per block, the (local i, local j, value index) pairs of `M_SS` (lower triangle).
+    block_pairs: Vec<Vec<(u32, u32, usize)>>,
+    /// P's entries: (row, col, value) with row, col global.
+    p_entries: Vec<(usize, usize, f64)>,
+    /// The pattern of `M_SS` (lower) and its symbolic factorisation.
+    pattern: Option<(SparseColMat<usize, f64>, SymbolicLlt<usize>)>,
+    /// Value index of each diagonal entry of `M_SS`.
+    diagonal: Vec<usize>,
+}
+
+impl Structure {
+    fn new(problem: &ConicProblem) -> Result<Self, String> {
+        let (n, m) = (problem.num_vars(), problem.h.len());
+        let mut blocks = Vec::new();
+        let mut row = 0;
+        for c in &problem.cones {
+            match *c {
+                Cone::Nonnegative(d) => {
+                    blocks.extend((row..row + d).map(Block::Orthant));
+                }
+                Cone::SecondOrder(d) => blocks.push(Block::Soc { start: row, dim: d }),
+                _ => return Err("unsupported cone".into()),
+            }
+            row += c.dim();
+        }
+        if row != m {
+            return Err(format!("the cones cover {row} rows but G has {m}"));
+        }
+        let mut entries = problem.g.entries.clone();
+        entries.sort_unstable_by_key(|e| (e.0, e.1));
+        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+        let mut col_nnz = vec![0usize; n];
+        for (i, j, v) in entries {
+            match rows[i].last_mut() {
+                Some(last) if last.0 == j => last.1 += v,
+                _ => {
+                    rows[i].push((j, v));
+                    col_nnz[j] += 1;
+                }
+            }
+        }
+        let is_dense: Vec<bool> = col_nnz.iter().map(|&c| c > DENSE_COLUMN).collect();
+        let (mut dense, mut sparse, mut position) = (Vec::new(), Vec::new(), vec![0; n]);
+        for j in 0..n {
+            let set = if is_dense[j] { &mut dense } else { &mut sparse };
+            position[j] = set.len();
+            set.push(j);
+        }
+        let block_cols: Vec<Vec<usize>> = blocks
+            .iter()
+            .map(|b| {
+                let mut cols: Vec<usize> = b
+                    .range()
+                    .flat_map(|r| rows[r].iter().map(|e| e.0))
+                    .collect();
+                cols.sort_unstable();
+                cols.dedup();
+                cols
+            })
+            .collect();
+        // The pattern of M_SS (lower, in S positions): P, the sparse pairs of every block, the
+        // diagonal.
+        let ns = sparse.len();
+        let mut pairs: Vec<(usize, usize)> = (0..ns).map(|k| (k, k)).collect();
+        for &(i, j, _) in &problem.p.entries {
+            if !is_dense[i] && !is_dense[j] {
+                let (a, b) = (position[i], position[j]);
+                pairs.push((a.max(b), a.min(b)));
+            }
+        }
+        for cols in &block_cols {
+            for (a, &ca) in cols.iter().enumerate() {
+                for &cb in &cols[..=a] {
+                    if !is_dense[ca] && !is_dense[cb] {
+                        let (pa, pb) = (position[ca], position[cb]);
+                        pairs.push((pa.max(pb), pa.min(pb)));
+                    }
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let (pattern, block_pairs, diagonal) = if ns > 0 {
+            let triplets: Vec<Triplet<usize, usize, f64>> = pairs
+                .iter()
+                .map(|&(i, j)| Triplet::new(i, j, 0.0))
+                .collect();
+            let pattern = SparseColMat::<usize, f64>::try_new_from_triplets(ns, ns, &triplets)
+                .map_err(|e| format!("normal matrix pattern: {e:?}"))?;
+            let index = |i: usize, j: usize| -> usize {
+                let (i, j) = (i.max(j), i.min(j));
+                let sym = pattern.symbolic();
+                let start = sym.col_ptr()[j];
+                let col = &sym.row_idx()[start..sym.col_ptr()[j + 1]];
+                start + col.binary_search(&i).expect("pair in the pattern")
+            };
+            let block_pairs = block_cols
+                .iter()
+                .map(|cols| {
+                    let mut out = Vec::new();
+                    for (a, &ca) in cols.iter().enumerate() {
+                        for (b, &cb) in cols[..=a].iter().enumerate() {
+                            if !is_dense[ca] && !is_dense[cb] {
+                                out.push((a as u32, b as u32, index(position[ca], position[cb])));
+                            }
+                        }
+                    }
+                    out
+                })
+                .collect();
+            let diagonal = (0..ns).map(|k| index(k, k)).collect();
+            let symbolic = SymbolicLlt::try_new(pattern.symbolic(), Side::Lower)
+                .map_err(|e| format!("symbolic factorisation: {e:?}"))?;
+            (Some((pattern, symbolic)), block_pairs, diagonal)
+        } else {
+            (None, vec![Vec::new(); blocks.len()], Vec::new())
+        };
+        Ok(Self {
+            n,
+            m,
+            blocks,
+            rows,
+            block_cols,
+            dense,
+            sparse,
+            position,
+            is_dense,
+            block_pairs,
+            p_entries: problem.p.entries.clone(),
+            pattern,
+            diagonal,
+        })
+    }
+
+    fn gx(&self, x: &[f64]) -> Vec<f64> {
+        self.rows
+            .iter()
+            .map(|r| r.iter().map(|&(j, v)| v * x[j]).sum())
+            .collect()
+    }
+
+    fn gtz(&self, z: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.n];
+        for (i, r) in self.rows.iter().enumerate() {
+            for &(j, v) in r {
+                out[j] += v * z[i];
+            }
+        }
+        out
+    }
+}
+
+/// `P x` from P's upper-triangle triplets.
+fn p_times(problem: &ConicProblem, x: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; x.len()];
+    for &(i, j, v) in &problem.p.entries {
+        out[i] += v * x[j];
+        if i != j {
+            out[j] += v * x[i];
+        }
+    }
+    out
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm_inf(a: &[f64]) -> f64 {
+    a.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The factored normal matrix `M = P + Gᵀ W⁻² G` of one iteration, in blocks over the dense
+/// columns D and the local columns S: `M_SS` sparse (factored by faer), `M_DS` and `M_DD` dense,
+/// and the Schur complement `M_DD - M_DS M_SS⁻¹ M_SD` factored by a dense Cholesky.
+struct Normal<'a> {
+    structure: &'a Structure,
+    ss: Vec<f64>,
+    ss_llt: Option<Llt<usize, f64>>,
+    ds: DMatrix<f64>,
+    dd: DMatrix<f64>,
+    /// `M_SS⁻¹ M_SD`.
+    z: DMatrix<f64>,
+    schur: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
+}
+
+impl<'a> Normal<'a> {
+    /// Assembles and factors `M` for the scalings (the identity when `None`).
+    fn new(structure: &'a Structure, scalings: Option<&[Scaling]>) -> Result<Self, String> {
+        let st = structure;
+        let (nd, ns) = (st.dense.len(), st.sparse.len());
+        let mut ss = vec![0.0; st.pattern.as_ref().map_or(0, |p| p.0.compute_nnz())];
+        let mut ds = DMatrix::<f64>::zeros(nd, ns);
+        let mut dd = DMatrix::<f64>::zeros(nd, nd);
+        let pos = &st.position;
+        for &(i, j, v) in &st.p_entries {
+            match (st.is_dense[i], st.is_dense[j]) {
+                (true, true) => {
+                    dd[(pos[i], pos[j])] += v;
+                    if i != j {
+                        dd[(pos[j], pos[i])] += v;
+                    }
+                }
+                (true, false) => ds[(pos[i], pos[j])] += v,
+                (false, true) => ds[(pos[j], pos[i])] += v,
+                (false, false) => {
+                    let sym = st.pattern.as_ref().expect("S nonempty").0.symbolic();
+                    let (a, b) = (pos[i].max(pos[j]), pos[i].min(pos[j]));
+                    let start = sym.col_ptr()[b];
+                    let col = &sym.row_idx()[start..sym.col_ptr()[b + 1]];
+                    ss[start + col.binary_search(&a).expect("in pattern")] += v;
+                }
+            }
+        }
+        let dense_rows: usize = st
+            .blocks
+            .iter()
+            .zip(&st.block_cols)
+            .filter(|(_, cols)| cols.iter().any(|&c| st.is_dense[c]))
+            .map(|(b, _)| b.range().len())
+            .sum();
+        // R: the scaled rows restricted to D, so that Σ_b (W⁻¹G_b)ᵀ_D (W⁻¹G_b)_D = RᵀR.
+        let mut r = DMatrix::<f64>::zeros(nd, dense_rows);
+        let mut next_row = 0;
+        let mut v = Vec::new();
+        for (b, block) in st.blocks.iter().enumerate() {
+            let cols = &st.block_cols[b];
+            if cols.is_empty() {
+                continue;
+            }
+            let range = block.range();
+            let dim = range.len();
+            // V = W⁻¹ G_b, dim × |cols|, column-major.
+            v.clear();
+            v.resize(dim * cols.len(), 0.0);
+            for (k, row) in range.clone().enumerate() {
+                for &(j, g) in &st.rows[row] {
+                    let c = cols.binary_search(&j).expect("column of the block");
+                    v[c * dim + k] = g;
+                }
+            }
+            if let Some(sc) = scalings {
+                for c in 0..cols.len() {
+                    sc[b].apply(&mut v[c * dim..(c + 1) * dim], true);
+                }
+            }
+            for &(a, bb, idx) in &st.block_pairs[b] {
+                let (a, bb) = (a as usize, bb as usize);
+                ss[idx] += dot(&v[a * dim..(a + 1) * dim], &v[bb * dim..(bb + 1) * dim]);
+            }
+            if cols.iter().any(|&c| st.is_dense[c]) {
+                for (c, &col) in cols.iter().enumerate() {
+                    let vc = &v[c * dim..(c + 1) * dim];
+                    if st.is_dense[col] {
+                        for k in 0..dim {
+                            r[(pos[col], next_row + k)] = vc[k];
+                        }
+                    } else {
+                        // M_DS pairs of this block.
+                        for (c2, &col2) in cols.iter().enumerate() {
+                            if st.is_dense[col2] {
+                                ds[(pos[col2], pos[col])] += dot(vc, &v[c2 * dim..(c2 + 1) * dim]);
+                            }
+                        }
+                    }
+                }
+                next_row += dim;
+            }
+        }
+        if nd > 0 && dense_rows > 0 {
+            dd.gemm(1.0, &r, &r.transpose(), 1.0);
+        }
+        // A small static regularisation relative to each diagonal entry, removed again by the
+        // refinement in `solve`.
+        let reg = |d: f64| d * 1e-12 + 1e-14;
+        let ss_llt = match &st.pattern {
+            Some((pattern, symbolic)) => {
+                let mut regularised = ss.clone();
+                for &k in &st.diagonal {
+                    regularised[k] += reg(regularised[k].abs());
+                }
+                let mat = SparseColMatRef::new(pattern.symbolic(), &regularised);
+                Some(
+                    Llt::try_new_with_symbolic(symbolic.clone(), mat, Side::Lower)
+                        .map_err(|e| format!("M_SS not positive definite: {e:?}"))?,
+                )
+            }
+            None => None,
+        };
+        let mut z = DMatrix::<f64>::zeros(ns, nd);
+        let mut schur_m = dd.clone();
+        if let Some(llt) = &ss_llt
+            && nd > 0
+        {
+            let mut zf = faer::Mat::<f64>::from_fn(ns, nd, |i, j| ds[(j, i)]);
+            llt.solve_in_place_with_conj(faer::Conj::No, zf.as_mut());
+            z = DMatrix::from_fn(ns, nd, |i, j| zf[(i, j)]);
+            schur_m.gemm(-1.0, &ds, &z, 1.0);
+        }
+        for k in 0..nd {
+            schur_m[(k, k)] += reg(dd[(k, k)].abs());
+        }
+        let schur = if nd > 0 {
+            Some(
+                schur_m
+                    .cholesky()
+                    .ok_or("the Schur complement is not positive definite")?,
+            )
+        } else {
+            None
+        };
+        Ok(Self {
+            structure,
+            ss,
+            ss_llt,
+            ds,
+            dd,
+            z,
+            schur,
+        })
+    }
+
+    /// `M x` with the exact (unregularised) blocks.
+    fn times(&self, x: &[f64]) -> Vec<f64> {
+        let st = self.structure;
+        let xd = DVectorLike::gather(x, &st.dense);
+        let xs = DVectorLike::gather(x, &st.sparse);
+        let mut out = vec![0.0; x.len()];
+        let yd = &self.dd * &xd + &self.ds * &xs;
+        let mut ys = self.ds.tr_mul(&xd);
+        if let Some((pattern, _)) = &st.pattern {
+            let sym = pattern.symbolic();
+            for j in 0..st.sparse.len() {
+                for k in sym.col_ptr()[j]..sym.col_ptr()[j + 1] {
+                    let i = sym.row_idx()[k];
+                    ys[i] += self.ss[k] * xs[j];
+                    if i != j {
+                        ys[j] += self.ss[k] * xs[i];
+                    }
+                }
+            }
+        }
+        for (k, &c) in st.dense.iter().enumerate() {
+            out[c] = yd[k];
+        }
+        for (k, &c) in st.sparse.iter().enumerate() {
+            out[c] = ys[k];
+        }
+        out
+    }
+
+    /// One solve with the regularised factors.
+    fn raw(&self, b: &[f64]) -> Vec<f64> {
+        let st = self.structure;
+        let bd = DVectorLike::gather(b, &st.dense);
+        let mut xs = DVectorLike::gather(b, &st.sparse);
+        if let Some(llt) = &self.ss_llt {
+            let mut col = faer::Mat::<f64>::from_fn(xs.len(), 1, |i, _| xs[i]);
+            llt.solve_in_place_with_conj(faer::Conj::No, col.as_mut());
+            for i in 0..xs.len() {
+                xs[i] = col[(i, 0)];
+            }
+        }
+        let mut out = vec![0.0; b.len()];
+        if let Some(schur) = &self.schur {
+            let xd = schur.solve(&(bd - &self.ds * &xs));
+            xs -= &self.z * &xd;
+            for (k, &c) in st.dense.iter().enumerate() {
+                out[c] = xd[k];
+            }
+        }
+        for (k, &c) in st.sparse.iter().enumerate() {
+            out[c] = xs[k];
+        }
+        out
+    }
+
+    /// Solves `M x = b` with up to three steps of iterative refinement.
+    fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let mut x = self.raw(b);
+        let bnorm = norm_inf(b).max(1e-300);
+        for _ in 0..3 {
+            let mx = self.times(&x);
+            let res: Vec<f64> = b.iter().zip(&mx).map(|(a, c)| a - c).collect();
+            if norm_inf(&res) <= 1e-14 * bnorm {
+                break;
+            }
+            let dx = self.raw(&res);
+            for (xi, d) in x.iter_mut().zip(dx) {
+                *xi += d;
+            }
+        }
+        x
+    }
+}
+
+/// Gathering a subvector.
+struct DVectorLike;
+
+impl DVectorLike {
+    fn gather(x: &[f64], idx: &[usize]) -> nalgebra::DVector<f64> {
+        nalgebra::DVector::from_iterator(idx.len(), idx.iter().map(|&i| x[i]))
+    }
+}
+
+impl ConicSolver for Ipm {
+    fn solve(&self, problem: &ConicProblem) -> ConicSolution {
+        if !Ipm::handles(problem) {
+            return self.fallback.solve(problem);
+        }
+        let start = Instant::now();
+        let n = problem.num_vars();
+        let fail = |status, iterations| ConicSolution {
+            status,
+            x: vec![0.0; n],
+            z: vec![],
+            s: vec![],
+            iterations,
+            objective: f64::NAN,
+            seconds: start.elapsed().as_secs_f64(),
+            backend: "ipm",
+        };
+        let st = match Structure::new(problem) {
+            Ok(s) => s,
+            Err(_) => return fail(SolveStatus::NumericalError, 0),
+        };
+        if std::env::var_os("BDH_IPM_TIME").is_some() {
+            eprintln!(
+                "ipm structure {:.2} ms",
+                start.elapsed().as_secs_f64() * 1e3
+            );
+        }
+        let own = match iterate(self, problem, &st) {
+            Ok((status, x, s, z, iterations)) => ConicSolution {
+                status,
+                objective: problem.objective(&x),
+                x,
+                z,
+                s,
+                iterations,
+                seconds: start.elapsed().as_secs_f64(),
+                backend: "ipm",
+            },
+            Err(iterations) => fail(SolveStatus::NumericalError, iterations),
+        };
+        if self.fallback_on_failure
+            && matches!(
+                own.status,
+                SolveStatus::MaxIterations | SolveStatus::NumericalError
+            )
+        {
+            let mut sol = self.fallback.solve(problem);
+            sol.iterations += own.iterations;
+            sol.seconds = start.elapsed().as_secs_f64();
+            sol.backend = "ipm+clarabel";
+            return sol;
+        }
+        own
+    }
+}
+
+type Iterate = (SolveStatus, Vec<f64>, Vec<f64>, Vec<f64>, u32);
+
+/// The predictor-corrector iteration; `Err(iterations)` on a numerical failure.
+fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Iterate, u32> {
+    let (n, m) = (st.n, st.m);
+    let q = &problem.q;
+    let h = &problem.h;
+    let degree = st.blocks.len() as f64;
+    // Initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|², s = h - Gx, z = Gx - h, each shifted
+    // into the cone.
+    let normal = Normal::new(st, None).map_err(|_| 0u32)?;
+    let gth = st.gtz(h);
+    let b: Vec<f64> = (0..n).map(|j| gth[j] - q[j]).collect();
+    let mut x = normal.solve(&b);
+    let gx = st.gx(&x);
+    let mut s: Vec<f64> = (0..m).map(|i| h[i] - gx[i]).collect();
+    let mut z: Vec<f64> = s.iter().map(|v| -v).collect();
+    for u in [&mut s, &mut z] {
+        let alpha = st
+            .blocks
+            .iter()
+            .map(|b| cone_violation(b, &u[b.range()]))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if alpha >= -1e-8 {
+            for b in &st.blocks {
+                u[b.range().start] += 1.0 + alpha;
+            }
+        }
+    }
+    let (hnorm, qnorm) = (norm_inf(h).max(1.0), norm_inf(q).max(1.0));
+    let mut lambda = vec![0.0; m];
+    let mut best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None;
+    let mut stalled = 0;
+    // On a numerical failure or the iteration cap: the last iterate within the reduced
+    // tolerances, if any.
+    let give_up = |best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, iteration: u32| match best {
+        Some((x, s, z)) => Ok((SolveStatus::AlmostSolved, x, s, z, iteration)),
+        None => Err(iteration),
+    };
+    for iteration in 0..settings.max_iter {
+        if settings
+            .cancel
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
+            return Ok((SolveStatus::Cancelled, x, s, z, iteration));
+        }
+        let px = p_times(problem, &x);
+        let gx = st.gx(&x);
+        let gtz = st.gtz(&z);
+        let rx: Vec<f64> = (0..n).map(|j| px[j] + q[j] + gtz[j]).collect();
+        let rz: Vec<f64> = (0..m).map(|i| gx[i] + s[i] - h[i]).collect();
+        let xpx = dot(&x, &px);
+        let pobj = 0.5 * xpx + dot(q, &x);
+        let dobj = -0.5 * xpx - dot(h, &z);
+        let gap = dot(&s, &z);
+        // Residuals relative to the size of the terms they balance (as clarabel does): with a
+        // constraint that has no interior (a bound met with equality at the optimum) its
+        // multiplier grows without bound and ‖Gᵀz‖ with it.
+        let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
+        let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
+        let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
+        if std::env::var_os("BDH_IPM_TRACE").is_some() {
+            eprintln!(
+                "ipm {iteration}: pobj {pobj:.6e} dobj {dobj:.6e} gap {gap:.2e} pres {pres:.2e} dres {dres:.2e}"
+            );
+        }
+        if pres <= settings.tol_feas
+            && dres <= settings.tol_feas
+            && (gap <= settings.tol_gap || rel_gap <= settings.tol_gap)
+        {
+            return Ok((SolveStatus::Solved, x, s, z, iteration));
+        }
+        // Clarabel's reduced tolerances: a usable iterate to return if the iteration stalls.
+        let almost = pres <= REDUCED_FEAS
+            && dres <= REDUCED_FEAS
+            && (gap <= REDUCED_GAP || rel_gap <= REDUCED_GAP);
+        if almost {
+            // Once the gap is closed and only the dual residual creeps (the normal equations
+            // losing accuracy as W⁻² spreads), more iterations do not help.
+            if gap <= settings.tol_gap && pres <= settings.tol_feas {
+                stalled += 1;
+            }
+            best = Some((x.clone(), s.clone(), z.clone()));
+            if stalled >= 3 {
+                let (x, s, z) = best.take().expect("just set");
+                return Ok((SolveStatus::AlmostSolved, x, s, z, iteration));
+            }
+        }
+        // Infeasibility certificates.
+        let htz = dot(h, &z);
+        if htz < 0.0 && norm_inf(&gtz) <= settings.tol_infeas * -htz {
+            return Ok((SolveStatus::PrimalInfeasible, x, s, z, iteration));
+        }
+        let qtx = dot(q, &x);
+        if qtx < 0.0 {
+            let gxs: Vec<f64> = (0..m).map(|i| gx[i] + s[i]).collect();
+            if norm_inf(&px) <= settings.tol_infeas * -qtx
+                && norm_inf(&gxs) <= settings.tol_infeas * -qtx
+            {
+                return Ok((SolveStatus::DualInfeasible, x, s, z, iteration));
+            }
+        }
+        let scalings: Vec<Scaling> = st
+            .blocks
+            .iter()
+            .map(|b| {
+                let r = b.range();
+                nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r])
+            })
+            .collect();
+        let t_normal = Instant::now();
+        let normal = match Normal::new(st, Some(&scalings)) {
+            Ok(n) => n,
+            Err(e) => {
+                if std::env::var_os("BDH_IPM_TRACE").is_some() {
+                    eprintln!("ipm: {e}");
+                }
+                return give_up(best, iteration);
+            }
+        };
+        let bx: Vec<f64> = rx.iter().map(|v| -v).collect();
+        let bz: Vec<f64> = rz.iter().map(|v| -v).collect();
+        // [P Gᵀ; G -W²] [dx; dz] = [e1; e2] by M dx = e1 + Gᵀ W⁻² e2, dz = W⁻²(G dx - e2).
+        let w_inv2 = |u: &mut [f64]| {
+            for (k, b) in st.blocks.iter().enumerate() {
+                let r = b.range();
+                scalings[k].apply(&mut u[r.clone()], true);
+                scalings[k].apply(&mut u[r], true);
+            }
+        };
+        let reduced = |e1: &[f64], e2: &[f64]| {
+            let mut u = e2.to_vec();
+            w_inv2(&mut u);
+            let gtu = st.gtz(&u);
+            let rhs: Vec<f64> = (0..n).map(|j| e1[j] + gtu[j]).collect();
+            let dx = normal.solve(&rhs);
+            let gdx = st.gx(&dx);
+            let mut dz: Vec<f64> = (0..m).map(|i| gdx[i] - e2[i]).collect();
+            w_inv2(&mut dz);
+            (dx, dz)
+        };
+        // The Newton step for λ ∘ (W⁻¹ds + W dz) = d.
+        let newton = |d: &[f64]| {
+            let mut c = vec![0.0; m];
+            let mut wc = vec![0.0; m];
+            for (k, b) in st.blocks.iter().enumerate() {
+                let r = b.range();
+                jordan_divide(b, &lambda[r.clone()], &d[r.clone()], &mut c[r.clone()]);
+                wc[r.clone()].copy_from_slice(&c[r.clone()]);
+                scalings[k].apply(&mut wc[r], false);
+            }
+            // The 2×2 system [P Gᵀ; G -W²] [dx; dz] = [b_x; b_z - W c], by the normal
+            // equations with refinement on the whole system (the reduced solve alone loses the
+            // dual residual once W⁻² spans many orders of magnitude).
+            let r2: Vec<f64> = (0..m).map(|i| bz[i] - wc[i]).collect();
+            let (mut dx, mut dz) = (vec![0.0; n], vec![0.0; m]);
+            let (mut e1, mut e2) = (bx.clone(), r2.clone());
+            for _ in 0..3 {
+                let (cx, cz) = reduced(&e1, &e2);
+                for j in 0..n {
+                    dx[j] += cx[j];
+                }
+                for i in 0..m {
+                    dz[i] += cz[i];
+                }
+                // Residuals of the whole system.
+                let pdx = p_times(problem, &dx);
+                let gtdz = st.gtz(&dz);
+                let gdx = st.gx(&dx);
+                let mut w2dz = dz.clone();
+                for (k, b) in st.blocks.iter().enumerate() {
+                    let r = b.range();
+                    scalings[k].apply(&mut w2dz[r.clone()], false);
+                    scalings[k].apply(&mut w2dz[r], false);
+                }
+                e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
+                e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
+                let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
+                if norm_inf(&e1).max(norm_inf(&e2)) <= 1e-14 * scale {
+                    break;
+                }
+            }
+            let gdx = st.gx(&dx);
+            let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
+            (dx, ds, dz)
+        };
+        let step = |ds: &[f64], dz: &[f64]| {
+            st.blocks
+                .iter()
+                .map(|b| {
+                    let r = b.range();
+                    max_step(b, &s[r.clone()], &ds[r.clone()]).min(max_step(
+                        b,
+                        &z[r.clone()],
+                        &dz[r],
+                    ))
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        if std::env::var_os("BDH_IPM_TIME").is_some() {
+            eprintln!(
+                "ipm normal {:.2} ms",
+                t_normal.elapsed().as_secs_f64() * 1e3
+            );
+        }
+        let t_newton = Instant::now();
+        // Predictor.
+        let mut ll = vec![0.0; m];
+        for b in &st.blocks {
+            let r = b.range();
+            jordan(b, &lambda[r.clone()], &lambda[r.clone()], &mut ll[r]);
+        }
+        let d_aff: Vec<f64> = ll.iter().map(|v| -v).collect();
+        let (_, ds_a, dz_a) = newton(&d_aff);
+        let alpha_a = step(&ds_a, &dz_a).min(1.0);
+        let gap_a: f64 = (0..m)
+            .map(|i| (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]))
+            .sum();
+        let mu = gap / degree;
+        let sigma = (gap_a / gap).clamp(0.0, 1.0).powi(3);
+        // Corrector: d = -λ∘λ - (W⁻¹ds_a)∘(W dz_a) + σμe.
+        let mut d = vec![0.0; m];
+        for (k, b) in st.blocks.iter().enumerate() {
+            let r = b.range();
+            let mut a = ds_a[r.clone()].to_vec();
+            scalings[k].apply(&mut a, true);
+            let mut c = dz_a[r.clone()].to_vec();
+            scalings[k].apply(&mut c, false);
+            let mut prod = vec![0.0; r.len()];
+            jordan(b, &a, &c, &mut prod);
+            for (t, i) in r.clone().enumerate() {
+                d[i] = -ll[i] - prod[t];
+            }
+            d[r.start] += sigma * mu;
+        }
+        let (dx, ds, dz) = newton(&d);
+        let alpha = (0.99 * step(&ds, &dz)).min(1.0);
+        if std::env::var_os("BDH_IPM_TIME").is_some() {
+            eprintln!(
+                "ipm newton x2 {:.2} ms",
+                t_newton.elapsed().as_secs_f64() * 1e3
+            );
+        }
+        if std::env::var_os("BDH_IPM_TRACE").is_some() {
+            eprintln!("    alpha_a {alpha_a:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
+        }
+        if !(alpha.is_finite() && alpha > 1e-12) {
+            return give_up(best, iteration);
+        }
+        for j in 0..n {
+            x[j] += alpha * dx[j];
+        }
+        for i in 0..m {
+            s[i] += alpha * ds[i];
+            z[i] += alpha * dz[i];
+        }
+    }
+    match best {
+        Some((x, s, z)) => Ok((SolveStatus::AlmostSolved, x, s, z, settings.max_iter)),
+        None => Ok((SolveStatus::MaxIterations, x, s, z, settings.max_iter)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::conic::Triplets;
+    use rand::{Rng, SeedableRng};
+
+    /// A random feasible, bounded problem: P = AᵀA + I/10, rows of G in orthant and SOC blocks,
+    /// h = G x0 + s0 with s0 interior.
+    fn random_problem(seed: u64, n: usize, orthant: usize, socs: usize) -> ConicProblem {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let mut p = Triplets::new(n, n);
+        let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let pp = a.tr_mul(&a) * 0.1 + DMatrix::identity(n, n) * 0.1;
+        for j in 0..n {
+            for i in 0..=j {
+                p.push(i, j, pp[(i, j)]);
+            }
+        }
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let m = orthant + 3 * socs;
+        let mut g = Triplets::new(m, n);
+        for i in 0..m {
+            for j in 0..n {
+                if rng.random_bool(0.5) {
+                    g.push(i, j, rng.random_range(-1.0..1.0));
+                }
+            }
+        }
+        let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut gx = vec![0.0; m];
+        for &(i, j, v) in &g.entries {
+            gx[i] += v * x0[j];
+        }
+        let mut h = gx;
+        for hi in h.iter_mut().take(orthant) {
+            *hi += rng.random_range(0.1..1.0);
+        }
+        for k in 0..socs {
+            h[orthant + 3 * k] += 2.0;
+        }
+        let mut cones = vec![Cone::Nonnegative(orthant)];
+        cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), socs));
+        ConicProblem { p, q, g, h, cones }
+    }
+
+    #[test]
+    fn agrees_with_clarabel_on_random_problems() {
+        for seed in 0..20 {
+            let problem = random_problem(seed, 12, 10, 8);
+            let a = Ipm::default().solve(&problem);
+            let b = Clarabel::default().solve(&problem);
+            assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
+            assert!(b.status.is_usable());
+            let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+            assert!(
+                rel < 1e-6,
+                "seed {seed}: {} vs {}",
+                a.objective,
+                b.objective
+            );
+            let k = problem.kkt_residuals(&a.x, &a.s, &a.z);
+            assert!(
+                k.stationarity < 1e-6 && k.primal < 1e-6,
+                "seed {seed}: {k:?}"
+            );
+            assert!(
+                k.cone < 1e-9 && k.complementarity < 1e-6,
+                "seed {seed}: {k:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_linear_program_with_structure_agrees_with_clarabel() {
+        // min -Σ x subject to |x_j| <= 1 + j/10 written as two orthant rows each, and a dense
+        // row Σ x <= 3 (columns are dense: each appears in more rows than the threshold only
+        // through the dense row here, so both code paths run).
+        let n = 30;
+        let mut g = Triplets::new(2 * n + 1, n);
+        let mut h = vec![0.0; 2 * n + 1];
+        for j in 0..n {
+            g.push(2 * j, j, 1.0);
+            g.push(2 * j + 1, j, -1.0);
+            h[2 * j] = 1.0 + j as f64 / 10.0;
+            h[2 * j + 1] = 1.0 + j as f64 / 10.0;
+            g.push(2 * n, j, 1.0);
+        }
+        h[2 * n] = 3.0;
+        let problem = ConicProblem {
+            p: Triplets::new(n, n),
+            q: (0..n).map(|j| -1.0 - j as f64 / 100.0).collect(),
+            g,
+            h,
+            cones: vec![Cone::Nonnegative(2 * n + 1)],
+        };
+        let a = Ipm::default().solve(&problem);
+        let b = Clarabel::default().solve(&problem);
+        assert_eq!(a.status, SolveStatus::Solved);
+        assert!((a.objective - b.objective).abs() < 1e-6 * b.objective.abs());
+    }
+
+    #[test]
+    fn infeasible_and_unbounded_problems_get_the_statuses_clarabel_gives() {
+        // x <= -1 and x >= 1: primal infeasible.
+        let mut g = Triplets::new(2, 1);
+        g.push(0, 0, 1.0);
+        g.push(1, 0, -1.0);
+        let infeasible = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![1.0],
+            g: g.clone(),
+            h: vec![-1.0, -1.0],
+            cones: vec![Cone::Nonnegative(2)],
+        };
+        // min -x subject to |(x, y)| <= t... here: min -x s.t. -x <= 0 only: unbounded.
+        let mut g2 = Triplets::new(1, 1);
+        g2.push(0, 0, -1.0);
+        let unbounded = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![-1.0],
+            g: g2,
+            h: vec![0.0],
+            cones: vec![Cone::Nonnegative(1)],
+        };
+        // An SOC version of infeasibility: |(x, 1)| <= -1 - x... t = -1 < 0 with x free:
+        // (t, u) = (-1, x) in the cone is impossible.
+        let mut g3 = Triplets::new(2, 1);
+        g3.push(1, 0, -1.0);
+        let soc_infeasible = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![0.0],
+            g: g3,
+            h: vec![-1.0, 0.0],
+            cones: vec![Cone::SecondOrder(2)],
+        };
+        for (problem, expected) in [
+            (&infeasible, SolveStatus::PrimalInfeasible),
+            (&unbounded, SolveStatus::DualInfeasible),
+            (&soc_infeasible, SolveStatus::PrimalInfeasible),
+        ] {
+            let a = Ipm::default().solve(problem);
+            let b = Clarabel::default().solve(problem);
+            assert_eq!(b.status, expected);
+            assert_eq!(a.status, expected, "{problem:?}");
+        }
+    }
+
+    #[test]
+    fn scaling_maps_z_to_lambda_and_s_to_lambda() {
+        let b = Block::Soc { start: 0, dim: 3 };
+        let (s, z) = ([2.0, 0.5, -0.7], [1.5, -0.3, 0.9]);
+        let mut lambda = [0.0; 3];
+        let w = nt_scaling(&b, &s, &z, &mut lambda);
+        let mut ws = s;
+        w.apply(&mut ws, true);
+        for k in 0..3 {
+            assert!((ws[k] - lambda[k]).abs() < 1e-12, "{ws:?} vs {lambda:?}");
+        }
+        // λ ∘ (λ \ d) = d.
+        let d = [0.3, -0.2, 0.8];
+        let mut u = [0.0; 3];
+        jordan_divide(&b, &lambda, &d, &mut u);
+        let mut back = [0.0; 3];
+        jordan(&b, &lambda, &u, &mut back);
+        for k in 0..3 {
+            assert!((back[k] - d[k]).abs() < 1e-12);
+        }
+        // The step to the boundary lands on it.
+        let du = [-1.0, 0.4, 0.2];
+        let a = max_step(&b, &s, &du);
+        let e: Vec<f64> = (0..3).map(|k| s[k] + a * du[k]).collect();
+        assert!((e[0] - (e[1] * e[1] + e[2] * e[2]).sqrt()).abs() < 1e-12);
+    }
+}
