@@ -258,3 +258,32 @@ fn ipm_and_clarabel_agree_on_the_space_problems() {
         }
     }
 }
+
+/// The reference samples of a harmonic map on the discretization's cage come from the
+/// precomputed matrices; they agree with evaluating the map point by point.
+#[test]
+fn reference_samples_by_matrices_match_pointwise_evaluation() {
+    struct Pointwise<'a>(&'a HarmonicMap);
+    impl bdh_core::reference::ReferenceMap for Pointwise<'_> {
+        fn eval(&self, z: Complex64) -> Complex64 {
+            self.0.eval(z)
+        }
+        fn derivatives(&self, z: Complex64) -> bdh_core::harmonic_map::Wirtinger {
+            self.0.derivatives(z)
+        }
+    }
+    let disc = discretize(&bar(), 40, 200, vec![c(3.0, 0.5)]);
+    let g = bent_bar(disc.cage.vertices(), 250.0, 0.3);
+    let (fast, slow) = (
+        ReferenceSamples::new(&disc, &g),
+        ReferenceSamples::new(&disc, &Pointwise(&g)),
+    );
+    let close = |a: &[Complex64], b: &[Complex64]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).norm() <= 1e-9 * (1.0 + y.norm()))
+    };
+    assert!(close(&fast.gz_a, &slow.gz_a));
+    assert!(close(&fast.gz_b, &slow.gz_b));
+    assert!(close(&fast.conj_gzbar_b, &slow.conj_gzbar_b));
+}

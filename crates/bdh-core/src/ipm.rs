@@ -58,6 +58,8 @@ pub struct Ipm {
     pub tol_infeas: f64,
     /// When raised, the solve stops at the next iteration with `Cancelled`.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Print residuals and step lengths of every iteration to stderr.
+    pub trace: bool,
     /// Used for problems with zero or exponential cones, which this method does not handle,
     /// and (when `fallback_on_failure`) for problems it ends without a solution or a
     /// certificate of infeasibility on (`MaxIterations`, `NumericalError`).
@@ -73,6 +75,7 @@ impl Default for Ipm {
             tol_feas: 1e-8,
             tol_infeas: 1e-8,
             cancel: None,
+            trace: false,
             fallback: Clarabel::default(),
             fallback_on_failure: true,
         }
@@ -262,8 +265,12 @@ struct Structure {
     n: usize,
     m: usize,
     blocks: Vec<Block>,
-    /// Rows of G: (column, value), sorted by column.
-    rows: Vec<Vec<(usize, f64)>>,
+    /// Rows of G as flat CSR arrays (columns sorted), for the products with G and Gᵀ, and each entry's column
+    /// position among its block's columns.
+    row_ptr: Vec<usize>,
+    col_idx: Vec<u32>,
+    vals: Vec<f64>,
+    local: Vec<u32>,
     /// Columns of each block (sorted, unique).
     block_cols: Vec<Vec<usize>>,
     /// Dense columns D and sparse (local) columns S, and each column's position in its set.
@@ -341,13 +348,23 @@ impl Structure {
                 pairs.push((a.max(b), a.min(b)));
             }
         }
-        for cols in &block_cols {
-            for (a, &ca) in cols.iter().enumerate() {
-                for &cb in &cols[..=a] {
-                    if !is_dense[ca] && !is_dense[cb] {
-                        let (pa, pb) = (position[ca], position[cb]);
-                        pairs.push((pa.max(pb), pa.min(pb)));
-                    }
+        // The sparse columns of each block, as (local index, column): a block's pairs are
+        // only among these (a block may see hundreds of dense columns).
+        let block_sparse: Vec<Vec<(usize, usize)>> = block_cols
+            .iter()
+            .map(|cols| {
+                cols.iter()
+                    .enumerate()
+                    .filter(|(_, c)| !is_dense[**c])
+                    .map(|(a, &c)| (a, c))
+                    .collect()
+            })
+            .collect();
+        for sp in &block_sparse {
+            for (k, &(_, ca)) in sp.iter().enumerate() {
+                for &(_, cb) in &sp[..=k] {
+                    let (pa, pb) = (position[ca], position[cb]);
+                    pairs.push((pa.max(pb), pa.min(pb)));
                 }
             }
         }
@@ -367,15 +384,13 @@ impl Structure {
                 let col = &sym.row_idx()[start..sym.col_ptr()[j + 1]];
                 start + col.binary_search(&i).expect("pair in the pattern")
             };
-            let block_pairs = block_cols
+            let block_pairs = block_sparse
                 .iter()
-                .map(|cols| {
+                .map(|sp| {
                     let mut out = Vec::new();
-                    for (a, &ca) in cols.iter().enumerate() {
-                        for (b, &cb) in cols[..=a].iter().enumerate() {
-                            if !is_dense[ca] && !is_dense[cb] {
-                                out.push((a as u32, b as u32, index(position[ca], position[cb])));
-                            }
+                    for (k, &(a, ca)) in sp.iter().enumerate() {
+                        for &(b, cb) in &sp[..=k] {
+                            out.push((a as u32, b as u32, index(position[ca], position[cb])));
                         }
                     }
                     out
@@ -388,17 +403,41 @@ impl Structure {
         } else {
             (None, vec![Vec::new(); blocks.len()], Vec::new())
         };
+        let local: Vec<u32> = {
+            let mut row_block = vec![0usize; m];
+            for (b, block) in blocks.iter().enumerate() {
+                for r in block.range() {
+                    row_block[r] = b;
+                }
+            }
+            rows.iter()
+                .enumerate()
+                .flat_map(|(i, r)| {
+                    let cols = &block_cols[row_block[i]];
+                    r.iter()
+                        .map(move |e| cols.binary_search(&e.0).expect("column of the block") as u32)
+                })
+                .collect()
+        };
         Ok(Self {
             n,
             m,
             blocks,
-            rows,
             block_cols,
             dense,
             sparse,
             position,
             is_dense,
             block_pairs,
+            row_ptr: std::iter::once(0)
+                .chain(rows.iter().scan(0, |acc, r| {
+                    *acc += r.len();
+                    Some(*acc)
+                }))
+                .collect(),
+            col_idx: rows.iter().flatten().map(|e| e.0 as u32).collect(),
+            local,
+            vals: rows.iter().flatten().map(|e| e.1).collect(),
             p_entries: problem.p.entries.clone(),
             pattern,
             diagonal,
@@ -406,17 +445,27 @@ impl Structure {
     }
 
     fn gx(&self, x: &[f64]) -> Vec<f64> {
-        self.rows
-            .iter()
-            .map(|r| r.iter().map(|&(j, v)| v * x[j]).sum())
+        (0..self.m)
+            .map(|i| {
+                let r = self.row_ptr[i]..self.row_ptr[i + 1];
+                self.col_idx[r.clone()]
+                    .iter()
+                    .zip(&self.vals[r])
+                    .map(|(&j, v)| v * x[j as usize])
+                    .sum()
+            })
             .collect()
     }
 
     fn gtz(&self, z: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; self.n];
-        for (i, r) in self.rows.iter().enumerate() {
-            for &(j, v) in r {
-                out[j] += v * z[i];
+        for (i, &zi) in z.iter().enumerate().take(self.m) {
+            if zi == 0.0 {
+                continue;
+            }
+            let r = self.row_ptr[i]..self.row_ptr[i + 1];
+            for (&j, v) in self.col_idx[r.clone()].iter().zip(&self.vals[r]) {
+                out[j as usize] += v * zi;
             }
         }
         out
@@ -493,7 +542,7 @@ impl<'a> Normal<'a> {
             .map(|(b, _)| b.range().len())
             .sum();
         // R: the scaled rows restricted to D, so that Σ_b (W⁻¹G_b)ᵀ_D (W⁻¹G_b)_D = RᵀR.
-        let mut r = DMatrix::<f64>::zeros(nd, dense_rows);
+        let mut r = faer::Mat::<f64>::zeros(nd, dense_rows);
         let mut next_row = 0;
         let mut v = Vec::new();
         for (b, block) in st.blocks.iter().enumerate() {
@@ -507,9 +556,8 @@ impl<'a> Normal<'a> {
             v.clear();
             v.resize(dim * cols.len(), 0.0);
             for (k, row) in range.clone().enumerate() {
-                for &(j, g) in &st.rows[row] {
-                    let c = cols.binary_search(&j).expect("column of the block");
-                    v[c * dim + k] = g;
+                for e in st.row_ptr[row]..st.row_ptr[row + 1] {
+                    v[st.local[e] as usize * dim + k] = st.vals[e];
                 }
             }
             if let Some(sc) = scalings {
@@ -541,7 +589,15 @@ impl<'a> Normal<'a> {
             }
         }
         if nd > 0 && dense_rows > 0 {
-            dd.gemm(1.0, &r, &r.transpose(), 1.0);
+            let gram = lower_gram(r.as_ref(), r.transpose());
+            for a in 0..nd {
+                for b in 0..=a {
+                    dd[(a, b)] += gram[(a, b)];
+                    if a != b {
+                        dd[(b, a)] += gram[(a, b)];
+                    }
+                }
+            }
         }
         // A small static regularisation relative to each diagonal entry, removed again by the
         // refinement in `solve`.
@@ -568,7 +624,22 @@ impl<'a> Normal<'a> {
             let mut zf = faer::Mat::<f64>::from_fn(ns, nd, |i, j| ds[(j, i)]);
             llt.solve_in_place_with_conj(faer::Conj::No, zf.as_mut());
             z = DMatrix::from_fn(ns, nd, |i, j| zf[(i, j)]);
-            schur_m.gemm(-1.0, &ds, &z, 1.0);
+            // M_DS Z over the columns of M_DS that are not zero (local variables that never
+            // meet a dense column, such as the r_i of H, drop out).
+            let live: Vec<usize> = (0..ns)
+                .filter(|&c| (0..nd).any(|d| ds[(d, c)] != 0.0))
+                .collect();
+            let dsl = faer::Mat::<f64>::from_fn(nd, live.len(), |d, k| ds[(d, live[k])]);
+            let zl = faer::Mat::<f64>::from_fn(live.len(), nd, |k, d| zf[(live[k], d)]);
+            let prod = lower_gram(dsl.as_ref(), zl.as_ref());
+            for a in 0..nd {
+                for b in 0..=a {
+                    schur_m[(a, b)] -= prod[(a, b)];
+                    if a != b {
+                        schur_m[(b, a)] -= prod[(a, b)];
+                    }
+                }
+            }
         }
         for k in 0..nd {
             schur_m[(k, k)] += reg(dd[(k, k)].abs());
@@ -667,6 +738,23 @@ impl<'a> Normal<'a> {
     }
 }
 
+/// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
+fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
+    let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
+    faer::linalg::matmul::triangular::matmul(
+        out.as_mut(),
+        faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        a,
+        faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+        b,
+        faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+        1.0,
+        faer::Par::Seq,
+    );
+    out
+}
+
 /// Gathering a subvector.
 struct DVectorLike;
 
@@ -697,12 +785,6 @@ impl ConicSolver for Ipm {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
-        if std::env::var_os("BDH_IPM_TIME").is_some() {
-            eprintln!(
-                "ipm structure {:.2} ms",
-                start.elapsed().as_secs_f64() * 1e3
-            );
-        }
         let own = match iterate(self, problem, &st) {
             Ok((status, x, s, z, iterations)) => ConicSolution {
                 status,
@@ -794,7 +876,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
         let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
         let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
-        if std::env::var_os("BDH_IPM_TRACE").is_some() {
+        if settings.trace {
             eprintln!(
                 "ipm {iteration}: pobj {pobj:.6e} dobj {dobj:.6e} gap {gap:.2e} pres {pres:.2e} dres {dres:.2e}"
             );
@@ -843,11 +925,10 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r])
             })
             .collect();
-        let t_normal = Instant::now();
         let normal = match Normal::new(st, Some(&scalings)) {
             Ok(n) => n,
             Err(e) => {
-                if std::env::var_os("BDH_IPM_TRACE").is_some() {
+                if settings.trace {
                     eprintln!("ipm: {e}");
                 }
                 return give_up(best, iteration);
@@ -868,7 +949,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
             w_inv2(&mut u);
             let gtu = st.gtz(&u);
             let rhs: Vec<f64> = (0..n).map(|j| e1[j] + gtu[j]).collect();
-            let dx = normal.solve(&rhs);
+            let dx = normal.raw(&rhs);
             let gdx = st.gx(&dx);
             let mut dz: Vec<f64> = (0..m).map(|i| gdx[i] - e2[i]).collect();
             w_inv2(&mut dz);
@@ -911,7 +992,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
                 let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
-                if norm_inf(&e1).max(norm_inf(&e2)) <= 1e-14 * scale {
+                if norm_inf(&e1).max(norm_inf(&e2)) <= 1e-13 * scale {
                     break;
                 }
             }
@@ -932,13 +1013,6 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 })
                 .fold(f64::INFINITY, f64::min)
         };
-        if std::env::var_os("BDH_IPM_TIME").is_some() {
-            eprintln!(
-                "ipm normal {:.2} ms",
-                t_normal.elapsed().as_secs_f64() * 1e3
-            );
-        }
-        let t_newton = Instant::now();
         // Predictor.
         let mut ll = vec![0.0; m];
         for b in &st.blocks {
@@ -970,13 +1044,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
         }
         let (dx, ds, dz) = newton(&d);
         let alpha = (0.99 * step(&ds, &dz)).min(1.0);
-        if std::env::var_os("BDH_IPM_TIME").is_some() {
-            eprintln!(
-                "ipm newton x2 {:.2} ms",
-                t_newton.elapsed().as_secs_f64() * 1e3
-            );
-        }
-        if std::env::var_os("BDH_IPM_TRACE").is_some() {
+        if settings.trace {
             eprintln!("    alpha_a {alpha_a:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
         }
         if !(alpha.is_finite() && alpha > 1e-12) {

@@ -27,6 +27,11 @@ pub trait ReferenceMap: Send + Sync {
     fn holomorphic_gz(&self) -> Option<CauchyFunction> {
         None
     }
+    /// The map itself when it is a harmonic map in Cauchy coordinates (its derivatives at the
+    /// samples are then products with matrices precomputed for its cage).
+    fn as_harmonic(&self) -> Option<&HarmonicMap> {
+        None
+    }
 }
 
 /// A harmonic map in Cauchy coordinates of its own cage: closed-form `g_z = Φ'`, `g_z̄ = conj(Ψ')`.
@@ -42,6 +47,9 @@ impl ReferenceMap for HarmonicMap {
     }
     fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         HarmonicMap::derivatives_many(self, points)
+    }
+    fn as_harmonic(&self) -> Option<&HarmonicMap> {
+        Some(self)
     }
     fn holomorphic_gz(&self) -> Option<CauchyFunction> {
         Some(CauchyFunction {

@@ -26,6 +26,7 @@ pub mod h;
 pub mod l_nu;
 pub mod l_psi;
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -36,7 +37,7 @@ use crate::cauchy::{self, Order};
 use crate::certificate::{Certificate, CertificateInput};
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
-use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
+use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap, Wirtinger};
 use crate::integration::TreeQuadrature;
 use crate::mesh::{Mesh, SpanningTree};
 use crate::polygon::Polygon;
@@ -336,16 +337,16 @@ pub struct Discretization {
     pub settings: ProjectionSettings,
     pub(crate) c_a: DMatrix<Complex64>,
     pub(crate) d_a: DMatrix<Complex64>,
-    pub(crate) d_b: DMatrix<Complex64>,
-    pub(crate) gram_b: DMatrix<f64>,
+    pub(crate) d_b: Arc<DMatrix<Complex64>>,
+    pub(crate) gram_b: Arc<DMatrix<f64>>,
     pub(crate) c_anchor: Vec<Complex64>,
-    pub(crate) c_vertices: DMatrix<Complex64>,
-    pub(crate) d_vertices: DMatrix<Complex64>,
-    pub(crate) c_dense: DMatrix<Complex64>,
-    pub(crate) d_dense: DMatrix<Complex64>,
-    pub(crate) c_b: DMatrix<Complex64>,
-    pub(crate) quadrature: TreeQuadrature,
-    pub(crate) c_quadrature: DMatrix<Complex64>,
+    pub(crate) c_vertices: Arc<DMatrix<Complex64>>,
+    pub(crate) d_vertices: Arc<DMatrix<Complex64>>,
+    pub(crate) c_dense: Arc<DMatrix<Complex64>>,
+    pub(crate) d_dense: Arc<DMatrix<Complex64>>,
+    pub(crate) c_b: Arc<DMatrix<Complex64>>,
+    pub(crate) quadrature: Arc<TreeQuadrature>,
+    pub(crate) c_quadrature: Arc<DMatrix<Complex64>>,
     pub(crate) psi_basis: PsiBasis,
     pub(crate) log_basis: LogBasis,
     /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread.
@@ -389,13 +390,13 @@ impl Discretization {
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
         Self {
-            c_vertices: cauchy::matrix(&z, mesh.vertices(), Order::Value),
-            d_vertices: cauchy::matrix(&z, mesh.vertices(), Order::First),
-            c_dense: cauchy::matrix(&z, &dense, Order::Value),
-            d_dense: cauchy::matrix(&z, &dense, Order::First),
-            c_b: cauchy::matrix(&z, &b, Order::Value),
-            c_quadrature: cauchy::matrix(&z, &quadrature.nodes, Order::Value),
-            quadrature,
+            c_vertices: Arc::new(cauchy::matrix(&z, mesh.vertices(), Order::Value)),
+            d_vertices: Arc::new(cauchy::matrix(&z, mesh.vertices(), Order::First)),
+            c_dense: Arc::new(cauchy::matrix(&z, &dense, Order::Value)),
+            d_dense: Arc::new(cauchy::matrix(&z, &dense, Order::First)),
+            c_b: Arc::new(cauchy::matrix(&z, &b, Order::Value)),
+            c_quadrature: Arc::new(cauchy::matrix(&z, &quadrature.nodes, Order::Value)),
+            quadrature: Arc::new(quadrature),
             polygon,
             cage,
             mesh,
@@ -410,8 +411,8 @@ impl Discretization {
             settings,
             c_a,
             d_a,
-            d_b,
-            gram_b,
+            d_b: Arc::new(d_b),
+            gram_b: Arc::new(gram_b),
             c_anchor,
             psi_basis,
             log_basis,
@@ -674,10 +675,31 @@ pub struct ReferenceSamples {
 }
 
 impl ReferenceSamples {
-    /// Evaluates `g` at the discretization's samples.
+    /// Evaluates `g` at the discretization's samples. A harmonic map on the discretization's own
+    /// cage (the cage, P2P and har-ARAP references) is evaluated as products with the
+    /// precomputed `C'` at A and B: `g_z = C' φ`, `conj(g_z̄) = C' ψ`.
     pub fn new(disc: &Discretization, g: &dyn ReferenceMap) -> Self {
-        let a = g.derivatives_many(&disc.a);
-        let b = g.derivatives_many(&disc.b);
+        let on_cage = g
+            .as_harmonic()
+            .filter(|m| m.cage.as_slice() == disc.cage.vertices());
+        let (a, b) = match on_cage {
+            Some(m) => {
+                let phi = DVector::from_column_slice(&m.phi);
+                let psi = DVector::from_column_slice(&m.psi);
+                let at = |d: &DMatrix<Complex64>| {
+                    let (fz, psi_prime) = (d * &phi, d * &psi);
+                    fz.iter()
+                        .zip(psi_prime.iter())
+                        .map(|(&fz, p)| Wirtinger {
+                            fz,
+                            fzbar: p.conj(),
+                        })
+                        .collect::<Vec<_>>()
+                };
+                (at(&disc.d_a), at(&disc.d_b))
+            }
+            None => (g.derivatives_many(&disc.a), g.derivatives_many(&disc.b)),
+        };
         Self {
             gz_a: a.iter().map(|w| w.fz).collect(),
             conj_gzbar_b: b.iter().map(|w| w.fzbar.conj()).collect(),
