@@ -503,7 +503,8 @@ struct Normal<'a> {
     dd: DMatrix<f64>,
     /// `M_SS⁻¹ M_SD`.
     z: DMatrix<f64>,
-    schur: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
+    /// The Schur complement's dense (blocked) Cholesky factor, by faer.
+    schur: Option<faer::linalg::solvers::Llt<f64>>,
 }
 
 impl<'a> Normal<'a> {
@@ -645,10 +646,10 @@ impl<'a> Normal<'a> {
             schur_m[(k, k)] += reg(dd[(k, k)].abs());
         }
         let schur = if nd > 0 {
+            let m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| schur_m[(i, j)]);
             Some(
-                schur_m
-                    .cholesky()
-                    .ok_or("the Schur complement is not positive definite")?,
+                faer::linalg::solvers::Llt::new(m.as_ref(), Side::Lower)
+                    .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?,
             )
         } else {
             None
@@ -707,7 +708,10 @@ impl<'a> Normal<'a> {
         }
         let mut out = vec![0.0; b.len()];
         if let Some(schur) = &self.schur {
-            let xd = schur.solve(&(bd - &self.ds * &xs));
+            let r = bd - &self.ds * &xs;
+            let mut col = faer::Mat::<f64>::from_fn(r.len(), 1, |i, _| r[i]);
+            schur.solve_in_place_with_conj(faer::Conj::No, col.as_mut());
+            let xd = nalgebra::DVector::from_fn(r.len(), |i, _| col[(i, 0)]);
             xs -= &self.z * &xd;
             for (k, &c) in st.dense.iter().enumerate() {
                 out[c] = xd[k];
