@@ -668,8 +668,8 @@ impl<'a> Normal<'a> {
     /// `M x` with the exact (unregularised) blocks.
     fn times(&self, x: &[f64]) -> Vec<f64> {
         let st = self.structure;
-        let xd = DVectorLike::gather(x, &st.dense);
-        let xs = DVectorLike::gather(x, &st.sparse);
+        let xd = gather(x, &st.dense);
+        let xs = gather(x, &st.sparse);
         let mut out = vec![0.0; x.len()];
         let yd = &self.dd * &xd + &self.ds * &xs;
         let mut ys = self.ds.tr_mul(&xd);
@@ -697,8 +697,8 @@ impl<'a> Normal<'a> {
     /// One solve with the regularised factors.
     fn raw(&self, b: &[f64]) -> Vec<f64> {
         let st = self.structure;
-        let bd = DVectorLike::gather(b, &st.dense);
-        let mut xs = DVectorLike::gather(b, &st.sparse);
+        let bd = gather(b, &st.dense);
+        let mut xs = gather(b, &st.sparse);
         if let Some(llt) = &self.ss_llt {
             let mut col = faer::Mat::<f64>::from_fn(xs.len(), 1, |i, _| xs[i]);
             llt.solve_in_place_with_conj(faer::Conj::No, col.as_mut());
@@ -759,13 +759,9 @@ fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f
     out
 }
 
-/// Gathering a subvector.
-struct DVectorLike;
-
-impl DVectorLike {
-    fn gather(x: &[f64], idx: &[usize]) -> nalgebra::DVector<f64> {
-        nalgebra::DVector::from_iterator(idx.len(), idx.iter().map(|&i| x[i]))
-    }
+/// The entries of `x` at `idx`.
+fn gather(x: &[f64], idx: &[usize]) -> nalgebra::DVector<f64> {
+    nalgebra::DVector::from_iterator(idx.len(), idx.iter().map(|&i| x[i]))
 }
 
 impl ConicSolver for Ipm {

@@ -445,15 +445,16 @@ impl Scene {
                         handle_vertices,
                     )
                     .map_err(SceneError::Reference)?;
-                    cache.arap = Some((arap, None));
+                    let identity = crate::reference::arap::PlMap::new(
+                        mesh.vertices(),
+                        mesh.vertices(),
+                        mesh.triangles(),
+                    );
+                    cache.arap = Some((arap, identity, None));
                 }
-                let (arap, previous) = cache.arap.as_mut().expect("just set");
+                let (arap, identity, previous) = cache.arap.as_mut().expect("just set");
                 let solution = arap.solve(&targets, previous.as_deref(), 200, 1e-6);
-                let map = crate::reference::arap::PlMap::new(
-                    mesh.vertices(),
-                    &solution.positions,
-                    mesh.triangles(),
-                );
+                let map = identity.with_positions(&solution.positions);
                 *previous = Some(solution.positions);
                 Ok(Box::new(map))
             }
@@ -551,7 +552,12 @@ impl Scene {
 pub struct ReferenceCache {
     key: Option<ReferenceKey>,
     p2p: Option<crate::reference::p2p::P2pSystem>,
-    arap: Option<(crate::reference::arap::Arap, Option<Vec<Complex64>>)>,
+    /// The ARAP system, the identity PL map (its grid reused) and the last positions.
+    arap: Option<(
+        crate::reference::arap::Arap,
+        crate::reference::arap::PlMap,
+        Option<Vec<Complex64>>,
+    )>,
     har_arap: Option<(crate::reference::har_arap::HarArap, Option<HarmonicMap>)>,
     harmonic_coordinates: Option<crate::reference::harmonic_coordinates::HarmonicCoordinates>,
 }

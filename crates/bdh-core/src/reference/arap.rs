@@ -235,11 +235,19 @@ impl Arap {
 /// A piecewise-linear map between two meshes of the same connectivity, as a reference: `g`, `g_z`
 /// and `g_z̄` from the triangle containing the point (Weber et al. 2012, Eq. (6): the affine map of
 /// a triangle has constant `f_z`, `f_z̄`), found through a uniform grid of triangle bounding boxes.
+/// The grid depends only on the source mesh and is shared by the maps of one mesh
+/// ([`PlMap::with_positions`]), so a drag only recomputes the per-triangle derivatives.
+#[derive(Clone)]
 pub struct PlMap {
-    source: Vec<Complex64>,
+    grid: std::sync::Arc<Grid>,
     deformed: Vec<Complex64>,
-    triangles: Vec<[u32; 3]>,
     derivatives: Vec<Wirtinger>,
+}
+
+/// The source mesh and its point-location grid.
+struct Grid {
+    source: Vec<Complex64>,
+    triangles: Vec<[u32; 3]>,
     origin: Complex64,
     cell: f64,
     dims: (usize, usize),
@@ -276,33 +284,48 @@ impl PlMap {
                 }
             }
         }
-        Self {
-            derivatives: triangles
-                .iter()
-                .map(|t| {
-                    affine_wirtinger(
-                        t.map(|i| source[i as usize]),
-                        t.map(|i| deformed[i as usize]),
-                    )
-                })
-                .collect(),
+        let grid = std::sync::Arc::new(Grid {
             source: source.to_vec(),
-            deformed: deformed.to_vec(),
             triangles: triangles.to_vec(),
             origin: lo,
             cell,
             dims,
             cells,
+        });
+        Self::on_grid(grid, deformed)
+    }
+
+    /// The PL map of the same source mesh taking it to `deformed` (the grid is shared).
+    pub fn with_positions(&self, deformed: &[Complex64]) -> Self {
+        Self::on_grid(self.grid.clone(), deformed)
+    }
+
+    fn on_grid(grid: std::sync::Arc<Grid>, deformed: &[Complex64]) -> Self {
+        assert_eq!(deformed.len(), grid.source.len(), "one position per vertex");
+        Self {
+            derivatives: grid
+                .triangles
+                .iter()
+                .map(|t| {
+                    affine_wirtinger(
+                        t.map(|i| grid.source[i as usize]),
+                        t.map(|i| deformed[i as usize]),
+                    )
+                })
+                .collect(),
+            deformed: deformed.to_vec(),
+            grid,
         }
     }
 
     /// The triangle containing `z` (points on edges and vertices included) and its barycentric
     /// coordinates; the closest triangle of the cell when `z` is just outside the mesh.
     pub fn locate(&self, z: Complex64) -> (usize, [f64; 3]) {
-        let cx = (((z.re - self.origin.re) / self.cell).max(0.0) as usize).min(self.dims.0 - 1);
-        let cy = (((z.im - self.origin.im) / self.cell).max(0.0) as usize).min(self.dims.1 - 1);
+        let g = &*self.grid;
+        let cx = (((z.re - g.origin.re) / g.cell).max(0.0) as usize).min(g.dims.0 - 1);
+        let cy = (((z.im - g.origin.im) / g.cell).max(0.0) as usize).min(g.dims.1 - 1);
         let bary = |t: usize| {
-            let [a, b, c] = self.triangles[t].map(|i| self.source[i as usize]);
+            let [a, b, c] = g.triangles[t].map(|i| g.source[i as usize]);
             // z = a + l1 (b - a) + l2 (c - a).
             let d = crate::cross(b - a, c - a);
             let l1 = crate::cross(z - a, c - a) / d;
@@ -320,10 +343,10 @@ impl PlMap {
         for dy in [0isize, -1, 1] {
             for dx in [0isize, -1, 1] {
                 let (x, y) = (cx as isize + dx, cy as isize + dy);
-                if x < 0 || y < 0 || x >= self.dims.0 as isize || y >= self.dims.1 as isize {
+                if x < 0 || y < 0 || x >= g.dims.0 as isize || y >= g.dims.1 as isize {
                     continue;
                 }
-                for &t in &self.cells[y as usize * self.dims.0 + x as usize] {
+                for &t in &g.cells[y as usize * g.dims.0 + x as usize] {
                     consider(t as usize, &mut best);
                 }
             }
@@ -332,7 +355,7 @@ impl PlMap {
             }
         }
         if best.0 == usize::MAX {
-            for t in 0..self.triangles.len() {
+            for t in 0..g.triangles.len() {
                 consider(t, &mut best);
             }
         }
@@ -343,7 +366,7 @@ impl PlMap {
 impl ReferenceMap for PlMap {
     fn eval(&self, z: Complex64) -> Complex64 {
         let (t, b) = self.locate(z);
-        let tri = self.triangles[t];
+        let tri = self.grid.triangles[t];
         (0..3).map(|k| self.deformed[tri[k] as usize] * b[k]).sum()
     }
     fn derivatives(&self, z: Complex64) -> Wirtinger {

@@ -116,9 +116,15 @@ impl HarArap {
         &self.d * phi
     }
 
-    /// `E(φ, χ, r)` with the best rotations `r = Φ'/|Φ'|` (`χ = conj(ψ)`).
-    fn energy(&self, phi: &DVector<Complex64>, chi: &DVector<Complex64>, t: &[Complex64]) -> f64 {
-        let fz = self.phi_prime(phi);
+    /// `E(φ, χ, r)` with the best rotations `r = Φ'/|Φ'|` (`χ = conj(ψ)`); `fz` is `Φ'` at the
+    /// samples for this φ.
+    fn energy(
+        &self,
+        phi: &DVector<Complex64>,
+        fz: &DVector<Complex64>,
+        chi: &DVector<Complex64>,
+        t: &[Complex64],
+    ) -> f64 {
         let psi_prime = &self.d * chi.map(|c| c.conj());
         let mut e = 0.0;
         for s in 0..self.weights.len() {
@@ -162,8 +168,9 @@ impl HarArap {
             fixed[n + j] = bottom[j] * self.lambda;
         }
         let mut energies = Vec::new();
+        // Φ' of the current φ: the next local step's input and the energy's, computed once.
+        let mut fz = self.phi_prime(&phi);
         for _ in 0..max_iter {
-            let fz = self.phi_prime(&phi);
             let wr = DVector::from_iterator(
                 fz.len(),
                 fz.iter().zip(&self.weights).map(|(&f, &w)| rotation(f) * w),
@@ -176,7 +183,8 @@ impl HarArap {
             let sol = self.cholesky.solve(&rhs);
             phi = sol.rows(0, n).into_owned();
             chi = sol.rows(n, n).into_owned();
-            let e = self.energy(&phi, &chi, targets);
+            fz = self.phi_prime(&phi);
+            let e = self.energy(&phi, &fz, &chi, targets);
             if super::record_energy(&mut energies, e, tol) {
                 break;
             }

@@ -34,6 +34,8 @@ pub struct HarmonicCoordinates {
     mesh: Mesh,
     /// `h_j(v)`: mesh vertices × cage vertices.
     coordinates: DMatrix<f64>,
+    /// The identity on the cage mesh: its point-location grid is shared by every deformation.
+    identity: PlMap,
 }
 
 impl HarmonicCoordinates {
@@ -92,11 +94,13 @@ impl HarmonicCoordinates {
                 interior.push(v);
             }
         }
+        let identity = PlMap::new(mesh.vertices(), mesh.vertices(), mesh.triangles());
         if interior.is_empty() {
             return Ok(Self {
                 cage: cage.to_vec(),
                 mesh,
                 coordinates: h,
+                identity,
             });
         }
         let mut ii = Vec::new();
@@ -132,6 +136,7 @@ impl HarmonicCoordinates {
             cage: cage.to_vec(),
             mesh,
             coordinates: h,
+            identity,
         })
     }
 
@@ -156,11 +161,7 @@ impl HarmonicCoordinates {
 
     /// The piecewise-linear map `g = Σ_j h_j w_j` on the cage mesh.
     pub fn deform(&self, targets: &[Complex64]) -> PlMap {
-        PlMap::new(
-            self.mesh.vertices(),
-            &self.positions(targets),
-            self.mesh.triangles(),
-        )
+        self.identity.with_positions(&self.positions(targets))
     }
 }
 
