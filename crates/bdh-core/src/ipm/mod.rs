@@ -39,6 +39,8 @@ use nalgebra::DMatrix;
 
 use crate::conic::{Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus};
 
+mod clusters;
+
 /// Clarabel's reduced feasibility and gap tolerances, for `AlmostSolved`.
 const REDUCED_FEAS: f64 = 1e-4;
 const REDUCED_GAP: f64 = 5e-5;
@@ -65,6 +67,9 @@ pub struct Ipm {
     /// certificate of infeasibility on (`MaxIterations`, `NumericalError`).
     pub fallback: Clarabel,
     pub fallback_on_failure: bool,
+    /// Eliminate the local variables per sample cluster ([`clusters`]) where the problem has
+    /// that structure; `false` forces the general sparse path (for comparisons).
+    pub local_elimination: bool,
 }
 
 impl Default for Ipm {
@@ -78,6 +83,7 @@ impl Default for Ipm {
             trace: false,
             fallback: Clarabel::default(),
             fallback_on_failure: true,
+            local_elimination: true,
         }
     }
 }
@@ -286,10 +292,38 @@ struct Structure {
     pattern: Option<(SparseColMat<usize, f64>, SymbolicLlt<usize>)>,
     /// Value index of each diagonal entry of `M_SS`.
     diagonal: Vec<usize>,
+    /// The dense block `Σ_b G_{b,D}ᵀ W_b⁻² G_{b,D}` as few rows of `R` as the structure allows.
+    units: Vec<DenseUnit>,
+    /// Rows of `R` (one per group, `|rows|` per cone unit).
+    unit_rows: usize,
+    /// The sample clusters, when the problem has that structure.
+    clusters: Option<clusters::Clusters>,
+}
+
+/// Rows of `R` with `RᵀR = Σ_b G_{b,D}ᵀ W_b⁻² G_{b,D}` (the dense block of the normal matrix).
+#[derive(Debug, Clone)]
+enum DenseUnit {
+    /// Orthant blocks whose dense parts are multiples `c_b v` of one vector `v` (in the Lψ LP
+    /// the four rows of `|Re l - a_i|` and the bounds `ln σ <= Re l <= ln Σ` share `v`): their sum
+    /// `Σ_b (c_b / d_b)² v vᵀ` is one row. `members` holds `(block, c_b)`; `vector` is `v` over D.
+    Group {
+        members: Vec<(usize, f64)>,
+        vector: Vec<f64>,
+    },
+    /// A cone whose rows `rows` (offsets in the block) carry dense entries `vectors` (one
+    /// D-vector per row, concatenated): with `B = W⁻¹[:, rows]` and `BᵀB = LLᵀ`, the rows
+    /// `Lᵀ vectors` — two rather than three for the SOCs of H, whose first row is local.
+    Cone {
+        block: usize,
+        rows: Vec<usize>,
+        vectors: Vec<f64>,
+    },
 }
 
 impl Structure {
-    fn new(problem: &ConicProblem) -> Result<Self, String> {
+    /// The layout of `problem`; with `local_elimination`, by sample clusters where the problem
+    /// has them.
+    fn new(problem: &ConicProblem, local_elimination: bool) -> Result<Self, String> {
         let (n, m) = (problem.num_vars(), problem.h.len());
         let mut blocks = Vec::new();
         let mut row = 0;
@@ -338,6 +372,43 @@ impl Structure {
                 cols
             })
             .collect();
+        let row_ptr: Vec<usize> = std::iter::once(0)
+            .chain(rows.iter().scan(0, |acc, r| {
+                *acc += r.len();
+                Some(*acc)
+            }))
+            .collect();
+        let col_idx: Vec<u32> = rows.iter().flatten().map(|e| e.0 as u32).collect();
+        let vals: Vec<f64> = rows.iter().flatten().map(|e| e.1).collect();
+        if local_elimination {
+            // The sample clusters need none of the general path's pattern.
+            let mut st = Self {
+                n,
+                m,
+                blocks,
+                block_cols,
+                dense,
+                sparse,
+                position,
+                is_dense,
+                block_pairs: Vec::new(),
+                row_ptr,
+                col_idx,
+                local: Vec::new(),
+                vals,
+                p_entries: problem.p.entries.clone(),
+                pattern: None,
+                diagonal: Vec::new(),
+                units: Vec::new(),
+                unit_rows: 0,
+                clusters: None,
+            };
+            if let Some(c) = clusters::Clusters::new(&st) {
+                st.clusters = Some(c);
+                return Ok(st);
+            }
+            return Self::new(problem, false);
+        }
         // The pattern of M_SS (lower, in S positions): P, the sparse pairs of every block, the
         // diagonal.
         let ns = sparse.len();
@@ -419,6 +490,7 @@ impl Structure {
                 })
                 .collect()
         };
+        let (units, unit_rows) = dense_units(&blocks, &rows, &is_dense, &position, dense.len());
         Ok(Self {
             n,
             m,
@@ -429,22 +501,23 @@ impl Structure {
             position,
             is_dense,
             block_pairs,
-            row_ptr: std::iter::once(0)
-                .chain(rows.iter().scan(0, |acc, r| {
-                    *acc += r.len();
-                    Some(*acc)
-                }))
-                .collect(),
-            col_idx: rows.iter().flatten().map(|e| e.0 as u32).collect(),
+            row_ptr,
+            col_idx,
             local,
-            vals: rows.iter().flatten().map(|e| e.1).collect(),
+            vals,
             p_entries: problem.p.entries.clone(),
             pattern,
             diagonal,
+            units,
+            unit_rows,
+            clusters: None,
         })
     }
 
     fn gx(&self, x: &[f64]) -> Vec<f64> {
+        if let Some(c) = &self.clusters {
+            return c.gx(self, x);
+        }
         (0..self.m)
             .map(|i| {
                 let r = self.row_ptr[i]..self.row_ptr[i + 1];
@@ -457,7 +530,22 @@ impl Structure {
             .collect()
     }
 
+    /// `P x` from P's upper-triangle entries.
+    fn p_times(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; x.len()];
+        for &(i, j, v) in &self.p_entries {
+            out[i] += v * x[j];
+            if i != j {
+                out[j] += v * x[i];
+            }
+        }
+        out
+    }
+
     fn gtz(&self, z: &[f64]) -> Vec<f64> {
+        if let Some(c) = &self.clusters {
+            return c.gtz(self, z);
+        }
         let mut out = vec![0.0; self.n];
         for (i, &zi) in z.iter().enumerate().take(self.m) {
             if zi == 0.0 {
@@ -470,6 +558,117 @@ impl Structure {
         }
         out
     }
+}
+
+/// The [`DenseUnit`]s of the blocks: orthant rows grouped by their dense part up to a factor
+/// (exactly equal after division by the first entry), cones with the rows that carry dense
+/// entries.
+fn dense_units(
+    blocks: &[Block],
+    rows: &[Vec<(usize, f64)>],
+    is_dense: &[bool],
+    position: &[usize],
+    nd: usize,
+) -> (Vec<DenseUnit>, usize) {
+    let mut units = Vec::new();
+    let mut groups: std::collections::HashMap<Vec<(u32, u64)>, usize> =
+        std::collections::HashMap::new();
+    let dense_part = |r: usize| -> Vec<(usize, f64)> {
+        rows[r]
+            .iter()
+            .filter(|e| is_dense[e.0] && e.1 != 0.0)
+            .map(|e| (position[e.0], e.1))
+            .collect()
+    };
+    let mut count = 0;
+    for (b, block) in blocks.iter().enumerate() {
+        match *block {
+            Block::Orthant(r) => {
+                let part = dense_part(r);
+                let Some(&(_, c)) = part.first() else {
+                    continue;
+                };
+                let key: Vec<(u32, u64)> = part
+                    .iter()
+                    .map(|&(p, v)| (p as u32, (v / c).to_bits()))
+                    .collect();
+                match groups.get(&key) {
+                    Some(&u) => {
+                        if let DenseUnit::Group { members, .. } = &mut units[u] {
+                            members.push((b, c));
+                        }
+                    }
+                    None => {
+                        let mut vector = vec![0.0; nd];
+                        for &(p, v) in &part {
+                            vector[p] = v / c;
+                        }
+                        groups.insert(key, units.len());
+                        units.push(DenseUnit::Group {
+                            members: vec![(b, c)],
+                            vector,
+                        });
+                        count += 1;
+                    }
+                }
+            }
+            Block::Soc { .. } => {
+                let (mut offsets, mut vectors) = (Vec::new(), Vec::new());
+                for (k, r) in block.range().enumerate() {
+                    let part = dense_part(r);
+                    if part.is_empty() {
+                        continue;
+                    }
+                    offsets.push(k);
+                    let start = vectors.len();
+                    vectors.resize(start + nd, 0.0);
+                    for (p, v) in part {
+                        vectors[start + p] = v;
+                    }
+                }
+                if !offsets.is_empty() {
+                    count += offsets.len();
+                    units.push(DenseUnit::Cone {
+                        block: b,
+                        rows: offsets,
+                        vectors,
+                    });
+                }
+            }
+        }
+    }
+    (units, count)
+}
+
+/// The triangular factor `R` (row-major, `k × k`, upper) of the QR factorisation of the `dim × k`
+/// matrix `b` (columns concatenated), by Gram-Schmidt with one reorthogonalisation: `bᵀb = RᵀR`
+/// without forming `bᵀb` (whose condition number is the square of `b`'s, which near the optimum
+/// exceeds 1e16 for a cone's `W⁻¹`).
+fn small_qr_r(b: &mut [f64], dim: usize, k: usize) -> Vec<f64> {
+    let mut r = vec![0.0; k * k];
+    for j in 0..k {
+        for _ in 0..2 {
+            for i in 0..j {
+                let (head, tail) = b.split_at_mut(j * dim);
+                let qi = &head[i * dim..(i + 1) * dim];
+                let bj = &mut tail[..dim];
+                let c = dot(qi, bj);
+                r[i * k + j] += c;
+                for (x, q) in bj.iter_mut().zip(qi) {
+                    *x -= c * q;
+                }
+            }
+        }
+        let col = &mut b[j * dim..(j + 1) * dim];
+        let norm = dot(col, col).sqrt();
+        r[j * k + j] = norm;
+        if norm > 0.0 {
+            for x in col.iter_mut() {
+                *x /= norm;
+            }
+        }
+    }
+    r
 }
 
 /// `P x` from P's upper-triangle triplets.
@@ -535,20 +734,18 @@ impl<'a> Normal<'a> {
                 }
             }
         }
-        let dense_rows: usize = st
-            .blocks
-            .iter()
-            .zip(&st.block_cols)
-            .filter(|(_, cols)| cols.iter().any(|&c| st.is_dense[c]))
-            .map(|(b, _)| b.range().len())
-            .sum();
-        // R: the scaled rows restricted to D, so that Σ_b (W⁻¹G_b)ᵀ_D (W⁻¹G_b)_D = RᵀR.
+        // R: the rows of the dense units, so that Σ_b (W⁻¹G_b)ᵀ_D (W⁻¹G_b)_D = RᵀR.
+        let dense_rows = st.unit_rows;
         let mut r = faer::Mat::<f64>::zeros(nd, dense_rows);
-        let mut next_row = 0;
+        fill_dense_rows(st, scalings, &mut r);
         let mut v = Vec::new();
         for (b, block) in st.blocks.iter().enumerate() {
             let cols = &st.block_cols[b];
             if cols.is_empty() {
+                continue;
+            }
+            if cols.iter().all(|&c| st.is_dense[c]) {
+                // Only dense columns: all of it is in the dense units.
                 continue;
             }
             let range = block.range();
@@ -571,22 +768,18 @@ impl<'a> Normal<'a> {
                 ss[idx] += dot(&v[a * dim..(a + 1) * dim], &v[bb * dim..(bb + 1) * dim]);
             }
             if cols.iter().any(|&c| st.is_dense[c]) {
+                // M_DS pairs of this block.
                 for (c, &col) in cols.iter().enumerate() {
-                    let vc = &v[c * dim..(c + 1) * dim];
                     if st.is_dense[col] {
-                        for k in 0..dim {
-                            r[(pos[col], next_row + k)] = vc[k];
-                        }
-                    } else {
-                        // M_DS pairs of this block.
-                        for (c2, &col2) in cols.iter().enumerate() {
-                            if st.is_dense[col2] {
-                                ds[(pos[col2], pos[col])] += dot(vc, &v[c2 * dim..(c2 + 1) * dim]);
-                            }
+                        continue;
+                    }
+                    let vc = &v[c * dim..(c + 1) * dim];
+                    for (c2, &col2) in cols.iter().enumerate() {
+                        if st.is_dense[col2] {
+                            ds[(pos[col2], pos[col])] += dot(vc, &v[c2 * dim..(c2 + 1) * dim]);
                         }
                     }
                 }
-                next_row += dim;
             }
         }
         if nd > 0 && dense_rows > 0 {
@@ -742,6 +935,113 @@ impl<'a> Normal<'a> {
     }
 }
 
+/// Writes the rows of the [`DenseUnit`]s, scaled by the blocks' `W⁻¹` (the identity when
+/// `scalings` is `None`), into the columns of `r` (`nd × unit_rows`).
+fn fill_dense_rows(st: &Structure, scalings: Option<&[Scaling]>, r: &mut faer::Mat<f64>) {
+    let nd = st.dense.len();
+    let mut next = 0;
+    for unit in &st.units {
+        match unit {
+            DenseUnit::Group { members, vector } => {
+                let weight: f64 = members
+                    .iter()
+                    .map(|&(b, c)| match scalings.map(|sc| &sc[b]) {
+                        Some(Scaling::Orthant(d)) => (c / d) * (c / d),
+                        _ => c * c,
+                    })
+                    .sum();
+                let w = weight.sqrt();
+                let col = r.col_mut(next);
+                for (out, v) in col.iter_mut().zip(vector) {
+                    *out = w * v;
+                }
+                next += 1;
+            }
+            DenseUnit::Cone {
+                block,
+                rows,
+                vectors,
+            } => {
+                let dim = st.blocks[*block].range().len();
+                let k = rows.len();
+                // B = W⁻¹[:, rows] column by column and its QR factor: BᵀB = R̃ᵀR̃.
+                let mut bcols = vec![0.0; dim * k];
+                for (a, &row) in rows.iter().enumerate() {
+                    let col = &mut bcols[a * dim..(a + 1) * dim];
+                    col[row] = 1.0;
+                    if let Some(sc) = scalings {
+                        sc[*block].apply(col, true);
+                    }
+                }
+                let rt = small_qr_r(&mut bcols, dim, k);
+                // Row a of the output: Σ_{b >= a} R̃[a][b] vectors[b].
+                for a in 0..k {
+                    let mut col = r.col_mut(next + a);
+                    for b in a..k {
+                        let f = rt[a * k + b];
+                        let vb = &vectors[b * nd..(b + 1) * nd];
+                        for (p, v) in vb.iter().enumerate() {
+                            if *v != 0.0 {
+                                col[p] += f * v;
+                            }
+                        }
+                    }
+                }
+                next += k;
+            }
+        }
+    }
+    debug_assert_eq!(next, st.unit_rows);
+}
+
+/// The factored normal matrix: by cluster elimination where the problem allows it, else by the
+/// general split into a sparse local block and a dense Schur complement.
+enum Factor<'a> {
+    General(Normal<'a>),
+    Clustered(clusters::Factored<'a>),
+}
+
+impl<'a> Factor<'a> {
+    fn new(st: &'a Structure, scalings: Option<&[Scaling]>) -> Result<Self, String> {
+        Ok(match &st.clusters {
+            Some(c) => Factor::Clustered(clusters::Factored::new(st, c, scalings)?),
+            None => Factor::General(Normal::new(st, scalings)?),
+        })
+    }
+
+    /// One solve with the factors.
+    fn raw(&self, b: &[f64]) -> Vec<f64> {
+        match self {
+            Factor::General(n) => n.raw(b),
+            Factor::Clustered(c) => c.raw(b),
+        }
+    }
+
+    /// `M x = b` with refinement, for the factors of the identity scaling (the initial point):
+    /// `M = P + GᵀG`.
+    fn solve_identity(&self, st: &Structure, b: &[f64]) -> Vec<f64> {
+        match self {
+            Factor::General(n) => n.solve(b),
+            Factor::Clustered(c) => {
+                let mut x = c.raw(b);
+                let bnorm = norm_inf(b).max(1e-300);
+                for _ in 0..3 {
+                    let gtgx = st.gtz(&st.gx(&x));
+                    let px = st.p_times(&x);
+                    let res: Vec<f64> = (0..b.len()).map(|j| b[j] - px[j] - gtgx[j]).collect();
+                    if norm_inf(&res) <= 1e-14 * bnorm {
+                        break;
+                    }
+                    for (xi, d) in x.iter_mut().zip(c.raw(&res)) {
+                        *xi += d;
+                    }
+                }
+                x
+            }
+        }
+    }
+}
+
 /// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
 fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
     let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
@@ -781,7 +1081,7 @@ impl ConicSolver for Ipm {
             seconds: start.elapsed().as_secs_f64(),
             backend: "ipm",
         };
-        let st = match Structure::new(problem) {
+        let st = match Structure::new(problem, self.local_elimination) {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
@@ -824,10 +1124,10 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
     let degree = st.blocks.len() as f64;
     // Initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|², s = h - Gx, z = Gx - h, each shifted
     // into the cone.
-    let normal = Normal::new(st, None).map_err(|_| 0u32)?;
+    let normal = Factor::new(st, None).map_err(|_| 0u32)?;
     let gth = st.gtz(h);
     let b: Vec<f64> = (0..n).map(|j| gth[j] - q[j]).collect();
-    let mut x = normal.solve(&b);
+    let mut x = normal.solve_identity(st, &b);
     let gx = st.gx(&x);
     let mut s: Vec<f64> = (0..m).map(|i| h[i] - gx[i]).collect();
     let mut z: Vec<f64> = s.iter().map(|v| -v).collect();
@@ -925,7 +1225,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r])
             })
             .collect();
-        let normal = match Normal::new(st, Some(&scalings)) {
+        let normal = match Factor::new(st, Some(&scalings)) {
             Ok(n) => n,
             Err(e) => {
                 if settings.trace {
@@ -1163,6 +1463,97 @@ mod tests {
         let b = Clarabel::default().solve(&problem);
         assert_eq!(a.status, SolveStatus::Solved);
         assert!((a.objective - b.objective).abs() < 1e-6 * b.objective.abs());
+    }
+
+    /// A random problem with the structure of the spaces: `nd` dense columns seen by every
+    /// sample, per sample two local columns (`r` with a P entry, `t` without), an L1-style
+    /// pair `±(a·ξ) - t <= h`, an SOC `(t, b·ξ, c·ξ)`, and bound rows `±(a·ξ) <= h` without
+    /// local columns.
+    fn clustered_problem(seed: u64, nd: usize, samples: usize) -> ConicProblem {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let n = nd + 2 * samples;
+        let mut p = Triplets::new(n, n);
+        let a = DMatrix::from_fn(nd, nd, |_, _| rng.random_range(-1.0..1.0));
+        let pp = a.tr_mul(&a) * 0.1;
+        for j in 0..nd {
+            for i in 0..=j {
+                p.push(i, j, pp[(i, j)]);
+            }
+        }
+        let mut q: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
+        for _ in 0..samples {
+            q.push(rng.random_range(-1.0..1.0));
+            q.push(1.0);
+        }
+        let (mut orth, mut socs) = (Vec::new(), Vec::new());
+        for i in 0..samples {
+            let (r, t) = (nd + 2 * i, nd + 2 * i + 1);
+            p.push(r, r, 1.0);
+            let va: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let vb: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let vc: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let off = rng.random_range(-0.5..0.5);
+            for sign in [1.0, -1.0] {
+                let mut row: Vec<(usize, f64)> = va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
+                row.push((t, -1.0));
+                orth.push((row, sign * off));
+                let bound: Vec<(usize, f64)> = va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
+                orth.push((bound, 3.0));
+            }
+            orth.push((vec![(t, 1.0), (r, -0.7)], 0.0));
+            let mut soc = vec![vec![(t, -1.0), (r, -0.2)]];
+            soc.push(vb.iter().enumerate().map(|(j, v)| (j, -v)).collect());
+            soc.push(vc.iter().enumerate().map(|(j, v)| (j, -v)).collect());
+            socs.push(soc);
+        }
+        let m = orth.len() + 3 * socs.len();
+        let mut g = Triplets::new(m, n);
+        let mut h = vec![0.0; m];
+        for (k, (row, hk)) in orth.iter().enumerate() {
+            for &(j, v) in row {
+                g.push(k, j, v);
+            }
+            h[k] = *hk + 1.0;
+        }
+        for (s, soc) in socs.iter().enumerate() {
+            for (k, row) in soc.iter().enumerate() {
+                for &(j, v) in row {
+                    g.push(orth.len() + 3 * s + k, j, v);
+                }
+            }
+            h[orth.len() + 3 * s] = 1.0;
+        }
+        let mut cones = vec![Cone::Nonnegative(orth.len())];
+        cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), socs.len()));
+        ConicProblem { p, q, g, h, cones }
+    }
+
+    #[test]
+    fn cluster_elimination_agrees_with_the_general_path_and_clarabel() {
+        for seed in 0..10 {
+            let problem = clustered_problem(seed, 8, 30);
+            let st = Structure::new(&problem, true).expect("structure");
+            let cl = st.clusters.as_ref().expect("the problem has sample clusters");
+            // One cluster per sample (the bound rows joined their sample's), three rows of R each.
+            assert_eq!(cl.len(), 30, "seed {seed}");
+            assert_eq!(cl.dense_rows(), 90, "seed {seed}");
+            let a = Ipm::default().solve(&problem);
+            let general = Ipm {
+                local_elimination: false,
+                ..Default::default()
+            }
+            .solve(&problem);
+            let b = Clarabel::default().solve(&problem);
+            assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(general.status, SolveStatus::Solved, "seed {seed}");
+            assert!(b.status.is_usable(), "seed {seed}");
+            for other in [&general, &b] {
+                let rel = (a.objective - other.objective).abs() / other.objective.abs().max(1.0);
+                assert!(rel < 1e-6, "seed {seed}: {} vs {}", a.objective, other.objective);
+            }
+            let k = problem.kkt_residuals(&a.x, &a.s, &a.z);
+            assert!(k.stationarity < 1e-6 && k.primal < 1e-6 && k.complementarity < 1e-6, "seed {seed}: {k:?}");
+        }
     }
 
     #[test]

@@ -1,0 +1,558 @@
+//! The normal equations by local elimination per sample cluster.
+//!
+//! In the problems of the spaces every local variable (the `r_i`, `t_i` of H, the `u_i`, `v_i` of
+//! the L1 fit) belongs to the rows of one boundary sample, and every row of that sample sees the
+//! dense coefficients ξ only through two vectors (`Re` and `Im` of the basis at the sample, up to
+//! sign). A *cluster* is such a set of blocks: the connected component of blocks that share local
+//! columns. With `Ĝ = W⁻¹ [G_S  E]` on the cluster's rows (`G_S` its local columns, `E` the
+//! factors `c_r` of the row's distinct dense vector `v_g`), stacked over `[P_SS^{1/2}  0]`, the
+//! QR factor `[[R₁₁, R₁₂], [0, R₂₂]]` gives everything of the cluster:
+//!
+//! - `M_SS = R₁₁ᵀR₁₁`, `M_SD = R₁₁ᵀR₁₂ V` (`V` the distinct vectors as rows),
+//! - its share of the Schur complement `M_DD - M_DS M_SS⁻¹ M_SD` is `Vᵀ R₂₂ᵀ R₂₂ V`: at most
+//!   `d` (two) rows `R₂₂ V` of the dense product `RᵀR`, formed without the cancellation of
+//!   subtracting `M_DS M_SS⁻¹ M_SD`, and without a sparse factorisation.
+//!
+//! A solve `M x = b`: `y_C = R₁₁⁻ᵀ b_{S,C}`; `(P_DD + RᵀR) x_D = b_D - Σ_C V_Cᵀ R₁₂ᵀ y_C`;
+//! `x_{S,C} = R₁₁⁻¹ (y_C - R₁₂ V_C x_D)`.
+//!
+//! Problems without this structure (local columns coupled through P to other clusters or to
+//! dense columns, clusters larger than [`MAX_ROWS`]) use the general path of the parent module.
+
+use super::{Block, Scaling, Structure, dot, lower_gram};
+
+/// Clusters with more rows than this go to the general path.
+const MAX_ROWS: usize = 24;
+/// Or with more local columns than this.
+const MAX_LOCALS: usize = 12;
+
+/// One cluster's fixed data.
+#[derive(Debug, Clone)]
+struct Cluster {
+    /// Blocks, and their rows in the same order (concatenated ranges).
+    blocks: Vec<usize>,
+    rows: Vec<usize>,
+    /// Global indices of the local columns.
+    locals: Vec<usize>,
+    /// `G` at (rows, locals), column-major `p × q`.
+    g_s: Vec<f64>,
+    /// `E`, column-major `p × d`: row `r` has `c_r` in the column of its distinct vector.
+    e: Vec<f64>,
+    /// The first row of the cluster's distinct dense vectors in [`Clusters::v`].
+    v0: usize,
+    /// `√P_ii` of the local columns (P diagonal among them).
+    p_sqrt: Vec<f64>,
+}
+
+impl Cluster {
+    fn p(&self) -> usize {
+        self.rows.len()
+    }
+    fn q(&self) -> usize {
+        self.locals.len()
+    }
+    fn d(&self) -> usize {
+        self.e.len() / self.rows.len().max(1)
+    }
+}
+
+/// The clusters of a problem, when it has the structure.
+#[derive(Debug, Clone)]
+pub(super) struct Clusters {
+    list: Vec<Cluster>,
+    /// The distinct dense vectors of all clusters as rows (`Σ_C d_C × nd`).
+    v: faer::Mat<f64>,
+    /// `P` among the dense columns: (dense position i, j, value), upper entries.
+    p_dd: Vec<(usize, usize, f64)>,
+    /// Rows of `R` in all: `Σ_C d_C`.
+    dense_rows: usize,
+}
+
+/// Disjoint sets over blocks.
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+impl Clusters {
+    /// The clusters of `st`, or `None` when the problem lacks the structure.
+    pub(super) fn new(st: &Structure) -> Option<Self> {
+        let nb = st.blocks.len();
+        let nd = st.dense.len();
+        // Blocks sharing a local column belong together.
+        let mut parent: Vec<usize> = (0..nb).collect();
+        let mut owner: Vec<Option<usize>> = vec![None; st.n];
+        for (b, cols) in st.block_cols.iter().enumerate() {
+            for &c in cols {
+                if st.is_dense[c] {
+                    continue;
+                }
+                match owner[c] {
+                    Some(o) => {
+                        let (x, y) = (find(&mut parent, o), find(&mut parent, b));
+                        parent[x] = y;
+                    }
+                    None => owner[c] = Some(b),
+                }
+            }
+        }
+        // An orthant row without local columns joins a cluster that has a row with the same
+        // dense part up to a factor (the bounds `ln σ <= Re l <= ln Σ` of the Lψ LP join the L1
+        // rows of their sample): the cluster's Schur complement then covers it at no extra row.
+        let dense_key = |r: usize| -> Option<(u64, Vec<(u32, f64)>)> {
+            let part: Vec<(u32, f64)> = (st.row_ptr[r]..st.row_ptr[r + 1])
+                .filter(|&e| st.is_dense[st.col_idx[e] as usize] && st.vals[e] != 0.0)
+                .map(|e| (st.position[st.col_idx[e] as usize] as u32, st.vals[e]))
+                .collect();
+            let c0 = part.first()?.1;
+            let normalised: Vec<(u32, f64)> = part.iter().map(|&(p, v)| (p, v / c0)).collect();
+            let mut hash = 0xcbf2_9ce4_8422_2325u64;
+            for &(p, v) in &normalised {
+                for word in [p as u64, v.to_bits()] {
+                    hash = (hash ^ word).wrapping_mul(0x0100_0000_01b3);
+                }
+            }
+            Some((hash, normalised))
+        };
+        let has_locals = |b: usize| st.block_cols[b].iter().any(|&c| !st.is_dense[c]);
+        let mut hosts: std::collections::HashMap<u64, Vec<(usize, Vec<(u32, f64)>)>> =
+            std::collections::HashMap::new();
+        for (b, block) in st.blocks.iter().enumerate() {
+            if has_locals(b) {
+                for r in block.range() {
+                    if let Some((hash, part)) = dense_key(r) {
+                        hosts.entry(hash).or_default().push((b, part));
+                    }
+                }
+            }
+        }
+        for (b, block) in st.blocks.iter().enumerate() {
+            if let Block::Orthant(r) = *block
+                && !has_locals(b)
+                && let Some((hash, part)) = dense_key(r)
+                && let Some(&(host, _)) = hosts
+                    .get(&hash)
+                    .and_then(|list| list.iter().find(|(_, p)| *p == part))
+            {
+                let (x, y) = (find(&mut parent, b), find(&mut parent, host));
+                parent[x] = y;
+            }
+        }
+        // P: dense-dense entries are kept, local ones must be diagonal.
+        let mut p_diag = vec![0.0; st.n];
+        let mut p_dd = Vec::new();
+        for &(i, j, v) in &st.p_entries {
+            match (st.is_dense[i], st.is_dense[j]) {
+                (true, true) => p_dd.push((st.position[i], st.position[j], v)),
+                (false, false) if i == j => p_diag[i] += v,
+                _ => return None,
+            }
+        }
+        if p_diag.iter().any(|&v| v < 0.0) {
+            return None;
+        }
+        // Every local column must be seen by some block.
+        if st.sparse.iter().any(|&c| owner[c].is_none()) {
+            return None;
+        }
+        let mut index_of_root = vec![usize::MAX; nb];
+        let mut list: Vec<Cluster> = Vec::new();
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        for b in 0..nb {
+            let root = find(&mut parent, b);
+            if index_of_root[root] == usize::MAX {
+                index_of_root[root] = members.len();
+                members.push(Vec::new());
+            }
+            members[index_of_root[root]].push(b);
+        }
+        let mut dense_rows = 0;
+        let mut all_vectors: Vec<f64> = Vec::new();
+        for blocks in members {
+            let rows: Vec<usize> = blocks.iter().flat_map(|&b| st.blocks[b].range()).collect();
+            let mut locals: Vec<usize> = blocks
+                .iter()
+                .flat_map(|&b| st.block_cols[b].iter().copied())
+                .filter(|&c| !st.is_dense[c])
+                .collect();
+            locals.sort_unstable();
+            locals.dedup();
+            let (p, q) = (rows.len(), locals.len());
+            if p > MAX_ROWS || q > MAX_LOCALS {
+                return None;
+            }
+            let mut g_s = vec![0.0; p * q];
+            // Distinct dense parts: (positions, normalised values) → column of E.
+            let mut keys: Vec<Vec<(u32, u64)>> = Vec::new();
+            let mut vectors: Vec<f64> = Vec::new();
+            let mut coef: Vec<(usize, usize, f64)> = Vec::new();
+            for (k, &r) in rows.iter().enumerate() {
+                let entries = st.row_ptr[r]..st.row_ptr[r + 1];
+                let mut part = Vec::new();
+                for e in entries {
+                    let (c, v) = (st.col_idx[e] as usize, st.vals[e]);
+                    if st.is_dense[c] {
+                        if v != 0.0 {
+                            part.push((st.position[c], v));
+                        }
+                    } else {
+                        let l = locals.binary_search(&c).expect("a local column of the cluster");
+                        g_s[l * p + k] += v;
+                    }
+                }
+                let Some(&(_, c0)) = part.first() else {
+                    continue;
+                };
+                let key: Vec<(u32, u64)> = part
+                    .iter()
+                    .map(|&(pos, v)| (pos as u32, (v / c0).to_bits()))
+                    .collect();
+                let g = match keys.iter().position(|k| *k == key) {
+                    Some(g) => g,
+                    None => {
+                        let start = vectors.len();
+                        vectors.resize(start + nd, 0.0);
+                        for &(pos, v) in &part {
+                            vectors[start + pos] = v / c0;
+                        }
+                        keys.push(key);
+                        keys.len() - 1
+                    }
+                };
+                coef.push((k, g, c0));
+            }
+            let d = keys.len();
+            let mut e = vec![0.0; p * d];
+            for (k, g, c) in coef {
+                e[g * p + k] = c;
+            }
+            list.push(Cluster {
+                p_sqrt: locals.iter().map(|&c| p_diag[c].sqrt()).collect(),
+                blocks,
+                rows,
+                locals,
+                g_s,
+                e,
+                v0: dense_rows,
+            });
+            dense_rows += d;
+            all_vectors.extend(vectors);
+        }
+        let v = faer::Mat::<f64>::from_fn(dense_rows, nd, |g, k| all_vectors[g * nd + k]);
+        Some(Self {
+            list,
+            v,
+            p_dd,
+            dense_rows,
+        })
+    }
+}
+
+/// The Householder QR factor `R` (`cols × cols`, upper, row-major) of the `rows × cols`
+/// column-major `a` (overwritten). Rows of `R` past `rows` are zero.
+fn householder_r(a: &mut [f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut r = vec![0.0; cols * cols];
+    for j in 0..cols.min(rows) {
+        let norm = a[j * rows + j..(j + 1) * rows]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
+        if norm > 0.0 {
+            let x0 = a[j * rows + j];
+            let alpha = if x0 > 0.0 { -norm } else { norm };
+            // v = x - α e₁, stored in place of the column below the diagonal.
+            a[j * rows + j] -= alpha;
+            let vv: f64 = a[j * rows + j..(j + 1) * rows].iter().map(|x| x * x).sum();
+            if vv > 0.0 {
+                for c in j + 1..cols {
+                    let (left, right) = a.split_at_mut(c * rows);
+                    let v = &left[j * rows + j..(j + 1) * rows];
+                    let col = &mut right[j..rows];
+                    let f = 2.0 * dot(v, col) / vv;
+                    for (x, vi) in col.iter_mut().zip(v) {
+                        *x -= f * vi;
+                    }
+                }
+            }
+            r[j * cols + j] = alpha;
+        }
+        for c in j + 1..cols {
+            r[j * cols + c] = a[c * rows + j];
+        }
+    }
+    r
+}
+
+/// One cluster's factors in one iteration.
+struct Factor {
+    /// `R₁₁` (`q × q`, upper, row-major) and `R₁₂` (`q × d`, row-major).
+    r11: Vec<f64>,
+    r12: Vec<f64>,
+}
+
+/// The factored normal matrix of one iteration.
+pub(super) struct Factored<'a> {
+    st: &'a Structure,
+    clusters: &'a Clusters,
+    factors: Vec<Factor>,
+    schur: faer::linalg::solvers::Llt<f64>,
+}
+
+impl<'a> Factored<'a> {
+    /// Factors `M = P + Gᵀ W⁻² G` for the scalings (the identity when `None`).
+    pub(super) fn new(
+        st: &'a Structure,
+        clusters: &'a Clusters,
+        scalings: Option<&[Scaling]>,
+    ) -> Result<Self, String> {
+        let nd = st.dense.len();
+        let mut rmat = faer::Mat::<f64>::zeros(nd, clusters.dense_rows);
+        let mut next = 0;
+        let mut factors = Vec::with_capacity(clusters.list.len());
+        let mut a = Vec::new();
+        for cl in &clusters.list {
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            let rows = p + q;
+            let cols = q + d;
+            // [W⁻¹G_S  W⁻¹E; diag √P  0], column-major.
+            a.clear();
+            a.resize(rows * cols, 0.0);
+            for c in 0..q {
+                a[c * rows..c * rows + p].copy_from_slice(&cl.g_s[c * p..(c + 1) * p]);
+                a[c * rows + p + c] = cl.p_sqrt[c];
+            }
+            for g in 0..d {
+                a[(q + g) * rows..(q + g) * rows + p].copy_from_slice(&cl.e[g * p..(g + 1) * p]);
+            }
+            if let Some(sc) = scalings {
+                for c in 0..cols {
+                    let mut off = c * rows;
+                    for &b in &cl.blocks {
+                        let len = st.blocks[b].range().len();
+                        sc[b].apply(&mut a[off..off + len], true);
+                        off += len;
+                    }
+                }
+            }
+            let r = householder_r(&mut a, rows, cols);
+            let mut r11 = vec![0.0; q * q];
+            let mut r12 = vec![0.0; q * d];
+            for i in 0..q {
+                if r[i * cols + i].abs() <= 1e-150 {
+                    return Err("a local variable is not determined".into());
+                }
+                for j in i..q {
+                    r11[i * q + j] = r[i * cols + j];
+                }
+                for g in 0..d {
+                    r12[i * d + g] = r[i * cols + q + g];
+                }
+            }
+            // The rows R₂₂ V of R.
+            for t in 0..d {
+                let mut col = rmat.col_mut(next + t);
+                for g in t..d {
+                    let f = r[(q + t) * cols + q + g];
+                    if f == 0.0 {
+                        continue;
+                    }
+                    let v = clusters.v.row(cl.v0 + g);
+                    for pos in 0..nd {
+                        col[pos] += f * v[pos];
+                    }
+                }
+            }
+            next += d;
+            factors.push(Factor { r11, r12 });
+        }
+        let gram = if clusters.dense_rows > 0 {
+            lower_gram(rmat.as_ref(), rmat.transpose())
+        } else {
+            faer::Mat::<f64>::zeros(nd, nd)
+        };
+        let mut m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| {
+            let (i, j) = (i.max(j), i.min(j));
+            gram[(i, j)]
+        });
+        for &(i, j, v) in &clusters.p_dd {
+            m[(i, j)] += v;
+            if i != j {
+                m[(j, i)] += v;
+            }
+        }
+        for k in 0..nd {
+            let dk = m[(k, k)];
+            m[(k, k)] += dk.abs() * 1e-12 + 1e-14;
+        }
+        let schur = faer::linalg::solvers::Llt::new(m.as_ref(), faer::Side::Lower)
+            .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+        Ok(Self {
+            st,
+            clusters,
+            factors,
+            schur,
+        })
+    }
+
+    /// One solve of `M x = b` with the factors.
+    pub(super) fn raw(&self, b: &[f64]) -> Vec<f64> {
+        use faer::linalg::solvers::SolveCore;
+        let (st, cs) = (self.st, self.clusters);
+        let nd = st.dense.len();
+        let mut ys: Vec<Vec<f64>> = Vec::with_capacity(self.factors.len());
+        // w = R₁₂ᵀ y per cluster, stacked, so that b_D -= Vᵀ w.
+        let mut w = vec![0.0; cs.dense_rows];
+        for (cl, f) in cs.list.iter().zip(&self.factors) {
+            let (q, d) = (cl.q(), cl.d());
+            // y = R₁₁⁻ᵀ b_S (forward substitution with the lower R₁₁ᵀ).
+            let mut y: Vec<f64> = cl.locals.iter().map(|&c| b[c]).collect();
+            for i in 0..q {
+                let mut v = y[i];
+                for k in 0..i {
+                    v -= f.r11[k * q + i] * y[k];
+                }
+                y[i] = v / f.r11[i * q + i];
+            }
+            for g in 0..d {
+                w[cl.v0 + g] = (0..q).map(|i| f.r12[i * d + g] * y[i]).sum();
+            }
+            ys.push(y);
+        }
+        let mut rhs = faer::Mat::<f64>::from_fn(nd, 1, |k, _| b[st.dense[k]]);
+        if cs.dense_rows > 0 {
+            let wm = faer::MatRef::from_column_major_slice(&w, cs.dense_rows, 1);
+            faer::linalg::matmul::matmul(
+                rhs.as_mut(),
+                faer::Accum::Add,
+                cs.v.transpose(),
+                wm,
+                -1.0,
+                faer::Par::Seq,
+            );
+        }
+        self.schur
+            .solve_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+        let xd: Vec<f64> = (0..nd).map(|k| rhs[(k, 0)]).collect();
+        let vx = cs.v_times(&xd);
+        let mut out = vec![0.0; st.n];
+        for (k, &c) in st.dense.iter().enumerate() {
+            out[c] = xd[k];
+        }
+        for ((cl, f), mut y) in cs.list.iter().zip(&self.factors).zip(ys) {
+            let (q, d) = (cl.q(), cl.d());
+            for i in 0..q {
+                y[i] -= (0..d)
+                    .map(|g| f.r12[i * d + g] * vx[cl.v0 + g])
+                    .sum::<f64>();
+            }
+            // x_S = R₁₁⁻¹ y (back substitution).
+            for i in (0..q).rev() {
+                let mut v = y[i];
+                for k in i + 1..q {
+                    v -= f.r11[i * q + k] * y[k];
+                }
+                y[i] = v / f.r11[i * q + i];
+            }
+            for (i, &c) in cl.locals.iter().enumerate() {
+                out[c] = y[i];
+            }
+        }
+        out
+    }
+}
+
+impl Clusters {
+    /// Number of clusters.
+    #[cfg(test)]
+    pub(super) fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// Rows of `R`.
+    #[cfg(test)]
+    pub(super) fn dense_rows(&self) -> usize {
+        self.dense_rows
+    }
+
+    /// `V x_D` (one value per distinct vector).
+    fn v_times(&self, xd: &[f64]) -> Vec<f64> {
+        let mut out = faer::Mat::<f64>::zeros(self.dense_rows, 1);
+        if self.dense_rows > 0 {
+            let xm = faer::MatRef::from_column_major_slice(xd, xd.len(), 1);
+            faer::linalg::matmul::matmul(
+                out.as_mut(),
+                faer::Accum::Replace,
+                self.v.as_ref(),
+                xm,
+                1.0,
+                faer::Par::Seq,
+            );
+        }
+        (0..self.dense_rows).map(|g| out[(g, 0)]).collect()
+    }
+
+    /// `G x`, the dense columns through `V x_D` (one product) and `E`.
+    pub(super) fn gx(&self, st: &Structure, x: &[f64]) -> Vec<f64> {
+        let xd: Vec<f64> = st.dense.iter().map(|&c| x[c]).collect();
+        let vx = self.v_times(&xd);
+        let mut out = vec![0.0; st.m];
+        for cl in &self.list {
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            for (k, &r) in cl.rows.iter().enumerate() {
+                let mut v = 0.0;
+                for l in 0..q {
+                    v += cl.g_s[l * p + k] * x[cl.locals[l]];
+                }
+                for g in 0..d {
+                    v += cl.e[g * p + k] * vx[cl.v0 + g];
+                }
+                out[r] = v;
+            }
+        }
+        out
+    }
+
+    /// `Gᵀ z`, the dense columns through `Vᵀ (Eᵀ z)` (one product).
+    pub(super) fn gtz(&self, st: &Structure, z: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; st.n];
+        let mut w = vec![0.0; self.dense_rows];
+        for cl in &self.list {
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            for l in 0..q {
+                let mut v = 0.0;
+                for (k, &r) in cl.rows.iter().enumerate() {
+                    v += cl.g_s[l * p + k] * z[r];
+                }
+                out[cl.locals[l]] += v;
+            }
+            for g in 0..d {
+                w[cl.v0 + g] = cl
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &r)| cl.e[g * p + k] * z[r])
+                    .sum();
+            }
+        }
+        if self.dense_rows > 0 {
+            let mut od = faer::Mat::<f64>::zeros(st.dense.len(), 1);
+            let wm = faer::MatRef::from_column_major_slice(&w, self.dense_rows, 1);
+            faer::linalg::matmul::matmul(
+                od.as_mut(),
+                faer::Accum::Replace,
+                self.v.transpose(),
+                wm,
+                1.0,
+                faer::Par::Seq,
+            );
+            for (k, &c) in st.dense.iter().enumerate() {
+                out[c] += od[(k, 0)];
+            }
+        }
+        out
+    }
+}
