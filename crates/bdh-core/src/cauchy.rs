@@ -65,6 +65,39 @@ pub fn row(cage: &[Complex64], z: Complex64, order: Order, out: &mut [Complex64]
     }
 }
 
+/// `M c`: a function `Σ_j c_j C_j^{(k)}` at the points of a [`matrix`] `M`, by faer's
+/// vectorised complex product (nalgebra's generic one is several times slower).
+pub fn apply(m: &DMatrix<Complex64>, coefficients: &[Complex64]) -> Vec<Complex64> {
+    product(m, coefficients, false)
+}
+
+/// `Mᴴ v`, the adjoint product, without forming `Mᴴ`.
+pub fn apply_adjoint(m: &DMatrix<Complex64>, v: &[Complex64]) -> Vec<Complex64> {
+    product(m, v, true)
+}
+
+fn product(m: &DMatrix<Complex64>, v: &[Complex64], adjoint: bool) -> Vec<Complex64> {
+    let (rows, cols) = m.shape();
+    let a = faer::MatRef::from_column_major_slice(m.as_slice(), rows, cols);
+    let n = if adjoint { cols } else { rows };
+    assert_eq!(
+        v.len(),
+        if adjoint { rows } else { cols },
+        "one value per column"
+    );
+    let mut out = vec![Complex64::new(0.0, 0.0); n];
+    let dst = faer::MatMut::from_column_major_slice_mut(&mut out, n, 1);
+    let rhs = faer::MatRef::from_column_major_slice(v, v.len(), 1);
+    let one = Complex64::new(1.0, 0.0);
+    let (acc, par) = (faer::Accum::Replace, faer::Par::Seq);
+    if adjoint {
+        faer::linalg::matmul::matmul(dst, acc, a.adjoint(), rhs, one, par);
+    } else {
+        faer::linalg::matmul::matmul(dst, acc, a, rhs, one, par);
+    }
+    out
+}
+
 /// The dense |points| × n matrix of `C_j`, `C'_j` or `C''_j` at each point (complex).
 pub fn matrix(cage: &[Complex64], points: &[Complex64], order: Order) -> DMatrix<Complex64> {
     let n = cage.len();

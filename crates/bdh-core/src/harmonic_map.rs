@@ -8,7 +8,7 @@
 //!   `Ψ = Σ C_j ψ_j`, so `f_z = e^{l}` and `f_z̄ = conj(Ψ')`; `Φ` itself comes from integrating
 //!   `e^{l}` along the mesh.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 use crate::cauchy::{self, Order};
@@ -130,10 +130,10 @@ impl LogHarmonicMap {
         c: &DMatrix<Complex64>,
         d: &DMatrix<Complex64>,
     ) -> Vec<Wirtinger> {
-        let l = c * DVector::from_column_slice(&self.l);
+        let l = cauchy::apply(c, &self.l);
         let conj_fzbar: Vec<Complex64> = match &self.anti {
-            Antiholomorphic::Psi(psi) => (d * DVector::from_column_slice(psi)).as_slice().to_vec(),
-            Antiholomorphic::Nu(nu) => (c * DVector::from_column_slice(nu))
+            Antiholomorphic::Psi(psi) => cauchy::apply(d, psi),
+            Antiholomorphic::Nu(nu) => cauchy::apply(c, nu)
                 .iter()
                 .zip(l.iter())
                 .map(|(n, l)| n * l.exp())

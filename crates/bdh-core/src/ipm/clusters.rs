@@ -118,10 +118,19 @@ impl Clusters {
             Some((hash, normalised))
         };
         let has_locals = |b: usize| st.block_cols[b].iter().any(|&c| !st.is_dense[c]);
+        let orphans: Vec<(usize, usize)> = st
+            .blocks
+            .iter()
+            .enumerate()
+            .filter_map(|(b, block)| match *block {
+                Block::Orthant(r) if !has_locals(b) && !st.block_cols[b].is_empty() => Some((b, r)),
+                _ => None,
+            })
+            .collect();
         let mut hosts: std::collections::HashMap<u64, Vec<(usize, Vec<(u32, f64)>)>> =
             std::collections::HashMap::new();
         for (b, block) in st.blocks.iter().enumerate() {
-            if has_locals(b) {
+            if !orphans.is_empty() && has_locals(b) {
                 for r in block.range() {
                     if let Some((hash, part)) = dense_key(r) {
                         hosts.entry(hash).or_default().push((b, part));
@@ -129,10 +138,8 @@ impl Clusters {
                 }
             }
         }
-        for (b, block) in st.blocks.iter().enumerate() {
-            if let Block::Orthant(r) = *block
-                && !has_locals(b)
-                && let Some((hash, part)) = dense_key(r)
+        for &(b, r) in &orphans {
+            if let Some((hash, part)) = dense_key(r)
                 && let Some(&(host, _)) = hosts
                     .get(&hash)
                     .and_then(|list| list.iter().find(|(_, p)| *p == part))
@@ -199,7 +206,9 @@ impl Clusters {
                             part.push((st.position[c], v));
                         }
                     } else {
-                        let l = locals.binary_search(&c).expect("a local column of the cluster");
+                        let l = locals
+                            .binary_search(&c)
+                            .expect("a local column of the cluster");
                         g_s[l * p + k] += v;
                     }
                 }
@@ -299,7 +308,7 @@ pub(super) struct Factored<'a> {
     st: &'a Structure,
     clusters: &'a Clusters,
     factors: Vec<Factor>,
-    schur: faer::linalg::solvers::Llt<f64>,
+    schur: super::DenseCholesky,
 }
 
 impl<'a> Factored<'a> {
@@ -388,8 +397,7 @@ impl<'a> Factored<'a> {
             let dk = m[(k, k)];
             m[(k, k)] += dk.abs() * 1e-12 + 1e-14;
         }
-        let schur = faer::linalg::solvers::Llt::new(m.as_ref(), faer::Side::Lower)
-            .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+        let schur = super::DenseCholesky::new(m.as_ref())?;
         Ok(Self {
             st,
             clusters,
@@ -400,7 +408,6 @@ impl<'a> Factored<'a> {
 
     /// One solve of `M x = b` with the factors.
     pub(super) fn raw(&self, b: &[f64]) -> Vec<f64> {
-        use faer::linalg::solvers::SolveCore;
         let (st, cs) = (self.st, self.clusters);
         let nd = st.dense.len();
         let mut ys: Vec<Vec<f64>> = Vec::with_capacity(self.factors.len());
@@ -422,11 +429,12 @@ impl<'a> Factored<'a> {
             }
             ys.push(y);
         }
-        let mut rhs = faer::Mat::<f64>::from_fn(nd, 1, |k, _| b[st.dense[k]]);
+        let mut xd: Vec<f64> = st.dense.iter().map(|&c| b[c]).collect();
         if cs.dense_rows > 0 {
             let wm = faer::MatRef::from_column_major_slice(&w, cs.dense_rows, 1);
+            let rhs = faer::MatMut::from_column_major_slice_mut(&mut xd, nd, 1);
             faer::linalg::matmul::matmul(
-                rhs.as_mut(),
+                rhs,
                 faer::Accum::Add,
                 cs.v.transpose(),
                 wm,
@@ -434,9 +442,7 @@ impl<'a> Factored<'a> {
                 faer::Par::Seq,
             );
         }
-        self.schur
-            .solve_in_place_with_conj(faer::Conj::No, rhs.as_mut());
-        let xd: Vec<f64> = (0..nd).map(|k| rhs[(k, 0)]).collect();
+        self.schur.solve_in_place(&mut xd);
         let vx = cs.v_times(&xd);
         let mut out = vec![0.0; st.n];
         for (k, &c) in st.dense.iter().enumerate() {

@@ -48,6 +48,8 @@ const REDUCED_GAP: f64 = 5e-5;
 /// Columns of G with more nonzeros than this are treated as dense.
 const DENSE_COLUMN: usize = 16;
 
+const REFINE_TOL: f64 = 1e-13;
+
 /// The interior-point back end.
 #[derive(Debug, Clone)]
 pub struct Ipm {
@@ -340,18 +342,39 @@ impl Structure {
         if row != m {
             return Err(format!("the cones cover {row} rows but G has {m}"));
         }
-        let mut entries = problem.g.entries.clone();
-        entries.sort_unstable_by_key(|e| (e.0, e.1));
-        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+        // Rows by a counting pass (the entries come in any order), each row's entries sorted by
+        // column and duplicates summed.
+        let mut count = vec![0usize; m + 1];
+        for e in &problem.g.entries {
+            count[e.0 + 1] += 1;
+        }
+        for i in 0..m {
+            count[i + 1] += count[i];
+        }
+        let mut slot = count.clone();
+        let mut flat = vec![(0usize, 0.0f64); problem.g.entries.len()];
+        for &(i, j, v) in &problem.g.entries {
+            flat[slot[i]] = (j, v);
+            slot[i] += 1;
+        }
+        let mut rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(m);
         let mut col_nnz = vec![0usize; n];
-        for (i, j, v) in entries {
-            match rows[i].last_mut() {
-                Some(last) if last.0 == j => last.1 += v,
-                _ => {
-                    rows[i].push((j, v));
-                    col_nnz[j] += 1;
+        for i in 0..m {
+            let part = &mut flat[count[i]..count[i + 1]];
+            if !part.is_sorted_by_key(|e| e.0) {
+                part.sort_unstable_by_key(|e| e.0);
+            }
+            let mut row: Vec<(usize, f64)> = Vec::with_capacity(part.len());
+            for &(j, v) in part.iter() {
+                match row.last_mut() {
+                    Some(last) if last.0 == j => last.1 += v,
+                    _ => {
+                        row.push((j, v));
+                        col_nnz[j] += 1;
+                    }
                 }
             }
+            rows.push(row);
         }
         let is_dense: Vec<bool> = col_nnz.iter().map(|&c| c > DENSE_COLUMN).collect();
         let (mut dense, mut sparse, mut position) = (Vec::new(), Vec::new(), vec![0; n]);
@@ -362,14 +385,18 @@ impl Structure {
         }
         let block_cols: Vec<Vec<usize>> = blocks
             .iter()
-            .map(|b| {
-                let mut cols: Vec<usize> = b
-                    .range()
-                    .flat_map(|r| rows[r].iter().map(|e| e.0))
-                    .collect();
-                cols.sort_unstable();
-                cols.dedup();
-                cols
+            .map(|b| match *b {
+                // A row's columns are sorted and unique already.
+                Block::Orthant(r) => rows[r].iter().map(|e| e.0).collect(),
+                Block::Soc { .. } => {
+                    let mut cols: Vec<usize> = b
+                        .range()
+                        .flat_map(|r| rows[r].iter().map(|e| e.0))
+                        .collect();
+                    cols.sort_unstable();
+                    cols.dedup();
+                    cols
+                }
             })
             .collect();
         let row_ptr: Vec<usize> = std::iter::once(0)
@@ -703,7 +730,7 @@ struct Normal<'a> {
     /// `M_SS⁻¹ M_SD`.
     z: DMatrix<f64>,
     /// The Schur complement's dense (blocked) Cholesky factor, by faer.
-    schur: Option<faer::linalg::solvers::Llt<f64>>,
+    schur: Option<DenseCholesky>,
 }
 
 impl<'a> Normal<'a> {
@@ -840,10 +867,7 @@ impl<'a> Normal<'a> {
         }
         let schur = if nd > 0 {
             let m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| schur_m[(i, j)]);
-            Some(
-                faer::linalg::solvers::Llt::new(m.as_ref(), Side::Lower)
-                    .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?,
-            )
+            Some(DenseCholesky::new(m.as_ref())?)
         } else {
             None
         };
@@ -901,10 +925,8 @@ impl<'a> Normal<'a> {
         }
         let mut out = vec![0.0; b.len()];
         if let Some(schur) = &self.schur {
-            let r = bd - &self.ds * &xs;
-            let mut col = faer::Mat::<f64>::from_fn(r.len(), 1, |i, _| r[i]);
-            schur.solve_in_place_with_conj(faer::Conj::No, col.as_mut());
-            let xd = nalgebra::DVector::from_fn(r.len(), |i, _| col[(i, 0)]);
+            let mut xd = bd - &self.ds * &xs;
+            schur.solve_in_place(xd.as_mut_slice());
             xs -= &self.z * &xd;
             for (k, &c) in st.dense.iter().enumerate() {
                 out[c] = xd[k];
@@ -1042,6 +1064,47 @@ impl<'a> Factor<'a> {
     }
 }
 
+/// A dense Cholesky factor `M = LLᵀ` (faer's blocked factorisation), solved by plain
+/// substitution: a right-hand side at a time, faer's blocked triangular solve spends more in
+/// its kernels' setup than the `n²` flops.
+struct DenseCholesky {
+    n: usize,
+    /// `L`, row-major.
+    l: Vec<f64>,
+}
+
+impl DenseCholesky {
+    fn new(m: faer::MatRef<'_, f64>) -> Result<Self, String> {
+        let llt = faer::linalg::solvers::Llt::new(m, Side::Lower)
+            .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+        let n = m.nrows();
+        let lf = llt.L();
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                l[i * n + j] = lf[(i, j)];
+            }
+        }
+        Ok(Self { n, l })
+    }
+
+    /// `x ← M⁻¹ x`.
+    fn solve_in_place(&self, x: &mut [f64]) {
+        let (n, l) = (self.n, &self.l);
+        for i in 0..n {
+            let v = x[i] - dot(&l[i * n..i * n + i], &x[..i]);
+            x[i] = v / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut v = x[i];
+            for k in i + 1..n {
+                v -= l[k * n + i] * x[k];
+            }
+            x[i] = v / l[i * n + i];
+        }
+    }
+}
+
 /// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
 fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
     let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
@@ -1085,6 +1148,7 @@ impl ConicSolver for Ipm {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
+        let t_struct = start.elapsed().as_secs_f64() * 1e3;
         let own = match iterate(self, problem, &st) {
             Ok((status, x, s, z, iterations)) => ConicSolution {
                 status,
@@ -1098,6 +1162,17 @@ impl ConicSolver for Ipm {
             },
             Err(iterations) => fail(SolveStatus::NumericalError, iterations),
         };
+        if std::env::var("BDH_IPM_DEBUG").is_ok() {
+            eprintln!(
+                "DEBUG ipm: n {} m {} clusters {} structure {t_struct:.1} ms total {:.1} ms it {} status {:?}",
+                st.n,
+                st.m,
+                st.clusters.is_some(),
+                start.elapsed().as_secs_f64() * 1e3,
+                own.iterations,
+                own.status
+            );
+        }
         if self.fallback_on_failure
             && matches!(
                 own.status,
@@ -1292,7 +1367,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
                 let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
-                if norm_inf(&e1).max(norm_inf(&e2)) <= 1e-13 * scale {
+                if norm_inf(&e1).max(norm_inf(&e2)) <= REFINE_TOL * scale {
                     break;
                 }
             }
@@ -1494,10 +1569,12 @@ mod tests {
             let vc: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
             let off = rng.random_range(-0.5..0.5);
             for sign in [1.0, -1.0] {
-                let mut row: Vec<(usize, f64)> = va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
+                let mut row: Vec<(usize, f64)> =
+                    va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
                 row.push((t, -1.0));
                 orth.push((row, sign * off));
-                let bound: Vec<(usize, f64)> = va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
+                let bound: Vec<(usize, f64)> =
+                    va.iter().enumerate().map(|(j, v)| (j, sign * v)).collect();
                 orth.push((bound, 3.0));
             }
             orth.push((vec![(t, 1.0), (r, -0.7)], 0.0));
@@ -1533,7 +1610,10 @@ mod tests {
         for seed in 0..10 {
             let problem = clustered_problem(seed, 8, 30);
             let st = Structure::new(&problem, true).expect("structure");
-            let cl = st.clusters.as_ref().expect("the problem has sample clusters");
+            let cl = st
+                .clusters
+                .as_ref()
+                .expect("the problem has sample clusters");
             // One cluster per sample (the bound rows joined their sample's), three rows of R each.
             assert_eq!(cl.len(), 30, "seed {seed}");
             assert_eq!(cl.dense_rows(), 90, "seed {seed}");
@@ -1549,10 +1629,18 @@ mod tests {
             assert!(b.status.is_usable(), "seed {seed}");
             for other in [&general, &b] {
                 let rel = (a.objective - other.objective).abs() / other.objective.abs().max(1.0);
-                assert!(rel < 1e-6, "seed {seed}: {} vs {}", a.objective, other.objective);
+                assert!(
+                    rel < 1e-6,
+                    "seed {seed}: {} vs {}",
+                    a.objective,
+                    other.objective
+                );
             }
             let k = problem.kkt_residuals(&a.x, &a.s, &a.z);
-            assert!(k.stationarity < 1e-6 && k.primal < 1e-6 && k.complementarity < 1e-6, "seed {seed}: {k:?}");
+            assert!(
+                k.stationarity < 1e-6 && k.primal < 1e-6 && k.complementarity < 1e-6,
+                "seed {seed}: {k:?}"
+            );
         }
     }
 

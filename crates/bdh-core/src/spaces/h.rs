@@ -22,8 +22,10 @@
 
 use std::time::Instant;
 
+use nalgebra::DVector;
 use num_complex::Complex64;
 
+use super::working_set::{self, WarmStart};
 use super::{
     Discretization, Projection, ReferenceSamples, SolveRecord, Solved, Space, Timings, fit_log,
     solve_psi_given_r, timed_solve, worse,
@@ -39,8 +41,21 @@ pub fn socp_problem(
     refs: &ReferenceSamples,
     bounds: &Bounds,
 ) -> ConicProblem {
+    let all: Vec<usize> = (0..disc.a.len()).collect();
+    socp_problem_on(disc, refs, bounds, &all)
+}
+
+/// The SOCP (13) with the bounds imposed at the samples `set` of A (sorted). Variables
+/// `[ξ (m), r (|set|), t (|set|)]`; at the other samples `r_i = |g_z(p_i)|` (their term of the
+/// energy is then zero) and `Ψ'` is only fitted.
+fn socp_problem_on(
+    disc: &Discretization,
+    refs: &ReferenceSamples,
+    bounds: &Bounds,
+    set: &[usize],
+) -> ConicProblem {
     let basis = &disc.psi_basis;
-    let (na, m) = (disc.a.len(), basis.dim());
+    let (na, m) = (set.len(), basis.dim());
     let lambda = disc.settings.lambda;
     let nv = m + 2 * na;
     let (r0, t0) = (m, m + na);
@@ -53,27 +68,29 @@ pub fn socp_problem(
         }
         q[j] = -2.0 * lambda * lin[j];
     }
-    for i in 0..na {
-        p.push(r0 + i, r0 + i, 2.0);
-        q[r0 + i] = -2.0 * refs.gz_a[i].norm();
+    for (k, &i) in set.iter().enumerate() {
+        p.push(r0 + k, r0 + k, 2.0);
+        q[r0 + k] = -2.0 * refs.gz_a[i].norm();
     }
     let mut g = Triplets::new(6 * na, nv);
     let mut h = vec![0.0; 6 * na];
-    for i in 0..na {
+    for (k, &i) in set.iter().enumerate() {
         // t_i - k r_i <= 0, t_i + r_i <= Σ, t_i - r_i <= -σ.
-        g.push(3 * i, t0 + i, 1.0);
-        g.push(3 * i, r0 + i, -bounds.k);
-        g.push(3 * i + 1, t0 + i, 1.0);
-        g.push(3 * i + 1, r0 + i, 1.0);
-        h[3 * i + 1] = bounds.big_sigma;
-        g.push(3 * i + 2, t0 + i, 1.0);
-        g.push(3 * i + 2, r0 + i, -1.0);
-        h[3 * i + 2] = -bounds.sigma;
+        g.push(3 * k, r0 + k, -bounds.k);
+        g.push(3 * k, t0 + k, 1.0);
+        g.push(3 * k + 1, r0 + k, 1.0);
+        g.push(3 * k + 1, t0 + k, 1.0);
+        h[3 * k + 1] = bounds.big_sigma;
+        g.push(3 * k + 2, r0 + k, -1.0);
+        g.push(3 * k + 2, t0 + k, 1.0);
+        h[3 * k + 2] = -bounds.sigma;
         // (t_i, Re Ψ'(p_i), Im Ψ'(p_i)) in the second-order cone.
-        let base = 3 * na + 3 * i;
-        g.push(base, t0 + i, -1.0);
+        let base = 3 * na + 3 * k;
+        g.push(base, t0 + k, -1.0);
         for j in 0..m {
             g.push(base + 1, j, -basis.e_re[(i, j)]);
+        }
+        for j in 0..m {
             g.push(base + 2, j, -basis.e_im[(i, j)]);
         }
     }
@@ -82,20 +99,79 @@ pub fn socp_problem(
     ConicProblem { p, q, g, h, cones }
 }
 
+/// `min(k r, Σ - r, r - σ)`: the largest `|Ψ'|` the bounds of (13) allow with `|Φ'| = r`.
+fn radius(bounds: &Bounds, r: f64) -> f64 {
+    (bounds.k * r)
+        .min(bounds.big_sigma - r)
+        .min(r - bounds.sigma)
+}
+
+/// The SOCP (13) on a working set of A (see [`super::working_set`]), starting from `hint`,
+/// which is updated. Returns ξ and `r` at every sample of A.
+fn solve_socp(
+    disc: &Discretization,
+    refs: &ReferenceSamples,
+    bounds: &Bounds,
+    hint: &mut Vec<usize>,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) -> Result<(DVector<f64>, Vec<f64>), SolveStatus> {
+    let basis = &disc.psi_basis;
+    let m = basis.dim();
+    let gz_abs: Vec<f64> = refs.gz_a.iter().map(|z| z.norm()).collect();
+    // Outside the set r_i = |g_z(p_i)|, so the radius there is fixed.
+    let outside_radius: Vec<f64> = gz_abs.iter().map(|&r| radius(bounds, r)).collect();
+    let lin = disc.b_linear_term(&refs.conj_gzbar_b);
+    let pm = &basis.p_b * (2.0 * disc.settings.lambda);
+    let q: Vec<f64> = lin
+        .iter()
+        .map(|v| -2.0 * disc.settings.lambda * v)
+        .collect();
+    let free = super::unconstrained_minimiser(&pm, &q);
+    let start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, hint);
+    let solved = working_set::solve_on_working_set(
+        disc.a.len(),
+        start,
+        |set| {
+            if set.is_empty() {
+                return Ok((free.clone(), gz_abs.clone()));
+            }
+            let sol = timed_solve(
+                "h_socp",
+                solver,
+                &socp_problem_on(disc, refs, bounds, set),
+                records,
+            );
+            if !sol.status.is_usable() {
+                return Err(sol.status);
+            }
+            let mut r = gz_abs.clone();
+            for (k, &i) in set.iter().enumerate() {
+                r[i] = sol.x[m + k];
+            }
+            Ok((DVector::from_column_slice(&sol.x[..m]), r))
+        },
+        |(xi, _), set| {
+            working_set::violations(&basis.abs_at_a(xi), &outside_radius, set, bounds.sigma)
+        },
+    )?;
+    let (xi, r) = solved.value;
+    let radii: Vec<f64> = r.iter().map(|&ri| radius(bounds, ri)).collect();
+    *hint = working_set::active(&basis.abs_at_a(&xi), &radii, &solved.working_set);
+    Ok((xi, r))
+}
+
 /// Steps 2-4 on the current samples: the map, or the status of the solve that failed.
 fn solve_once(
     disc: &Discretization,
     refs: &ReferenceSamples,
     bounds: &Bounds,
+    warm: &mut WarmStart,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Solved, SolveStatus> {
-    let (na, m) = (disc.a.len(), disc.psi_basis.dim());
-    let sol = timed_solve("h_socp", solver, &socp_problem(disc, refs, bounds), records);
-    if !sol.status.is_usable() {
-        return Err(sol.status);
-    }
-    let ln_r: Vec<f64> = sol.x[m..m + na]
+    let (_, r) = solve_socp(disc, refs, bounds, &mut warm.h_active, solver, records)?;
+    let ln_r: Vec<f64> = r
         .iter()
         .map(|&r| r.max(bounds.sigma * (1.0 - 1e-9)).ln())
         .collect();
@@ -108,6 +184,7 @@ fn solve_once(
         &refs.conj_gzbar_b,
         bounds,
         None,
+        &mut warm.psi_active,
         solver,
         records,
     )?;
@@ -152,9 +229,13 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
-    super::project_with_resampling(disc, g, bounds, Space::H, |disc, refs, imposed, records| {
-        solve_once(disc, refs, imposed, solver, records)
-    })
+    super::project_with_resampling(
+        disc,
+        g,
+        bounds,
+        Space::H,
+        |disc, refs, imposed, warm, records| solve_once(disc, refs, imposed, warm, solver, records),
+    )
 }
 
 /// The worst of the statuses of `records`.
@@ -162,4 +243,155 @@ pub(crate) fn overall_status(records: &[SolveRecord]) -> SolveStatus {
     records
         .iter()
         .fold(SolveStatus::Solved, |acc, r| worse(acc, r.status))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::c;
+    use crate::cage::{Cage, CageParams};
+    use crate::conic::Clarabel;
+    use crate::harmonic_map::HarmonicMap;
+    use crate::ipm::Ipm;
+    use crate::mesh::{Mesh, MeshParams};
+    use crate::polygon::Polygon;
+    use crate::spaces::ProjectionSettings;
+
+    /// The bar [0,6]×[0,1] bent by `degrees` plus `conj(0.35 z)`, on a small mesh.
+    fn bent(degrees: f64) -> (Discretization, HarmonicMap) {
+        let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+        let cage = Cage::offset(
+            &poly,
+            &CageParams {
+                min_vertices: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let theta = degrees.to_radians();
+        let radius = 6.0 / theta;
+        let bend = |z: Complex64| {
+            c(0.0, radius)
+                + (radius - z.im)
+                    * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+        };
+        let g = HarmonicMap {
+            cage: cage.vertices().to_vec(),
+            phi: cage.vertices().iter().map(|&z| bend(z)).collect(),
+            psi: cage.vertices().iter().map(|&z| 0.35 * z).collect(),
+        };
+        let mesh = Mesh::build(
+            &poly,
+            &MeshParams {
+                triangles: 1500,
+                extra_vertices: vec![c(3.0, 0.5)],
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let root = mesh.extra_vertices()[0];
+        let settings = ProjectionSettings {
+            boundary_samples: 200,
+            ..Default::default()
+        };
+        (Discretization::new(poly, cage, mesh, root, settings), g)
+    }
+
+    const BOUNDS: Bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+
+    #[test]
+    fn the_working_set_solution_is_the_optimum_of_the_whole_socp() {
+        let solvers: [&dyn ConicSolver; 2] = [&Ipm::default(), &Clarabel::default()];
+        for solver in solvers {
+            for degrees in [60.0, 200.0, 330.0] {
+                let (disc, g) = bent(degrees);
+                let refs = ReferenceSamples::new(&disc, &g);
+                let full = socp_problem(&disc, &refs, &BOUNDS);
+                let whole = solver.solve(&full);
+                assert!(whole.status.is_usable());
+                let mut hint = Vec::new();
+                let mut records = Vec::new();
+                for pass in 0..2 {
+                    let (xi, r) =
+                        solve_socp(&disc, &refs, &BOUNDS, &mut hint, solver, &mut records).unwrap();
+                    // The full problem's variables: t_i = |Ψ'(p_i)| is feasible where the
+                    // constraints hold.
+                    let t = disc.psi_basis.abs_at_a(&xi);
+                    let x: Vec<f64> = xi.iter().chain(&r).chain(&t).copied().collect();
+                    let rel = (full.objective(&x) - whole.objective).abs()
+                        / whole.objective.abs().max(1.0);
+                    assert!(rel < 1e-6, "{degrees}° pass {pass}: {rel:e}");
+                    let mut s = full.h.clone();
+                    for &(i, j, v) in &full.g.entries {
+                        s[i] -= v * x[j];
+                    }
+                    let z = vec![0.0; s.len()];
+                    let violation = full.kkt_residuals(&x, &s, &z).cone;
+                    assert!(violation < 1e-7, "{degrees}° pass {pass}: {violation:e}");
+                }
+                // A mild bend needs no conic solve at all.
+                if degrees == 60.0 {
+                    assert!(records.is_empty(), "{records:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_psi_step_on_a_working_set_matches_the_whole_step() {
+        for degrees in [200.0, 330.0] {
+            let (disc, g) = bent(degrees);
+            let refs = ReferenceSamples::new(&disc, &g);
+            let r: Vec<f64> = refs
+                .gz_a
+                .iter()
+                .map(|z| z.norm().clamp(BOUNDS.sigma, BOUNDS.big_sigma))
+                .collect();
+            let solver = Ipm::default();
+            let mut records = Vec::new();
+            let mut all: Vec<usize> = (0..disc.a.len()).collect();
+            let whole = solve_psi_given_r(
+                &disc,
+                &r,
+                &refs.conj_gzbar_b,
+                &BOUNDS,
+                None,
+                &mut all,
+                &solver,
+                &mut records,
+            )
+            .unwrap();
+            let whole_solves = records.len();
+            let mut hint = Vec::new();
+            let ws = solve_psi_given_r(
+                &disc,
+                &r,
+                &refs.conj_gzbar_b,
+                &BOUNDS,
+                None,
+                &mut hint,
+                &solver,
+                &mut records,
+            )
+            .unwrap();
+            // Objective λ(ξᵀP_Bξ - 2 linᵀξ) agrees; the bounds hold at every sample.
+            let lin = disc.b_linear_term(&refs.conj_gzbar_b);
+            let obj = |xi: &DVector<f64>| {
+                (xi.transpose() * &disc.psi_basis.p_b * xi)[0] - 2.0 * lin.dot(xi)
+            };
+            let rel = (obj(&ws) - obj(&whole)).abs() / obj(&whole).abs().max(1.0);
+            assert!(rel < 1e-6, "{degrees}°: {rel:e}");
+            let abs = disc.psi_basis.abs_at_a(&ws);
+            for (i, &a) in abs.iter().enumerate() {
+                let rad = radius(&BOUNDS, r[i]).max(1e-6 * BOUNDS.sigma);
+                assert!(a <= rad + 1e-7, "{degrees}° sample {i}: {a} > {rad}");
+            }
+            assert_eq!(whole_solves, 1);
+            assert!(!hint.is_empty(), "{degrees}°: the active samples are kept");
+        }
+    }
 }

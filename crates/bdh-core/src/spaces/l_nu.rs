@@ -237,7 +237,7 @@ pub fn project(
         g,
         bounds,
         Space::Lnu,
-        |disc, refs, imposed, records| {
+        |disc, refs, imposed, _warm, records| {
             solve_once(
                 disc,
                 refs,

@@ -16,6 +16,7 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
+use super::working_set::WarmStart;
 use super::{
     Discretization, Projection, QuadraticTerm, ReferenceSamples, ReferenceZeros, SolveRecord,
     Solved, Space, project_with_resampling, push_l1_fit, solve_psi_given_r, timed_solve,
@@ -87,6 +88,7 @@ fn solve_once(
     arg: &ArgumentExtraction,
     handles: &[PositionalConstraint],
     bounds: &Bounds,
+    warm: &mut WarmStart,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Solved, SolveStatus> {
@@ -150,6 +152,7 @@ fn solve_once(
         &refs.conj_gzbar_b,
         bounds,
         term.as_ref(),
+        &mut warm.psi_active,
         solver,
         records,
     )?;
@@ -188,13 +191,14 @@ pub fn project(
         g,
         bounds,
         Space::Lpsi,
-        |disc, refs, imposed, records| {
+        |disc, refs, imposed, warm, records| {
             solve_once(
                 disc,
                 refs,
                 &zeros.branch(disc, refs),
                 handles,
                 imposed,
+                warm,
                 solver,
                 records,
             )

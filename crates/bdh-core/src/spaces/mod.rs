@@ -25,6 +25,7 @@
 pub mod h;
 pub mod l_nu;
 pub mod l_psi;
+pub mod working_set;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -43,6 +44,7 @@ use crate::mesh::{Mesh, SpanningTree};
 use crate::polygon::Polygon;
 use crate::reference::ReferenceMap;
 use crate::samples::BoundarySamples;
+use working_set::WarmStart;
 
 /// Which space a projection goes through.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -151,7 +153,7 @@ pub(crate) fn to_complex(x: &DVector<f64>) -> Vec<Complex64> {
 }
 
 fn matvec(m: &DMatrix<Complex64>, v: &[Complex64]) -> Vec<Complex64> {
-    (m * DVector::from_column_slice(v)).as_slice().to_vec()
+    cauchy::apply(m, v)
 }
 
 /// The basis for `Ψ'` on the current samples (see the module docs).
@@ -182,6 +184,31 @@ impl PsiBasis {
 
     fn dim(&self) -> usize {
         self.t.ncols()
+    }
+
+    /// `|Ψ'(p_i)|` at every sample of A for coefficients ξ.
+    pub(crate) fn abs_at_a(&self, xi: &DVector<f64>) -> Vec<f64> {
+        let (re, im) = (&self.e_re * xi, &self.e_im * xi);
+        re.iter().zip(im.iter()).map(|(a, b)| a.hypot(*b)).collect()
+    }
+}
+
+/// The minimiser of `½ξᵀPξ + qᵀξ` (P positive semidefinite; a relative `1e-12` ridge keeps it
+/// unique where P is singular).
+pub(crate) fn unconstrained_minimiser(p: &DMatrix<f64>, q: &[f64]) -> DVector<f64> {
+    let n = p.nrows();
+    let scale = (0..n)
+        .map(|i| p[(i, i)].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
+    let mut pr = p.clone();
+    for i in 0..n {
+        pr[(i, i)] += 1e-12 * scale;
+    }
+    let rhs = -DVector::from_column_slice(q);
+    match pr.clone().cholesky() {
+        Some(c) => c.solve(&rhs),
+        None => pr.lu().solve(&rhs).unwrap_or_else(|| DVector::zeros(n)),
     }
 }
 
@@ -352,6 +379,8 @@ pub struct Discretization {
     /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread.
     pub interior_subsample: Vec<usize>,
     pub(crate) log_bases: LogSpaceBases,
+    /// What the last projection left for the next (see [`working_set`]).
+    pub warm: WarmStart,
 }
 
 impl Discretization {
@@ -418,7 +447,16 @@ impl Discretization {
             log_basis,
             interior_subsample,
             log_bases: LogSpaceBases::default(),
+            warm: WarmStart::default(),
         }
+    }
+
+    /// A back to the uniform samples of the settings (dropping those added by resampling).
+    pub fn reset_samples(&mut self) {
+        let uniform = BoundarySamples::uniform(&self.polygon, self.settings.boundary_samples);
+        self.a = uniform.points;
+        self.a_arclength = uniform.arclength;
+        self.rebuild_a();
     }
 
     /// Adds dense samples (by index) to A, keeping A ordered along the boundary, and rebuilds
@@ -482,6 +520,7 @@ impl Discretization {
         self.psi_basis = PsiBasis::new(&self.d_a, &self.gram_b, self.b.len());
         self.log_basis = LogBasis::new(&self.c_a);
         self.log_bases = LogSpaceBases::default();
+        self.warm.samples_changed();
     }
 
     /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
@@ -549,13 +588,13 @@ impl Discretization {
     pub(crate) fn b_linear_term(&self, beta: &[Complex64]) -> DVector<f64> {
         let n = self.cage_len();
         // D_Bᴴ β = (Xᵀ - iYᵀ)(β_r + iβ_i) = (Xᵀβ_r + Yᵀβ_i) + i(Xᵀβ_i - Yᵀβ_r).
-        let dh_beta = self.d_b.adjoint() * DVector::from_column_slice(beta);
+        let dh_beta = cauchy::apply_adjoint(&self.d_b, beta);
         let mut lin = DVector::zeros(2 * n);
         for j in 0..n {
             lin[j] = dh_beta[j].re;
             lin[n + j] = dh_beta[j].im;
         }
-        self.psi_basis.t.transpose() * lin
+        self.psi_basis.t.tr_mul(&lin)
     }
 
     /// `ψ` (anchored) from reduced coordinates ξ.
@@ -684,10 +723,8 @@ impl ReferenceSamples {
             .filter(|m| m.cage.as_slice() == disc.cage.vertices());
         let (a, b) = match on_cage {
             Some(m) => {
-                let phi = DVector::from_column_slice(&m.phi);
-                let psi = DVector::from_column_slice(&m.psi);
                 let at = |d: &DMatrix<Complex64>| {
-                    let (fz, psi_prime) = (d * &phi, d * &psi);
+                    let (fz, psi_prime) = (cauchy::apply(d, &m.phi), cauchy::apply(d, &m.psi));
                     fz.iter()
                         .zip(psi_prime.iter())
                         .map(|(&fz, p)| Wirtinger {
@@ -841,10 +878,17 @@ pub(crate) fn project_with_resampling(
         &Discretization,
         &ReferenceSamples,
         &Bounds,
+        &mut WarmStart,
         &mut Vec<SolveRecord>,
     ) -> Result<Solved, SolveStatus>,
 ) -> Projection {
-    let mut margin = 0.0f64;
+    // Samples added by earlier projections stay (a drag needs them again) until A has grown to
+    // twice its size.
+    if disc.a.len() > 2 * disc.settings.boundary_samples.max(1) {
+        disc.reset_samples();
+    }
+    let mut warm = std::mem::take(&mut disc.warm).for_projection(space, bounds);
+    let mut margin = warm.margin;
     let mut diagnostics = Diagnostics::default();
     let mut round_log = Vec::new();
     let start = Instant::now();
@@ -858,7 +902,7 @@ pub(crate) fn project_with_resampling(
     let result = loop {
         let t = Instant::now();
         let imposed = tightened(bounds, margin);
-        let attempt = solve_once(disc, &refs, &imposed, &mut records);
+        let attempt = solve_once(disc, &refs, &imposed, &mut warm, &mut records);
         timings.solve += ms(t);
         let Ok(solved) = attempt else { break None };
         diagnostics = solved.diagnostics;
@@ -886,6 +930,7 @@ pub(crate) fn project_with_resampling(
         if disc.add_dense_samples(&picked) == 0 {
             break Some(projected);
         }
+        warm.samples_changed();
         let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
         margin = (1.5 * margin.max(excess)).min(0.05);
         let t = Instant::now();
@@ -894,6 +939,8 @@ pub(crate) fn project_with_resampling(
         rounds += 1;
     };
     timings.total = ms(start);
+    warm.margin = margin;
+    disc.warm = warm;
     Projection {
         margin,
         diagnostics,
@@ -940,7 +987,7 @@ pub(crate) fn fit_log(
 ) -> Result<Vec<Complex64>, SolveStatus> {
     let u = &disc.log_basis.u;
     let rho = DVector::from_column_slice(ln_r);
-    let mut xi = u.transpose() * &rho;
+    let mut xi = u.tr_mul(&rho);
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
     let fitted = u * &xi;
     if fitted.iter().any(|&v| v < lo || v > hi) {
@@ -987,13 +1034,16 @@ pub(crate) struct QuadraticTerm {
 
 /// The ψ step with `r_i` fixed (the form of Eq. (29)): `min λ Σ_B |Ψ' - β|² + extra(ξ)` subject
 /// to `|Ψ'(p_i)| <= ρ_i = min(k r_i, Σ - r_i, r_i - σ)` at A. Feasible for any `r` with
-/// `σ <= r_i <= Σ` (ξ = 0). Returns ξ.
+/// `σ <= r_i <= Σ` (ξ = 0). Solved on a working set of the samples (see [`working_set`]),
+/// starting from `hint` (the previous projection's active samples), which is updated. Returns ξ.
+#[allow(clippy::too_many_arguments)] // the step's data, its warm start, the solver and the log
 pub(crate) fn solve_psi_given_r(
     disc: &Discretization,
     r: &[f64],
     beta: &[Complex64],
     bounds: &Bounds,
     extra: Option<&QuadraticTerm>,
+    hint: &mut Vec<usize>,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<DVector<f64>, SolveStatus> {
@@ -1010,41 +1060,62 @@ pub(crate) fn solve_psi_given_r(
             *qj -= l;
         }
     }
-    let mut p = Triplets::new(m, m);
-    for j in 0..m {
-        for i in 0..=j {
-            p.push(i, j, pm[(i, j)]);
-        }
-    }
-    let mut g = Triplets::new(3 * na, m);
-    let mut h = vec![0.0; 3 * na];
-    for i in 0..na {
-        // A radius of exactly zero (r_i on a bound, where (15) put Re l) leaves the cone
-        // without interior: clarabel then needs 150-200 iterations and the interior-point back
-        // end does not converge. A floor of 1e-6 σ moves σ_f, Σ_f by at most 1e-6 relative and
-        // k_f by 1e-6, far below the certificate's tolerance (1e-4).
-        let radius = (bounds.k * r[i])
-            .min(bounds.big_sigma - r[i])
-            .min(r[i] - bounds.sigma)
-            .max(1e-6 * bounds.sigma);
-        h[3 * i] = radius;
-        for j in 0..m {
-            g.push(3 * i + 1, j, -basis.e_re[(i, j)]);
-            g.push(3 * i + 2, j, -basis.e_im[(i, j)]);
-        }
-    }
-    let prob = ConicProblem {
-        p,
-        q,
-        g,
-        h,
-        cones: vec![Cone::SecondOrder(3); na],
-    };
-    let sol = timed_solve("psi_socp", solver, &prob, records);
-    if !sol.status.is_usable() {
-        return Err(sol.status);
-    }
-    Ok(DVector::from_column_slice(&sol.x))
+    // A radius of exactly zero (r_i on a bound, where (15) put Re l) leaves the cone without
+    // interior: clarabel then needs 150-200 iterations and the interior-point back end does not
+    // converge. A floor of 1e-6 σ moves σ_f, Σ_f by at most 1e-6 relative and k_f by 1e-6, far
+    // below the certificate's tolerance (1e-4).
+    let radius: Vec<f64> = r
+        .iter()
+        .map(|&ri| {
+            (bounds.k * ri)
+                .min(bounds.big_sigma - ri)
+                .min(ri - bounds.sigma)
+                .max(1e-6 * bounds.sigma)
+        })
+        .collect();
+    let free = unconstrained_minimiser(&pm, &q);
+    let start = working_set::initial_set(&basis.abs_at_a(&free), &radius, hint);
+    let solved = working_set::solve_on_working_set(
+        na,
+        start,
+        |set| {
+            if set.is_empty() {
+                return Ok(free.clone());
+            }
+            let mut p = Triplets::new(m, m);
+            for j in 0..m {
+                for i in 0..=j {
+                    p.push(i, j, pm[(i, j)]);
+                }
+            }
+            let mut g = Triplets::new(3 * set.len(), m);
+            let mut h = vec![0.0; 3 * set.len()];
+            for (k, &i) in set.iter().enumerate() {
+                h[3 * k] = radius[i];
+                for j in 0..m {
+                    g.push(3 * k + 1, j, -basis.e_re[(i, j)]);
+                }
+                for j in 0..m {
+                    g.push(3 * k + 2, j, -basis.e_im[(i, j)]);
+                }
+            }
+            let prob = ConicProblem {
+                p,
+                q: q.clone(),
+                g,
+                h,
+                cones: vec![Cone::SecondOrder(3); set.len()],
+            };
+            let sol = timed_solve("psi_socp", solver, &prob, records);
+            if !sol.status.is_usable() {
+                return Err(sol.status);
+            }
+            Ok(DVector::from_column_slice(&sol.x))
+        },
+        |xi, set| working_set::violations(&basis.abs_at_a(xi), &radius, set, bounds.sigma),
+    )?;
+    *hint = working_set::active(&basis.abs_at_a(&solved.value), &radius, &solved.working_set);
+    Ok(solved.value)
 }
 
 /// The worse of two statuses (usable < not usable; Solved < AlmostSolved).

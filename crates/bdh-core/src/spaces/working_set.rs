@@ -1,0 +1,224 @@
+//! Working sets over the boundary samples, and what one projection leaves for the next.
+//!
+//! The ψ problems of the spaces — the SOCP (13) of H and the ψ step (29) — impose their bounds
+//! sample by sample, and each sample's constraints involve, besides the shared coefficients ξ,
+//! only its own variables (`r_i`, `t_i` in (13), none in (29)). Where the bounds are far from
+//! active a sample's constraints do not change the optimum, so the problem is solved on a
+//! *working set* `W ⊂ A` and checked on the rest (constraint generation): for `i ∉ W` the sample's
+//! own variables take their unconstrained optimum (`r_i = |g_z(p_i)|` in (13)), and if the
+//! constraints hold there, the KKT conditions of the full problem hold with zero multipliers at
+//! `i` — the solution is that of the full problem, exactly. Samples that fail are added and the
+//! problem solved again; when `W` would cover most of A, A is used whole.
+//!
+//! `W` starts from the samples that were active in the previous projection on the same
+//! discretization (the previous drag), plus those the unconstrained optimum violates or nearly
+//! violates. [`WarmStart`] carries that, and the margin the bounds were last tightened by, from
+//! one projection to the next.
+
+use super::Space;
+use crate::conic::SolveStatus;
+use crate::distortion::Bounds;
+
+/// A sample outside `W` with `|Ψ'| > NEAR · radius` joins `W`.
+const NEAR: f64 = 0.9;
+/// Samples outside `W` are accepted when `|Ψ'| <= radius + SLACK · σ`.
+const SLACK: f64 = 1e-9;
+/// When `W` would hold more than this fraction of A, the problem is solved on all of A.
+const WHOLE: f64 = 0.6;
+/// Rounds of adding samples before A is used whole.
+const MAX_ROUNDS: usize = 4;
+
+/// What a projection leaves on its discretization for the next one (a drag): the margin the
+/// bounds imposed at A were tightened by at the end, and the samples where the ψ problems'
+/// constraints were active. Used only when the space and the bounds are the same; dropped when
+/// A changes.
+#[derive(Debug, Clone, Default)]
+pub struct WarmStart {
+    key: Option<(Space, [u64; 3])>,
+    /// The relative margin the last projection ended with.
+    pub margin: f64,
+    /// Active samples of (13) (H) and of the ψ step (29).
+    pub(crate) h_active: Vec<usize>,
+    pub(crate) psi_active: Vec<usize>,
+}
+
+impl WarmStart {
+    /// The state for a projection in `space` with `bounds`: this one if it was left by the
+    /// same, else a fresh one.
+    pub(crate) fn for_projection(self, space: Space, bounds: &Bounds) -> Self {
+        let key = Some((
+            space,
+            [
+                bounds.sigma.to_bits(),
+                bounds.big_sigma.to_bits(),
+                bounds.k.to_bits(),
+            ],
+        ));
+        if self.key == key {
+            self
+        } else {
+            Self {
+                key,
+                ..Default::default()
+            }
+        }
+    }
+
+    /// Forgets the active samples (A changed).
+    pub(crate) fn samples_changed(&mut self) {
+        self.h_active.clear();
+        self.psi_active.clear();
+    }
+}
+
+/// The result of a working-set solve: the value, the final working set.
+pub(crate) struct Solved<T> {
+    pub value: T,
+    pub working_set: Vec<usize>,
+}
+
+/// Constraint generation over `na` samples. `start` marks the initial working set; `solve`
+/// solves on a (sorted) working set; `outside` returns, for a solution, the samples not in the
+/// set given that violate their constraints (by more than the tolerance) and those that come
+/// near them. Rounds add both, up to [`MAX_ROUNDS`], after which (or when the set grows past
+/// [`WHOLE`]) all samples are used.
+pub(crate) fn solve_on_working_set<T>(
+    na: usize,
+    mut start: Vec<bool>,
+    mut solve: impl FnMut(&[usize]) -> Result<T, SolveStatus>,
+    outside: impl Fn(&T, &[bool]) -> (Vec<usize>, Vec<usize>),
+) -> Result<Solved<T>, SolveStatus> {
+    let mut whole = false;
+    for round in 0.. {
+        let count = start.iter().filter(|&&w| w).count();
+        if count as f64 > WHOLE * na as f64 || round >= MAX_ROUNDS {
+            whole = true;
+        }
+        let set: Vec<usize> = if whole {
+            (0..na).collect()
+        } else {
+            (0..na).filter(|&i| start[i]).collect()
+        };
+        let value = solve(&set)?;
+        if whole {
+            return Ok(Solved {
+                value,
+                working_set: set,
+            });
+        }
+        let (violated, near) = outside(&value, &start);
+        if violated.is_empty() {
+            return Ok(Solved {
+                value,
+                working_set: set,
+            });
+        }
+        for i in violated.into_iter().chain(near) {
+            start[i] = true;
+        }
+    }
+    unreachable!("the loop returns once the set is whole")
+}
+
+/// For per-sample values `|Ψ'(p_i)|` and radii: the samples outside `set` that violate
+/// `|Ψ'| <= radius` (beyond `SLACK · σ`) and those above `NEAR · radius`.
+pub(crate) fn violations(
+    abs_psi: &[f64],
+    radius: &[f64],
+    set: &[bool],
+    sigma: f64,
+) -> (Vec<usize>, Vec<usize>) {
+    let (mut violated, mut near) = (Vec::new(), Vec::new());
+    for i in 0..abs_psi.len() {
+        if set[i] {
+            continue;
+        }
+        if abs_psi[i] > radius[i] + SLACK * sigma {
+            violated.push(i);
+        } else if abs_psi[i] > NEAR * radius[i] {
+            near.push(i);
+        }
+    }
+    (violated, near)
+}
+
+/// The initial working set: `hint` (the previous projection's active samples) and the samples
+/// where the unconstrained `|Ψ'|` comes near or past the radius.
+pub(crate) fn initial_set(abs_psi: &[f64], radius: &[f64], hint: &[usize]) -> Vec<bool> {
+    let mut set: Vec<bool> = abs_psi
+        .iter()
+        .zip(radius)
+        .map(|(&a, &r)| a > NEAR * r)
+        .collect();
+    for &i in hint {
+        if i < set.len() {
+            set[i] = true;
+        }
+    }
+    set
+}
+
+/// The samples of `set` whose constraint is (nearly) active: `|Ψ'| >= 0.99 radius`.
+pub(crate) fn active(abs_psi: &[f64], radius: &[f64], set: &[usize]) -> Vec<usize> {
+    set.iter()
+        .copied()
+        .filter(|&i| abs_psi[i] >= 0.99 * radius[i])
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_loop_adds_violated_samples_until_none_are_left() {
+        // A toy problem: the "solution" on a set S violates every sample i ∉ S with i < 5.
+        let mut solved_on = Vec::new();
+        let out = solve_on_working_set(
+            20,
+            vec![false; 20],
+            |set| {
+                solved_on.push(set.to_vec());
+                Ok(set.to_vec())
+            },
+            |set: &Vec<usize>, marks| {
+                let violated = (0..5).filter(|i| !marks[*i] && !set.contains(i)).collect();
+                (violated, vec![])
+            },
+        )
+        .unwrap();
+        assert_eq!(out.working_set, vec![0, 1, 2, 3, 4]);
+        assert_eq!(solved_on.len(), 2);
+    }
+
+    #[test]
+    fn a_large_set_is_solved_whole() {
+        let out = solve_on_working_set(
+            10,
+            (0..10).map(|i| i < 7).collect(),
+            |set| Ok(set.len()),
+            |_, _| (vec![9], vec![]),
+        )
+        .unwrap();
+        assert_eq!(out.value, 10);
+    }
+
+    #[test]
+    fn warm_state_is_kept_only_for_the_same_space_and_bounds() {
+        let b = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        let mut w = WarmStart::default().for_projection(Space::H, &b);
+        w.margin = 0.01;
+        w.h_active = vec![3];
+        let same = w.clone().for_projection(Space::H, &b);
+        assert_eq!(same.margin, 0.01);
+        assert_eq!(same.h_active, vec![3]);
+        let other = w.clone().for_projection(Space::Lpsi, &b);
+        assert_eq!(other.margin, 0.0);
+        let tighter = w.for_projection(Space::H, &Bounds { k: 0.5, ..b });
+        assert!(tighter.h_active.is_empty());
+    }
+}
