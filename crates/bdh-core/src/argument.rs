@@ -205,17 +205,27 @@ fn zeros_in_triangle(
 
 /// Zeros of `Γ` over the mesh, and how many triangles needed the argument principle.
 pub fn find_zeros(gamma: &CauchyFunction, mesh: &Mesh) -> (Vec<Complex64>, usize) {
-    let mut zeros: Vec<(usize, Complex64)> = Vec::new();
-    let mut integrated = 0;
-    for t in 0..mesh.triangles().len() {
+    let candidates = (0..mesh.triangles().len()).filter(|&t| {
         let tri = mesh.corners(t);
         let c = (tri[0] + tri[1] + tri[2]) / 3.0;
         let rho = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
         let (g, d) = (gamma.eval(c), gamma.derivative(c));
         let m = gamma.second_derivative_bound(c, rho);
-        if g.norm() > d.norm() * rho + 0.5 * m * rho * rho {
-            continue;
-        }
+        g.norm() <= d.norm() * rho + 0.5 * m * rho * rho
+    });
+    collect_zeros(gamma, mesh, candidates)
+}
+
+/// The argument principle on the triangles that fail the skip test, zeros deduplicated.
+fn collect_zeros(
+    gamma: &CauchyFunction,
+    mesh: &Mesh,
+    candidates: impl Iterator<Item = usize>,
+) -> (Vec<Complex64>, usize) {
+    let mut zeros: Vec<(usize, Complex64)> = Vec::new();
+    let mut integrated = 0;
+    for t in candidates {
+        let tri = mesh.corners(t);
         integrated += 1;
         let mut found = Vec::new();
         zeros_in_triangle(gamma, tri, 0, &mut found);
@@ -238,6 +248,108 @@ pub fn find_zeros(gamma: &CauchyFunction, mesh: &Mesh) -> (Vec<Complex64>, usize
         }
     }
     (unique.into_iter().map(|x| x.1).collect(), integrated)
+}
+
+/// The skip test of [`find_zeros`] precomputed for one mesh, cage and order of `Γ`: at every
+/// triangle's centroid the rows of `Γ` and `Γ'` and the geometric factors of the bound `M`, so
+/// that the test for a new `Γ` (every drag) is three matrix-vector products instead of
+/// `O(n)` distance evaluations per triangle.
+#[derive(Debug, Clone)]
+pub struct SkipTest {
+    order: Order,
+    rho: Vec<f64>,
+    value: std::sync::Arc<nalgebra::DMatrix<Complex64>>,
+    derivative: std::sync::Arc<nalgebra::DMatrix<Complex64>>,
+    /// `M_t = Σ_j |c_j| bound[t, j]` (the factors of [`CauchyFunction::second_derivative_bound`]
+    /// divided by 2π); triangles whose disk reaches a cage vertex are marked in `reaches`.
+    bound: nalgebra::DMatrix<f64>,
+    reaches: Vec<bool>,
+}
+
+impl SkipTest {
+    /// For `mesh` and `cage`, with `value` and `derivative` the Cauchy matrices of orders
+    /// `order` and the next at the mesh's barycenters.
+    pub fn new(
+        cage: &[Complex64],
+        mesh: &Mesh,
+        order: Order,
+        value: std::sync::Arc<nalgebra::DMatrix<Complex64>>,
+        derivative: std::sync::Arc<nalgebra::DMatrix<Complex64>>,
+    ) -> Self {
+        let nt = mesh.triangles().len();
+        let n = cage.len();
+        let mut rho = Vec::with_capacity(nt);
+        let mut bound = nalgebra::DMatrix::zeros(nt, n);
+        let mut reaches = vec![false; nt];
+        for t in 0..nt {
+            let tri = mesh.corners(t);
+            let c = (tri[0] + tri[1] + tri[2]) / 3.0;
+            let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+            rho.push(r);
+            let delta: Vec<f64> = cage.iter().map(|z| (z - c).norm() - r).collect();
+            if delta.iter().any(|&d| d <= 0.0) {
+                reaches[t] = true;
+                continue;
+            }
+            for j in 0..n {
+                let (p, d, q) = (delta[(j + n - 1) % n], delta[j], delta[(j + 1) % n]);
+                bound[(t, j)] = match order {
+                    Order::Value => 1.0 / (p * d) + 1.0 / (d * q),
+                    _ => {
+                        1.0 / (p * p * d)
+                            + 1.0 / (p * d * d)
+                            + 1.0 / (d * d * q)
+                            + 1.0 / (d * q * q)
+                    }
+                } / TAU;
+            }
+        }
+        Self {
+            order,
+            rho,
+            value,
+            derivative,
+            bound,
+            reaches,
+        }
+    }
+
+    /// The order of `Γ` this test is for.
+    pub fn order(&self) -> Order {
+        self.order
+    }
+}
+
+/// [`find_zeros`] with the skip test precomputed; the same zeros.
+pub fn find_zeros_with(
+    gamma: &CauchyFunction,
+    mesh: &Mesh,
+    skip: &SkipTest,
+) -> (Vec<Complex64>, usize) {
+    assert_eq!(gamma.order, skip.order, "a skip test for the order of Γ");
+    assert_eq!(
+        gamma.coeffs.len(),
+        skip.bound.ncols(),
+        "a skip test for the cage of Γ"
+    );
+    let g = cauchy::apply(&skip.value, &gamma.coeffs);
+    let d = cauchy::apply(&skip.derivative, &gamma.coeffs);
+    let abs: Vec<f64> = gamma.coeffs.iter().map(|c| c.norm()).collect();
+    let (nt, n) = skip.bound.shape();
+    let mut m = vec![0.0; nt];
+    faer::linalg::matmul::matmul(
+        faer::MatMut::from_column_major_slice_mut(&mut m, nt, 1),
+        faer::Accum::Replace,
+        faer::MatRef::from_column_major_slice(skip.bound.as_slice(), nt, n),
+        faer::MatRef::from_column_major_slice(&abs, n, 1),
+        1.0,
+        faer::Par::Seq,
+    );
+    let candidates = (0..nt).filter(|&t| {
+        let rho = skip.rho[t];
+        skip.reaches[t] || g[t].norm() <= d[t].norm() * rho + 0.5 * m[t] * rho * rho
+    });
+    collect_zeros(gamma, mesh, candidates)
 }
 
 /// Algorithm 4 on boundary samples `a` (counterclockwise), from `Γ` and the reference's `g_z` at
@@ -375,6 +487,48 @@ mod tests {
             cage: cage.vertices().to_vec(),
             coeffs: cage.vertices().iter().map(|&z| f(z)).collect(),
             order: Order::First,
+        }
+    }
+
+    #[test]
+    fn the_precomputed_skip_test_finds_the_same_zeros() {
+        let (_, cage, mesh) = disk();
+        let b = mesh.barycenters();
+        let z = cage.vertices().to_vec();
+        for (gamma, order) in [
+            (
+                derivative_of(&cage, |z| (z - 0.3) * (z - 0.3) * (z + 0.2)),
+                Order::First,
+            ),
+            (
+                CauchyFunction {
+                    cage: z.clone(),
+                    coeffs: z.iter().map(|&w| (w - 0.1) * (w + 0.4)).collect(),
+                    order: Order::Value,
+                },
+                Order::Value,
+            ),
+        ] {
+            let next = if order == Order::Value {
+                Order::First
+            } else {
+                Order::Second
+            };
+            let skip = SkipTest::new(
+                &z,
+                &mesh,
+                order,
+                std::sync::Arc::new(cauchy::matrix(&z, &b, order)),
+                std::sync::Arc::new(cauchy::matrix(&z, &b, next)),
+            );
+            let (a, na) = find_zeros(&gamma, &mesh);
+            let (z, nz) = find_zeros_with(&gamma, &mesh, &skip);
+            assert_eq!(na, nz);
+            assert_eq!(a.len(), z.len());
+            for (x, y) in a.iter().zip(&z) {
+                assert!((x - y).norm() < 1e-12, "{x} vs {y}");
+            }
+            assert!(!a.is_empty(), "the test functions have zeros in the disk");
         }
     }
 

@@ -31,6 +31,7 @@ pub mod cage;
 pub mod cauchy;
 pub mod certificate;
 pub mod conic;
+mod denormals;
 pub mod distortion;
 pub mod harmonic_map;
 pub mod integration;

@@ -281,7 +281,7 @@ fn solve(
         });
         big_sigma.push(d.big_sigma as f32);
     }
-    Outcome::Done(Box::new(Solution {
+    let solution = Solution {
         generation: req.generation,
         space: req.scene.space,
         source: mesh.vertices().iter().map(|&z| c32(z)).collect(),
@@ -303,7 +303,15 @@ fn solve(
         bounds_hold: certificate.bounds_hold,
         certificate: certificate.describe(),
         latency_ms: start.elapsed().as_secs_f64() * 1e3,
-    }))
+    };
+    // The samples added by resampling and the warm start stay for the next drag.
+    if let Some((k, b, cached)) = cache.as_mut()
+        && *k == key
+        && *b == req.base
+    {
+        *cached = disc;
+    }
+    Outcome::Done(Box::new(solution))
 }
 
 #[cfg(test)]

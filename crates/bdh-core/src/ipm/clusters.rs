@@ -102,20 +102,34 @@ impl Clusters {
         // An orthant row without local columns joins a cluster that has a row with the same
         // dense part up to a factor (the bounds `ln σ <= Re l <= ln Σ` of the Lψ LP join the L1
         // rows of their sample): the cluster's Schur complement then covers it at no extra row.
-        let dense_key = |r: usize| -> Option<(u64, Vec<(u32, f64)>)> {
-            let part: Vec<(u32, f64)> = (st.row_ptr[r]..st.row_ptr[r + 1])
+        // Each row's dense part up to its first entry c₀: a fingerprint (FNV over positions and
+        // normalised values) and c₀; `same` compares two rows exactly.
+        let dense_entries = |r: usize| {
+            (st.row_ptr[r]..st.row_ptr[r + 1])
                 .filter(|&e| st.is_dense[st.col_idx[e] as usize] && st.vals[e] != 0.0)
-                .map(|e| (st.position[st.col_idx[e] as usize] as u32, st.vals[e]))
-                .collect();
-            let c0 = part.first()?.1;
-            let normalised: Vec<(u32, f64)> = part.iter().map(|&(p, v)| (p, v / c0)).collect();
-            let mut hash = 0xcbf2_9ce4_8422_2325u64;
-            for &(p, v) in &normalised {
-                for word in [p as u64, v.to_bits()] {
-                    hash = (hash ^ word).wrapping_mul(0x0100_0000_01b3);
+        };
+        let fingerprint: Vec<Option<(u64, f64)>> = (0..st.m)
+            .map(|r| {
+                let c0 = st.vals[dense_entries(r).next()?];
+                let mut hash = 0xcbf2_9ce4_8422_2325u64;
+                for e in dense_entries(r) {
+                    for word in [st.col_idx[e] as u64, (st.vals[e] / c0).to_bits()] {
+                        hash = (hash ^ word).wrapping_mul(0x0100_0000_01b3);
+                    }
                 }
-            }
-            Some((hash, normalised))
+                Some((hash, c0))
+            })
+            .collect();
+        let same = |r1: usize, r2: usize| -> bool {
+            let (Some((h1, c1)), Some((h2, c2))) = (fingerprint[r1], fingerprint[r2]) else {
+                return false;
+            };
+            h1 == h2
+                && dense_entries(r1).count() == dense_entries(r2).count()
+                && dense_entries(r1).zip(dense_entries(r2)).all(|(e1, e2)| {
+                    st.col_idx[e1] == st.col_idx[e2]
+                        && (st.vals[e1] / c1).to_bits() == (st.vals[e2] / c2).to_bits()
+                })
         };
         let has_locals = |b: usize| st.block_cols[b].iter().any(|&c| !st.is_dense[c]);
         let orphans: Vec<(usize, usize)> = st
@@ -127,22 +141,26 @@ impl Clusters {
                 _ => None,
             })
             .collect();
-        let mut hosts: std::collections::HashMap<u64, Vec<(usize, Vec<(u32, f64)>)>> =
+        let mut hosts: std::collections::HashMap<u64, Vec<(usize, usize)>> =
             std::collections::HashMap::new();
-        for (b, block) in st.blocks.iter().enumerate() {
-            if !orphans.is_empty() && has_locals(b) {
-                for r in block.range() {
-                    if let Some((hash, part)) = dense_key(r) {
-                        hosts.entry(hash).or_default().push((b, part));
+        if !orphans.is_empty() {
+            for (b, block) in st.blocks.iter().enumerate() {
+                if has_locals(b) {
+                    for r in block.range() {
+                        if let Some((hash, _)) = fingerprint[r] {
+                            hosts.entry(hash).or_default().push((b, r));
+                        }
                     }
                 }
             }
         }
         for &(b, r) in &orphans {
-            if let Some((hash, part)) = dense_key(r)
-                && let Some(&(host, _)) = hosts
-                    .get(&hash)
-                    .and_then(|list| list.iter().find(|(_, p)| *p == part))
+            let Some((hash, _)) = fingerprint[r] else {
+                continue;
+            };
+            if let Some(&(host, _)) = hosts
+                .get(&hash)
+                .and_then(|list| list.iter().find(|&&(_, hr)| same(r, hr)))
             {
                 let (x, y) = (find(&mut parent, b), find(&mut parent, host));
                 parent[x] = y;
@@ -192,48 +210,38 @@ impl Clusters {
                 return None;
             }
             let mut g_s = vec![0.0; p * q];
-            // Distinct dense parts: (positions, normalised values) → column of E.
-            let mut keys: Vec<Vec<(u32, u64)>> = Vec::new();
+            // Distinct dense parts → columns of E, each represented by its first row.
+            let mut representatives: Vec<usize> = Vec::new();
             let mut vectors: Vec<f64> = Vec::new();
             let mut coef: Vec<(usize, usize, f64)> = Vec::new();
             for (k, &r) in rows.iter().enumerate() {
-                let entries = st.row_ptr[r]..st.row_ptr[r + 1];
-                let mut part = Vec::new();
-                for e in entries {
-                    let (c, v) = (st.col_idx[e] as usize, st.vals[e]);
-                    if st.is_dense[c] {
-                        if v != 0.0 {
-                            part.push((st.position[c], v));
-                        }
-                    } else {
+                for e in st.row_ptr[r]..st.row_ptr[r + 1] {
+                    let c = st.col_idx[e] as usize;
+                    if !st.is_dense[c] {
                         let l = locals
                             .binary_search(&c)
                             .expect("a local column of the cluster");
-                        g_s[l * p + k] += v;
+                        g_s[l * p + k] += st.vals[e];
                     }
                 }
-                let Some(&(_, c0)) = part.first() else {
+                let Some((_, c0)) = fingerprint[r] else {
                     continue;
                 };
-                let key: Vec<(u32, u64)> = part
-                    .iter()
-                    .map(|&(pos, v)| (pos as u32, (v / c0).to_bits()))
-                    .collect();
-                let g = match keys.iter().position(|k| *k == key) {
+                let g = match representatives.iter().position(|&rep| same(rep, r)) {
                     Some(g) => g,
                     None => {
                         let start = vectors.len();
                         vectors.resize(start + nd, 0.0);
-                        for &(pos, v) in &part {
-                            vectors[start + pos] = v / c0;
+                        for e in dense_entries(r) {
+                            vectors[start + st.position[st.col_idx[e] as usize]] = st.vals[e] / c0;
                         }
-                        keys.push(key);
-                        keys.len() - 1
+                        representatives.push(r);
+                        representatives.len() - 1
                     }
                 };
                 coef.push((k, g, c0));
             }
-            let d = keys.len();
+            let d = representatives.len();
             let mut e = vec![0.0; p * d];
             for (k, g, c) in coef {
                 e[g * p + k] = c;

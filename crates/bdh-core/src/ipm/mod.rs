@@ -48,7 +48,9 @@ const REDUCED_GAP: f64 = 5e-5;
 /// Columns of G with more nonzeros than this are treated as dense.
 const DENSE_COLUMN: usize = 16;
 
-const REFINE_TOL: f64 = 1e-13;
+/// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
+/// its right-hand side (at most three steps).
+const REFINE_TOL: f64 = 1e-10;
 
 /// The interior-point back end.
 #[derive(Debug, Clone)]
@@ -1132,6 +1134,7 @@ impl ConicSolver for Ipm {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
+        let _flush = crate::denormals::FlushDenormals::new();
         let start = Instant::now();
         let n = problem.num_vars();
         let fail = |status, iterations| ConicSolution {
@@ -1148,7 +1151,6 @@ impl ConicSolver for Ipm {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
-        let t_struct = start.elapsed().as_secs_f64() * 1e3;
         let own = match iterate(self, problem, &st) {
             Ok((status, x, s, z, iterations)) => ConicSolution {
                 status,
@@ -1162,17 +1164,6 @@ impl ConicSolver for Ipm {
             },
             Err(iterations) => fail(SolveStatus::NumericalError, iterations),
         };
-        if std::env::var("BDH_IPM_DEBUG").is_ok() {
-            eprintln!(
-                "DEBUG ipm: n {} m {} clusters {} structure {t_struct:.1} ms total {:.1} ms it {} status {:?}",
-                st.n,
-                st.m,
-                st.clusters.is_some(),
-                start.elapsed().as_secs_f64() * 1e3,
-                own.iterations,
-                own.status
-            );
-        }
         if self.fallback_on_failure
             && matches!(
                 own.status,

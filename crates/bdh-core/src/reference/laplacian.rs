@@ -41,6 +41,7 @@ impl SparseCholesky {
     /// Factors the `n × n` matrix given by `(row, col, value)` entries (duplicates summed; both
     /// triangles may be given, only the lower one is read).
     pub fn factor(n: usize, entries: &[(usize, usize, f64)]) -> Result<Self, String> {
+        let _flush = crate::denormals::FlushDenormals::new();
         let triplets: Vec<Triplet<usize, usize, f64>> = entries
             .iter()
             .filter(|&&(i, j, _)| i >= j)
@@ -58,6 +59,7 @@ impl SparseCholesky {
     /// Solves `M X = B` for every column of `rhs`.
     pub fn solve(&self, rhs: &DMatrix<f64>) -> DMatrix<f64> {
         assert_eq!(rhs.nrows(), self.n, "right-hand side has the wrong size");
+        let _flush = crate::denormals::FlushDenormals::new();
         let mut x = faer::Mat::<f64>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(i, j)]);
         self.llt
             .solve_in_place_with_conj(faer::Conj::No, x.as_mut());

@@ -381,6 +381,9 @@ pub struct Discretization {
     pub(crate) log_bases: LogSpaceBases,
     /// What the last projection left for the next (see [`working_set`]).
     pub warm: WarmStart,
+    /// The skip tests of the zero search for `Γ` of order `Value` and `First`, built on first
+    /// use (they depend on mesh and cage only).
+    pub(crate) skip_tests: [std::sync::OnceLock<Arc<crate::argument::SkipTest>>; 2],
 }
 
 impl Discretization {
@@ -448,7 +451,37 @@ impl Discretization {
             interior_subsample,
             log_bases: LogSpaceBases::default(),
             warm: WarmStart::default(),
+            skip_tests: Default::default(),
         }
+    }
+
+    /// The precomputed skip test of the zero search for `Γ` of `order` (`Value` or `First`).
+    pub(crate) fn skip_test(&self, order: Order) -> Arc<crate::argument::SkipTest> {
+        let slot = usize::from(order != Order::Value);
+        self.skip_tests[slot]
+            .get_or_init(|| {
+                let z = self.cage.vertices();
+                let (value, derivative) = if order == Order::Value {
+                    (self.c_b.clone(), self.d_b.clone())
+                } else {
+                    (
+                        self.d_b.clone(),
+                        Arc::new(cauchy::matrix(z, &self.b, Order::Second)),
+                    )
+                };
+                Arc::new(crate::argument::SkipTest::new(
+                    z,
+                    &self.mesh,
+                    if order == Order::Value {
+                        Order::Value
+                    } else {
+                        Order::First
+                    },
+                    value,
+                    derivative,
+                ))
+            })
+            .clone()
     }
 
     /// A back to the uniform samples of the settings (dropping those added by resampling).
@@ -1199,7 +1232,14 @@ impl ReferenceZeros {
         let refs = ReferenceSamples::new(disc, g);
         let gamma = gamma_of(disc, g, &refs);
         let started = Instant::now();
-        let (zeros, integrated) = crate::argument::find_zeros(&gamma, &disc.mesh);
+        // The precomputed skip test is for the discretization's own cage.
+        let own_cage = gamma.cage.as_slice() == disc.cage.vertices();
+        let (zeros, integrated) = match gamma.order {
+            Order::Value | Order::First if own_cage => {
+                crate::argument::find_zeros_with(&gamma, &disc.mesh, &disc.skip_test(gamma.order))
+            }
+            _ => crate::argument::find_zeros(&gamma, &disc.mesh),
+        };
         Self {
             gamma,
             zeros,
