@@ -1,19 +1,77 @@
 //! The interior-point back end ([`bdh_core::ipm`]) on the bench bend, beside clarabel:
-//! the H SOCP (13) and the Lψ LP (28) alone, and whole H and Lψ projections (reference
-//! evaluation to certified mesh), at (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k
-//! triangles. The scaling of each stage with |A| (300, 1000, 3000) and with the mesh (2.5k, 10k,
-//! 40k triangles) is printed once per size, not sampled.
+//! the H SOCP (13) and the Lψ LP (28) alone, whole H and Lψ projections from a cold
+//! discretization, and *drag updates*: a projection on the discretization the previous one left
+//! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
+//! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
+//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν (exponential cones, still
+//! clarabel) is timed once at the small size and printed. The scaling of each stage of an H drag with |A|
+//! (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
 
 use bdh_core::conic::{Clarabel, ConicProblem, ConicSolver};
+use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::ipm::Ipm;
-use bdh_core::spaces::{ReferenceSamples, h, l_psi};
+use bdh_core::spaces::{Discretization, Projection, ReferenceSamples, h, l_nu, l_psi};
+use bdh_core::{Complex64, c};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 #[path = "bend.rs"]
 mod bend;
 use bend::{BOUNDS, setup, setup_with};
+
+/// The bench bend at `degrees` instead of 330° (same cage, same ψ).
+fn bent(g: &HarmonicMap, degrees: f64) -> HarmonicMap {
+    let theta = degrees.to_radians();
+    let radius = 6.0 / theta;
+    let bend = |z: Complex64| {
+        c(0.0, radius)
+            + (radius - z.im)
+                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+    };
+    HarmonicMap {
+        cage: g.cage.clone(),
+        phi: g.cage.iter().map(|&z| bend(z)).collect(),
+        psi: g.psi.clone(),
+    }
+}
+
+fn project(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+    match space {
+        "h" => h::project(d, g, &BOUNDS, &Ipm::default()),
+        "lpsi" => l_psi::project(d, g, &[], &BOUNDS, &Ipm::default()),
+        _ => l_nu::project(d, g, &BOUNDS, &Ipm::default()),
+    }
+}
+
+fn describe(p: &Projection, ms: f64) -> String {
+    let t = &p.timings;
+    format!(
+        "{ms:.0} ms: reference {:.1}, solve {:.1} ({} solves, {} iterations: {:?}), integrate \
+         {:.1}, certificate {:.1}, argument {:.1}; {} rounds, {:?}, bounds hold {:?}",
+        t.reference,
+        t.solve,
+        p.solves.len(),
+        p.iterations(),
+        p.solves
+            .iter()
+            .map(|s| (s.name, s.iterations, s.ms.round() as u32, s.backend))
+            .collect::<Vec<_>>(),
+        t.integrate,
+        t.certificate,
+        p.diagnostics.argument_ms.unwrap_or(0.0),
+        p.resampling_rounds,
+        p.status,
+        p.result.as_ref().map(|r| r.certificate.bounds_hold)
+    )
+}
+
+/// The discretization a projection of the bend leaves behind, warm for the next drag.
+fn warmed(space: &str, disc: &Discretization, g: &HarmonicMap) -> Discretization {
+    let mut d = disc.clone();
+    project(space, &mut d, g);
+    d
+}
 
 /// Iterations and milliseconds per iteration of one solve.
 fn per_iteration(solver: &dyn ConicSolver, problem: &ConicProblem) -> String {
@@ -48,11 +106,7 @@ fn ipm(c: &mut Criterion) {
             });
         }
         for space in ["h", "lpsi"] {
-            let run = |d: &mut bdh_core::spaces::Discretization| match space {
-                "h" => h::project(d, &g, &BOUNDS, &Ipm::default()),
-                _ => l_psi::project(d, &g, &[], &BOUNDS, &Ipm::default()),
-            };
-            let p = run(&mut disc.clone());
+            let p = project(space, &mut disc.clone(), &g);
             eprintln!(
                 "{space} projection cage {cage} |A| {samples}: {:?}, {} rounds, {:?}, solves {:?}",
                 p.status,
@@ -64,12 +118,45 @@ fn ipm(c: &mut Criterion) {
                     .collect::<Vec<_>>()
             );
             group.bench_function(format!("{space}_projection_cage{cage}_a{samples}"), |b| {
-                b.iter_batched(|| disc.clone(), |mut d| run(&mut d), BatchSize::LargeInput)
+                b.iter_batched(
+                    || disc.clone(),
+                    |mut d| project(space, &mut d, &g),
+                    BatchSize::LargeInput,
+                )
+            });
+            // A drag: 330° -> 331° on the discretization the 330° projection left.
+            let warm = warmed(space, &disc, &g);
+            let moved = bent(&g, 331.0);
+            let start = std::time::Instant::now();
+            let p = project(space, &mut warm.clone(), &moved);
+            eprintln!(
+                "{space} drag cage {cage} |A| {samples} (now {}): {}",
+                warm.a.len(),
+                describe(&p, start.elapsed().as_secs_f64() * 1e3)
+            );
+            group.bench_function(format!("{space}_drag_cage{cage}_a{samples}"), |b| {
+                b.iter_batched(
+                    || warm.clone(),
+                    |mut d| project(space, &mut d, &moved),
+                    BatchSize::LargeInput,
+                )
             });
         }
+        // Lν: its exponential cones go to clarabel; one drag at the small size, printed (at
+        // the large size clarabel takes minutes).
+        if cage != 50 {
+            continue;
+        }
+        let warm = warmed("lnu", &disc, &g);
+        let start = std::time::Instant::now();
+        let p = project("lnu", &mut warm.clone(), &bent(&g, 331.0));
+        eprintln!(
+            "lnu drag cage {cage} |A| {samples}: {}",
+            describe(&p, start.elapsed().as_secs_f64() * 1e3)
+        );
     }
     group.finish();
-    // Scaling of the stages of an H projection (one run each).
+    // Scaling of the stages of an H drag (one run each, after a warming projection).
     for (samples, triangles) in [
         (300, 10_000),
         (1000, 10_000),
@@ -77,24 +164,15 @@ fn ipm(c: &mut Criterion) {
         (300, 2_500),
         (300, 40_000),
     ] {
-        let (mut disc, g) = setup_with(50, samples, triangles);
-        let t = std::time::Instant::now();
-        let p = h::project(&mut disc, &g, &BOUNDS, &Ipm::default());
-        let ms = t.elapsed().as_secs_f64() * 1e3;
-        let tm = &p.timings;
+        let (disc, g) = setup_with(50, samples, triangles);
+        let warm = warmed("h", &disc, &g);
+        let start = std::time::Instant::now();
+        let p = project("h", &mut warm.clone(), &bent(&g, 331.0));
         eprintln!(
-            "scaling h cage 50 |A| {samples} triangles {}: {ms:.0} ms total, reference {:.0}, \
-             solve {:.0} ({} solves, {} iterations), integrate {:.0}, certificate {:.0}, \
-             {} rounds, {:?}",
+            "scaling h drag cage 50 |A| {samples} (now {}) triangles {}: {}",
+            warm.a.len(),
             disc.mesh.triangles().len(),
-            tm.reference,
-            tm.solve,
-            p.solves.len(),
-            p.iterations(),
-            tm.integrate,
-            tm.certificate,
-            p.resampling_rounds,
-            p.status
+            describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
     }
 }

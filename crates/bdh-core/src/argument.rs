@@ -119,6 +119,62 @@ fn segment(
     Some(segment(g, a, ga, m, gm, depth + 1)? + segment(g, m, gm, b, gb, depth + 1)?)
 }
 
+/// The change of `arg Γ` from `a` to `b` when every refined step turns by less than π/4 within
+/// the depth limit (`None` where `Γ` vanishes or the limit is reached).
+fn segment_certain(
+    g: &CauchyFunction,
+    a: Complex64,
+    ga: Complex64,
+    b: Complex64,
+    gb: Complex64,
+    depth: u32,
+) -> Option<f64> {
+    if ga.norm() == 0.0 || gb.norm() == 0.0 {
+        return None;
+    }
+    let step = (gb / ga).arg();
+    if step.abs() < PI / 4.0 {
+        return Some(step);
+    }
+    if depth > 14 {
+        return None;
+    }
+    let m = (a + b) * 0.5;
+    let gm = g.eval(m);
+    Some(
+        segment_certain(g, a, ga, m, gm, depth + 1)? + segment_certain(g, m, gm, b, gb, depth + 1)?,
+    )
+}
+
+/// The winding number of `Γ` along the boundary through the samples `a` (counterclockwise, with
+/// the polygon corners `gaps[i]` between `a[i]` and `a[i+1]`), `Γ = gamma_a` at the samples: by
+/// the argument principle the number of zeros of the holomorphic `Γ` inside. `None` when a step
+/// could not be resolved below π/4 (a zero on or very near the boundary).
+pub fn boundary_winding(
+    gamma: &CauchyFunction,
+    a: &[Complex64],
+    gaps: &[Vec<Complex64>],
+    gamma_a: &[Complex64],
+) -> Option<i64> {
+    let na = a.len();
+    let mut total = 0.0;
+    for i in 0..na {
+        let j = (i + 1) % na;
+        let mut path = vec![(a[i], gamma_a[i])];
+        path.extend(
+            gaps.get(i)
+                .into_iter()
+                .flatten()
+                .map(|&c| (c, gamma.eval(c))),
+        );
+        path.push((a[j], gamma_a[j]));
+        for w in path.windows(2) {
+            total += segment_certain(gamma, w[0].0, w[0].1, w[1].0, w[1].1, 0)?;
+        }
+    }
+    Some((total / TAU).round() as i64)
+}
+
 /// Number of zeros of `gamma` inside the closed loop `pts`, by the change of argument.
 fn count_zeros(gamma: &CauchyFunction, pts: &[Complex64]) -> Option<i64> {
     let n = pts.len();
@@ -529,6 +585,23 @@ mod tests {
                 assert!((x - y).norm() < 1e-12, "{x} vs {y}");
             }
             assert!(!a.is_empty(), "the test functions have zeros in the disk");
+        }
+    }
+
+    #[test]
+    fn boundary_winding_counts_the_zeros_inside() {
+        let (p, cage, _) = disk();
+        let a = BoundarySamples::uniform(&p, 200).points;
+        for (f, zeros) in [
+            (derivative_of(&cage, |z| (z - 0.05) * (z - 0.05)), 1),
+            (
+                derivative_of(&cage, |z| (z - 0.2) * (z - 0.2) * (z + 0.3)),
+                2,
+            ),
+            (derivative_of(&cage, |z| z * 0.5 + z * z * z * 0.1), 0),
+        ] {
+            let ga: Vec<Complex64> = a.iter().map(|&z| f.eval(z)).collect();
+            assert_eq!(boundary_winding(&f, &a, &[], &ga), Some(zeros));
         }
     }
 

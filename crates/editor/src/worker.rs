@@ -1,9 +1,12 @@
 //! The worker thread: turns scenes into projected, certified meshes without blocking the UI.
 //!
 //! It keeps the newest request only (older ones waiting in the channel are dropped), raises a
-//! cancel flag that stops a running clarabel solve when a newer request arrives, builds the
-//! discretization (mesh, Cauchy matrices, bases) only when the shape-dependent part of the scene
-//! changes, tags each result with the request's generation and asks egui to repaint.
+//! cancel flag that stops a running solve (interior-point or clarabel) when a newer request
+//! arrives, builds the discretization (mesh, Cauchy matrices, bases) only when the
+//! shape-dependent part of the scene changes and otherwise reuses the one the last projection
+//! left — with the samples it added and its warm start (`spaces::working_set`), so a drag starts
+//! where the previous one ended — tags each result with the request's generation and asks egui
+//! to repaint.
 
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -15,7 +15,10 @@
 //! with `1/η` and `-w̄₁`. For the orthant, `W = diag(√(s/z))`.
 //!
 //! The structure: in every space a few columns of G are dense (the coefficients ξ of the basis,
-//! which every boundary sample sees) and the rest are local (the `r_i`, `t_i` of one sample). The
+//! which every boundary sample sees) and the rest are local (the `r_i`, `t_i` of one sample).
+//! Where each local column belongs to the rows of one sample, [`clusters`] eliminates them per
+//! sample and the normal equations reduce to one dense product and one dense Cholesky on ξ.
+//! Otherwise (the general path below) the
 //! normal matrix is assembled as a sparse matrix whose dense block `Σ_b (W_b⁻¹G_b)ᵀ(W_b⁻¹G_b)`
 //! restricted to the dense columns is one matrix product `RᵀR` over the stacked scaled rows; the
 //! local pairs are scattered per cone. It is factored by faer's supernodal sparse Cholesky with

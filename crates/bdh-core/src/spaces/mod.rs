@@ -1232,9 +1232,18 @@ impl ReferenceZeros {
         let refs = ReferenceSamples::new(disc, g);
         let gamma = gamma_of(disc, g, &refs);
         let started = Instant::now();
-        // The precomputed skip test is for the discretization's own cage.
+        // The precomputed matrices and skip test are for the discretization's own cage.
         let own_cage = gamma.cage.as_slice() == disc.cage.vertices();
+        // No turn of Γ along the boundary: by the argument principle no zero inside, and the
+        // search over the mesh is skipped.
+        let gamma_a: Vec<Complex64> = match gamma.order {
+            Order::Value if own_cage => cauchy::apply(&disc.c_a, &gamma.coeffs),
+            Order::First if own_cage => cauchy::apply(&disc.d_a, &gamma.coeffs),
+            _ => disc.a.iter().map(|&p| gamma.eval(p)).collect(),
+        };
+        let winding = crate::argument::boundary_winding(&gamma, &disc.a, &disc.a_gaps(), &gamma_a);
         let (zeros, integrated) = match gamma.order {
+            _ if winding == Some(0) => (Vec::new(), 0),
             Order::Value | Order::First if own_cage => {
                 crate::argument::find_zeros_with(&gamma, &disc.mesh, &disc.skip_test(gamma.order))
             }
