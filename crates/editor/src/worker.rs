@@ -176,7 +176,7 @@ fn solve(
         {
             Ok(s) => {
                 stats.setups.fetch_add(1, Ordering::Relaxed);
-                *cache = Some((key, req.base.clone(), s.discretization.clone()));
+                *cache = Some((key.clone(), req.base.clone(), s.discretization.clone()));
                 s
             }
             Err(e) => return fail(e.to_string()),

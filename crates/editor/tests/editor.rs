@@ -233,40 +233,60 @@ fn measure_frames_and_latency() {
             })
             .collect();
         doc.scene.reference = ReferenceSpec::Cage { targets };
+        // Bounds the bent reference breaks (σ_f reaches 0.47 and Σ_f 1.6 along the bend), so
+        // every drag goes through the solver.
+        doc.scene.bounds = bdh_core::scene::BoundsSpec {
+            sigma_min: 0.7,
+            sigma_max: 1.3,
+            k: 0.2,
+        };
         h.state_mut()
             .pending
             .push(editor::command::Command::Load(Box::new(doc)));
         settle(&mut h);
-        // Now nudge one cage target and time frames until the result arrives.
+        // Now nudge one cage target, six times in a row (a drag), and time the frames until
+        // each result arrives.
+        let mut latencies = Vec::new();
         let mut worst: f64 = 0.0;
-        let t0 = Instant::now();
-        let target = h.state().doc.cage_targets().unwrap()[3];
-        h.state_mut()
-            .pending
-            .push(editor::command::Command::MoveCageTarget {
-                index: 3,
-                target: [target[0] + 0.05, target[1]],
-            });
         let mut frames = 0;
-        loop {
-            let t = Instant::now();
-            h.step();
-            worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
-            frames += 1;
-            let s = h.state();
-            if s.solution
-                .as_ref()
-                .is_some_and(|x| x.generation == s.generation)
-            {
-                break;
+        for step in 0..6 {
+            let t0 = Instant::now();
+            let target = h.state().doc.cage_targets().unwrap()[3];
+            h.state_mut()
+                .pending
+                .push(editor::command::Command::MoveCageTarget {
+                    index: 3,
+                    target: [target[0] + 0.02, target[1]],
+                });
+            loop {
+                let t = Instant::now();
+                h.step();
+                worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
+                frames += 1;
+                let s = h.state();
+                if s.solution
+                    .as_ref()
+                    .is_some_and(|x| x.generation == s.generation)
+                {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(2));
             }
-            std::thread::sleep(Duration::from_millis(5));
+            latencies.push(t0.elapsed().as_secs_f64() * 1e3);
+            let s = h.state().solution.as_ref().unwrap();
+            eprintln!(
+                "cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; {}",
+                latencies[step], s.timings, s.certificate
+            );
         }
-        let latency = t0.elapsed().as_secs_f64() * 1e3;
-        let s = h.state().solution.as_ref().unwrap();
+        let mut sorted = latencies[1..].to_vec();
+        sorted.sort_by(f64::total_cmp);
         eprintln!(
-            "cage {cage} |A| {samples}: drag-to-screen {latency:.0} ms over {frames} frames, worst frame {worst:.1} ms; {} ; {}",
-            s.timings, s.certificate
+            "cage {cage} |A| {samples}: drag-to-screen first {:.0} ms, then median {:.0} ms \
+             (max {:.0}) over {frames} frames, worst frame {worst:.1} ms",
+            latencies[0],
+            sorted[sorted.len() / 2],
+            sorted[sorted.len() - 1]
         );
     }
 }

@@ -426,10 +426,7 @@ impl<'a> Factored<'a> {
             // y = R₁₁⁻ᵀ b_S (forward substitution with the lower R₁₁ᵀ).
             let mut y: Vec<f64> = cl.locals.iter().map(|&c| b[c]).collect();
             for i in 0..q {
-                let mut v = y[i];
-                for k in 0..i {
-                    v -= f.r11[k * q + i] * y[k];
-                }
+                let v = y[i] - (0..i).map(|k| f.r11[k * q + i] * y[k]).sum::<f64>();
                 y[i] = v / f.r11[i * q + i];
             }
             for g in 0..d {
@@ -458,17 +455,14 @@ impl<'a> Factored<'a> {
         }
         for ((cl, f), mut y) in cs.list.iter().zip(&self.factors).zip(ys) {
             let (q, d) = (cl.q(), cl.d());
-            for i in 0..q {
-                y[i] -= (0..d)
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi -= (0..d)
                     .map(|g| f.r12[i * d + g] * vx[cl.v0 + g])
                     .sum::<f64>();
             }
             // x_S = R₁₁⁻¹ y (back substitution).
             for i in (0..q).rev() {
-                let mut v = y[i];
-                for k in i + 1..q {
-                    v -= f.r11[i * q + k] * y[k];
-                }
+                let v = y[i] - (i + 1..q).map(|k| f.r11[i * q + k] * y[k]).sum::<f64>();
                 y[i] = v / f.r11[i * q + i];
             }
             for (i, &c) in cl.locals.iter().enumerate() {

@@ -16,7 +16,7 @@
 //!
 //! The structure: in every space a few columns of G are dense (the coefficients ξ of the basis,
 //! which every boundary sample sees) and the rest are local (the `r_i`, `t_i` of one sample).
-//! Where each local column belongs to the rows of one sample, [`clusters`] eliminates them per
+//! Where each local column belongs to the rows of one sample, `ipm::clusters` eliminates them per
 //! sample and the normal equations reduce to one dense product and one dense Cholesky on ξ.
 //! Otherwise (the general path below) the
 //! normal matrix is assembled as a sparse matrix whose dense block `Σ_b (W_b⁻¹G_b)ᵀ(W_b⁻¹G_b)`
@@ -74,7 +74,7 @@ pub struct Ipm {
     /// certificate of infeasibility on (`MaxIterations`, `NumericalError`).
     pub fallback: Clarabel,
     pub fallback_on_failure: bool,
-    /// Eliminate the local variables per sample cluster ([`clusters`]) where the problem has
+    /// Eliminate the local variables per sample cluster (`ipm::clusters`) where the problem has
     /// that structure; `false` forces the general sparse path (for comparisons).
     pub local_elimination: bool,
 }
