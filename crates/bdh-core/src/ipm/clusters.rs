@@ -62,8 +62,10 @@ pub(super) struct Clusters {
     list: Vec<Cluster>,
     /// The distinct dense vectors of all clusters as rows (`Σ_C d_C × nd`).
     v: faer::Mat<f64>,
-    /// `P` among the dense columns: (dense position i, j, value), upper entries.
-    p_dd: Vec<(usize, usize, f64)>,
+    /// `P` among the dense columns, full (`nd × nd`), and its diagonal entries among the local
+    /// columns (column, value).
+    p_dense: faer::Mat<f64>,
+    p_local: Vec<(usize, f64)>,
     /// Rows of `R` in all: `Σ_C d_C`.
     dense_rows: usize,
 }
@@ -259,10 +261,22 @@ impl Clusters {
             all_vectors.extend(vectors);
         }
         let v = faer::Mat::<f64>::from_fn(dense_rows, nd, |g, k| all_vectors[g * nd + k]);
+        let mut p_dense = faer::Mat::<f64>::zeros(nd, nd);
+        for (i, j, val) in p_dd {
+            p_dense[(i, j)] += val;
+            if i != j {
+                p_dense[(j, i)] += val;
+            }
+        }
+        let p_local = (0..st.n)
+            .filter(|&c| p_diag[c] != 0.0)
+            .map(|c| (c, p_diag[c]))
+            .collect();
         Some(Self {
             list,
             v,
-            p_dd,
+            p_dense,
+            p_local,
             dense_rows,
         })
     }
@@ -395,12 +409,7 @@ impl<'a> Factored<'a> {
             let (i, j) = (i.max(j), i.min(j));
             gram[(i, j)]
         });
-        for &(i, j, v) in &clusters.p_dd {
-            m[(i, j)] += v;
-            if i != j {
-                m[(j, i)] += v;
-            }
-        }
+        m += &clusters.p_dense;
         for k in 0..nd {
             let dk = m[(k, k)];
             m[(k, k)] += dk.abs() * 1e-12 + 1e-14;
@@ -501,6 +510,31 @@ impl Clusters {
             );
         }
         (0..self.dense_rows).map(|g| out[(g, 0)]).collect()
+    }
+
+    /// `P x`: one dense product on the dense columns and the local diagonal.
+    pub(super) fn p_times(&self, st: &Structure, x: &[f64]) -> Vec<f64> {
+        let nd = st.dense.len();
+        let xd: Vec<f64> = st.dense.iter().map(|&c| x[c]).collect();
+        let mut yd = vec![0.0; nd];
+        if nd > 0 {
+            faer::linalg::matmul::matmul(
+                faer::MatMut::from_column_major_slice_mut(&mut yd, nd, 1),
+                faer::Accum::Replace,
+                self.p_dense.as_ref(),
+                faer::MatRef::from_column_major_slice(&xd, nd, 1),
+                1.0,
+                faer::Par::Seq,
+            );
+        }
+        let mut out = vec![0.0; x.len()];
+        for (k, &c) in st.dense.iter().enumerate() {
+            out[c] = yd[k];
+        }
+        for &(c, v) in &self.p_local {
+            out[c] += v * x[c];
+        }
+        out
     }
 
     /// `G x`, the dense columns through `V x_D` (one product) and `E`.

@@ -562,8 +562,12 @@ impl Structure {
             .collect()
     }
 
-    /// `P x` from P's upper-triangle entries.
+    /// `P x` from P's upper-triangle entries (by the clusters' dense block where there are
+    /// clusters).
     fn p_times(&self, x: &[f64]) -> Vec<f64> {
+        if let Some(c) = &self.clusters {
+            return c.p_times(self, x);
+        }
         let mut out = vec![0.0; x.len()];
         for &(i, j, v) in &self.p_entries {
             out[i] += v * x[j];
@@ -701,18 +705,6 @@ fn small_qr_r(b: &mut [f64], dim: usize, k: usize) -> Vec<f64> {
         }
     }
     r
-}
-
-/// `P x` from P's upper-triangle triplets.
-fn p_times(problem: &ConicProblem, x: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; x.len()];
-    for &(i, j, v) in &problem.p.entries {
-        out[i] += v * x[j];
-        if i != j {
-            out[j] += v * x[i];
-        }
-    }
-    out
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -1230,7 +1222,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
         {
             return Ok((SolveStatus::Cancelled, x, s, z, iteration));
         }
-        let px = p_times(problem, &x);
+        let px = st.p_times(&x);
         let gx = st.gx(&x);
         let gtz = st.gtz(&z);
         let rx: Vec<f64> = (0..n).map(|j| px[j] + q[j] + gtz[j]).collect();
@@ -1340,6 +1332,8 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
             let r2: Vec<f64> = (0..m).map(|i| bz[i] - wc[i]).collect();
             let (mut dx, mut dz) = (vec![0.0; n], vec![0.0; m]);
             let (mut e1, mut e2) = (bx.clone(), r2.clone());
+            // G dx of the last refinement step, for ds.
+            let mut gdx = Vec::new();
             for _ in 0..3 {
                 let (cx, cz) = reduced(&e1, &e2);
                 for j in 0..n {
@@ -1349,9 +1343,9 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                     dz[i] += cz[i];
                 }
                 // Residuals of the whole system.
-                let pdx = p_times(problem, &dx);
+                let pdx = st.p_times(&dx);
                 let gtdz = st.gtz(&dz);
-                let gdx = st.gx(&dx);
+                gdx = st.gx(&dx);
                 let mut w2dz = dz.clone();
                 for (k, b) in st.blocks.iter().enumerate() {
                     let r = b.range();
@@ -1365,7 +1359,6 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                     break;
                 }
             }
-            let gdx = st.gx(&dx);
             let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
             (dx, ds, dz)
         };
