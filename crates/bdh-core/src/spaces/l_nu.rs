@@ -25,6 +25,7 @@ use crate::distortion::Bounds;
 use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
 use crate::reference::ReferenceMap;
 use crate::spaces::l_psi::log_modulus;
+use crate::spaces::working_set::WarmStart;
 
 /// λ_ν of Eq. (22).
 pub const LAMBDA_NU: f64 = 1.0;
@@ -41,14 +42,16 @@ struct Layout {
     total: usize,
 }
 
-fn layout(ml: usize, mn: usize, na: usize, ns: usize) -> Layout {
+/// Blocks for `na` samples of A (the L1 fit), `nw` of them with the bounds (20) imposed (`t`,
+/// `e`) and `ns` interior samples.
+fn layout(ml: usize, mn: usize, na: usize, nw: usize, ns: usize) -> Layout {
     let l = 0;
     let nu = ml;
     let u = nu + mn;
     let v = u + na;
     let t = v + na;
-    let e = t + na;
-    let w = e + na;
+    let e = t + nw;
+    let w = e + nw;
     Layout {
         l,
         nu,
@@ -68,58 +71,72 @@ pub fn problem(
     theta: &[f64],
     bounds: &Bounds,
 ) -> ConicProblem {
+    let all: Vec<usize> = (0..disc.a.len()).collect();
+    problem_on(disc, refs, theta, bounds, &all)
+}
+
+/// The problem (22) with the bounds (20) imposed at the samples `set` of A (sorted); the L1 fit
+/// `E_l` covers all of A.
+fn problem_on(
+    disc: &Discretization,
+    refs: &ReferenceSamples,
+    theta: &[f64],
+    bounds: &Bounds,
+    set: &[usize],
+) -> ConicProblem {
     let lb = disc.l_basis();
     let (nb, s_re, s_im) = disc.nu_basis();
     let s_idx = &disc.interior_subsample;
-    let (na, ns) = (disc.a.len(), s_idx.len());
-    let lay = layout(lb.dim(), nb.dim(), na, ns);
+    let (na, nw, ns) = (disc.a.len(), set.len(), s_idx.len());
+    let lay = layout(lb.dim(), nb.dim(), na, nw, ns);
     let ln_gz = log_modulus(&refs.gz_a);
     let weight = LAMBDA_NU * disc.b.len() as f64 / ns.max(1) as f64;
 
     let mut q = vec![0.0; lay.total];
-    for v in &mut q[lay.u..lay.t] {
+    for v in &mut q[lay.u..lay.u + 2 * na] {
         *v = 1.0;
     }
     for v in &mut q[lay.w..] {
         *v = weight;
     }
-    // Rows: 7|A| nonnegative, 3|A| SOC (t, ν), 3|S| SOC (w, ν - ν_g), 3|A| exponential.
-    let (soc_a, soc_s, exp0) = (7 * na, 10 * na, 10 * na + 3 * ns);
-    let rows = exp0 + 3 * na;
+    // Rows: 4|A| + 3|W| nonnegative, 3|W| SOC (t, ν), 3|S| SOC (w, ν - ν_g), 3|W| exponential.
+    let (soc_a, soc_s) = (4 * na + 3 * nw, 4 * na + 6 * nw);
+    let exp0 = soc_s + 3 * ns;
+    let rows = exp0 + 3 * nw;
     let mut g = Triplets::new(rows, lay.total);
     let mut h = vec![0.0; rows];
     push_l1_fit(&mut g, &mut h, 0, (lay.l, lay.u, lay.v), lb, &ln_gz, theta);
     let ln_big = bounds.big_sigma.ln();
-    for i in 0..na {
-        let r = 4 * na + 3 * i;
+    for (k, &i) in set.iter().enumerate() {
+        let r = 4 * na + 3 * k;
         // t_i <= k
-        g.push(r, lay.t + i, 1.0);
+        g.push(r, lay.t + k, 1.0);
         h[r] = bounds.k;
         // t_i + Re l_i <= ln Σ
-        g.push(r + 1, lay.t + i, 1.0);
+        g.push(r + 1, lay.t + k, 1.0);
         for j in 0..lb.dim() {
             g.push(r + 1, lay.l + j, lb.re[(i, j)]);
         }
         h[r + 1] = ln_big;
         // e_i + t_i <= 1
-        g.push(r + 2, lay.e + i, 1.0);
-        g.push(r + 2, lay.t + i, 1.0);
+        g.push(r + 2, lay.e + k, 1.0);
+        g.push(r + 2, lay.t + k, 1.0);
         h[r + 2] = 1.0;
         // (t_i, Re ν_i, Im ν_i) ∈ Q³
-        let s = soc_a + 3 * i;
-        g.push(s, lay.t + i, -1.0);
+        let s = soc_a + 3 * k;
+        g.push(s, lay.t + k, -1.0);
         for j in 0..nb.dim() {
             g.push(s + 1, lay.nu + j, -nb.re[(i, j)]);
             g.push(s + 2, lay.nu + j, -nb.im[(i, j)]);
         }
         // (ln σ - Re l_i, 1, e_i) ∈ K_exp
-        let x = exp0 + 3 * i;
+        let x = exp0 + 3 * k;
         for j in 0..lb.dim() {
             g.push(x, lay.l + j, lb.re[(i, j)]);
         }
         h[x] = bounds.sigma.ln();
         h[x + 1] = 1.0;
-        g.push(x + 2, lay.e + i, -1.0);
+        g.push(x + 2, lay.e + k, -1.0);
     }
     for (k, &b) in s_idx.iter().enumerate() {
         let gz = refs.gz_b[b];
@@ -142,9 +159,9 @@ pub fn problem(
         h[s + 1] = -nu_g.re;
         h[s + 2] = -nu_g.im;
     }
-    let mut cones = vec![Cone::Nonnegative(7 * na)];
-    cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), na + ns));
-    cones.extend(std::iter::repeat_n(Cone::Exponential, na));
+    let mut cones = vec![Cone::Nonnegative(4 * na + 3 * nw)];
+    cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), nw + ns));
+    cones.extend(std::iter::repeat_n(Cone::Exponential, nw));
     ConicProblem {
         p: Triplets::new(lay.total, lay.total),
         q,
@@ -154,16 +171,88 @@ pub fn problem(
     }
 }
 
+fn lb_dim(disc: &Discretization) -> usize {
+    disc.l_basis().dim()
+}
+
 /// `ν_j` from a solution `x` of [`problem`].
 pub fn nu_coefficients(disc: &Discretization, x: &[f64]) -> Vec<num_complex::Complex64> {
     let (nb, _, _) = disc.nu_basis();
-    let lay = layout(
-        disc.l_basis().dim(),
-        nb.dim(),
-        disc.a.len(),
-        disc.interior_subsample.len(),
-    );
-    nb.coefficients(&x[lay.nu..lay.nu + nb.dim()])
+    nb.coefficients(&x[lb_dim(disc)..lb_dim(disc) + nb.dim()])
+}
+
+/// `|ν(p_i)|` and the radius `min(k, ln Σ - Re l(p_i), 1 - σ e^{-Re l(p_i)})` the bounds (20)
+/// allow it at every sample of A, for a solution `x` (only its ξ_l, ξ_ν are read).
+fn nu_and_radius(disc: &Discretization, x: &[f64], bounds: &Bounds) -> (Vec<f64>, Vec<f64>) {
+    let lb = disc.l_basis();
+    let (nb, _, _) = disc.nu_basis();
+    let (ml, mn) = (lb.dim(), nb.dim());
+    let xl = nalgebra::DVector::from_column_slice(&x[..ml]);
+    let xn = nalgebra::DVector::from_column_slice(&x[ml..ml + mn]);
+    let re_l = &lb.re * &xl;
+    let (nu_re, nu_im) = (&nb.re * &xn, &nb.im * &xn);
+    let ln_big = bounds.big_sigma.ln();
+    let abs_nu = nu_re
+        .iter()
+        .zip(nu_im.iter())
+        .map(|(a, b)| a.hypot(*b))
+        .collect();
+    let radius = re_l
+        .iter()
+        .map(|&l| {
+            bounds
+                .k
+                .min(ln_big - l)
+                .min(1.0 - bounds.sigma * (-l).exp())
+        })
+        .collect();
+    (abs_nu, radius)
+}
+
+/// The problem (22) on a working set of A (see [`super::working_set`]): the bounds (20) at the
+/// samples where they may be active, checked at the rest; with none imposed the problem has no
+/// exponential cone and the interior-point back end solves it alone. Starts from `hint` (the
+/// previous projection's active samples) and the samples where `|g_z|` comes within 10% of σ or
+/// Σ; updates `hint`.
+fn solve_problem(
+    disc: &Discretization,
+    refs: &ReferenceSamples,
+    theta: &[f64],
+    bounds: &Bounds,
+    hint: &mut Vec<usize>,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) -> Result<Vec<f64>, SolveStatus> {
+    let na = disc.a.len();
+    let mut start = vec![false; na];
+    for (i, gz) in refs.gz_a.iter().enumerate() {
+        let r = gz.norm();
+        start[i] = r < 1.1 * bounds.sigma || r > bounds.big_sigma / 1.1;
+    }
+    for &i in hint.iter() {
+        if i < na {
+            start[i] = true;
+        }
+    }
+    let solved = super::working_set::solve_on_working_set(
+        na,
+        start,
+        |set| {
+            let prob = problem_on(disc, refs, theta, bounds, set);
+            let sol = timed_solve("lnu_socp", solver, &prob, records);
+            if !sol.status.is_usable() {
+                return Err(sol.status);
+            }
+            Ok(sol.x)
+        },
+        |x, set| {
+            let (abs_nu, radius) = nu_and_radius(disc, x, bounds);
+            super::working_set::violations(&abs_nu, &radius, set, bounds.sigma)
+        },
+    )?;
+    let (abs_nu, radius) = nu_and_radius(disc, &solved.value, bounds);
+    *hint = super::working_set::active(&abs_nu, &radius, &solved.working_set);
+    Ok(solved.value)
 }
 
 fn solve_once(
@@ -171,37 +260,31 @@ fn solve_once(
     refs: &ReferenceSamples,
     arg: &ArgumentExtraction,
     bounds: &Bounds,
+    warm: &mut WarmStart,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Solved, SolveStatus> {
-    let prob = problem(disc, refs, &arg.theta, bounds);
-    let sol = timed_solve("lnu_socp", solver, &prob, records);
-    if !sol.status.is_usable() {
-        return Err(sol.status);
-    }
+    let x = solve_problem(
+        disc,
+        refs,
+        &arg.theta,
+        bounds,
+        &mut warm.nu_active,
+        solver,
+        records,
+    )?;
     let lb = disc.l_basis();
     let (nb, _, _) = disc.nu_basis();
-    let lay = layout(
-        lb.dim(),
-        nb.dim(),
-        disc.a.len(),
-        disc.interior_subsample.len(),
-    );
-    let l = lb.coefficients(&sol.x[lay.l..lay.l + lb.dim()]);
-    let nu = nb.coefficients(&sol.x[lay.nu..lay.nu + nb.dim()]);
+    let (ml, mn) = (lb.dim(), nb.dim());
+    let l = lb.coefficients(&x[..ml]);
+    let nu = nb.coefficients(&x[ml..ml + mn]);
     // How often the convexified Σ bound (19) is active: |ν| = ln Σ - Re l up to 1e-6.
     let ln_big = bounds.big_sigma.ln();
     let active = (0..disc.a.len())
         .filter(|&i| {
-            let re_l: f64 = (0..lb.dim())
-                .map(|j| lb.re[(i, j)] * sol.x[lay.l + j])
-                .sum();
-            let nu_re: f64 = (0..nb.dim())
-                .map(|j| nb.re[(i, j)] * sol.x[lay.nu + j])
-                .sum();
-            let nu_im: f64 = (0..nb.dim())
-                .map(|j| nb.im[(i, j)] * sol.x[lay.nu + j])
-                .sum();
+            let re_l: f64 = (0..ml).map(|j| lb.re[(i, j)] * x[j]).sum();
+            let nu_re: f64 = (0..mn).map(|j| nb.re[(i, j)] * x[ml + j]).sum();
+            let nu_im: f64 = (0..mn).map(|j| nb.im[(i, j)] * x[ml + j]).sum();
             nu_re.hypot(nu_im) >= ln_big - re_l - 1e-6
         })
         .count();
@@ -237,12 +320,13 @@ pub fn project(
         g,
         bounds,
         Space::Lnu,
-        |disc, refs, imposed, _warm, records| {
+        |disc, refs, imposed, warm, records| {
             solve_once(
                 disc,
                 refs,
                 &zeros.branch(disc, refs),
                 imposed,
+                warm,
                 solver,
                 records,
             )
@@ -250,4 +334,69 @@ pub fn project(
     );
     p.diagnostics.argument_ms = Some(zeros.ms);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::conic::Clarabel;
+    use crate::spaces::test_bend::bent;
+
+    /// The continuous branch of `arg g_z` along A (the bends have no zeros of `g_z`).
+    fn branch(refs: &ReferenceSamples) -> Vec<f64> {
+        let mut theta = vec![refs.gz_a[0].arg()];
+        for i in 1..refs.gz_a.len() {
+            theta.push(theta[i - 1] + (refs.gz_a[i] / refs.gz_a[i - 1]).arg());
+        }
+        theta
+    }
+
+    #[test]
+    fn the_working_set_solution_is_the_optimum_of_the_whole_problem() {
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        for degrees in [90.0, 330.0] {
+            let (mut disc, g) = bent(degrees);
+            disc.set_interior_subsample(100);
+            let refs = ReferenceSamples::new(&disc, &g);
+            let theta = branch(&refs);
+            let full = problem(&disc, &refs, &theta, &bounds);
+            let whole = Clarabel::default().solve(&full);
+            assert!(whole.status.is_usable());
+            let mut hint = Vec::new();
+            let mut records = Vec::new();
+            let x = solve_problem(
+                &disc,
+                &refs,
+                &theta,
+                &bounds,
+                &mut hint,
+                &Clarabel::default(),
+                &mut records,
+            )
+            .unwrap();
+            // The objective Σ(u + v) + weight Σ w does not involve t and e: read it off the
+            // working-set solution's u, v and w.
+            let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
+            let (na, ns) = (disc.a.len(), disc.interior_subsample.len());
+            let weight = LAMBDA_NU * disc.b.len() as f64 / ns as f64;
+            let objective = x[ml + mn..ml + mn + 2 * na].iter().sum::<f64>()
+                + weight * x[x.len() - ns..].iter().sum::<f64>();
+            let rel = (objective - whole.objective).abs() / whole.objective.abs().max(1.0);
+            // The bounds (20) hold at every sample, imposed or not.
+            let (abs_nu, radius) = nu_and_radius(&disc, &x, &bounds);
+            for (i, (a, r)) in abs_nu.iter().zip(&radius).enumerate() {
+                assert!(*a <= r + 1e-7, "{degrees}° sample {i}: |ν| {a} > {r}");
+            }
+            // The mild bend: one solve, and no sample where the bounds are active.
+            if degrees == 90.0 {
+                assert_eq!(records.len(), 1, "{records:?}");
+                assert!(hint.is_empty(), "{hint:?}");
+            }
+            assert!(rel < 1e-6, "{degrees}°: {rel:e}");
+        }
+    }
 }

@@ -27,6 +27,58 @@ pub mod l_nu;
 pub mod l_psi;
 pub mod working_set;
 
+/// The bench bend on a small discretization, for the unit tests of the spaces.
+#[cfg(test)]
+pub(crate) mod test_bend {
+    use super::{Discretization, ProjectionSettings};
+    use crate::c;
+    use crate::cage::{Cage, CageParams};
+    use crate::harmonic_map::HarmonicMap;
+    use crate::mesh::{Mesh, MeshParams};
+    use crate::polygon::Polygon;
+    use num_complex::Complex64;
+
+    /// The bar [0,6]×[0,1] bent by `degrees` plus `conj(0.35 z)`, on a small mesh.
+    pub(crate) fn bent(degrees: f64) -> (Discretization, HarmonicMap) {
+        let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+        let cage = Cage::offset(
+            &poly,
+            &CageParams {
+                min_vertices: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let theta = degrees.to_radians();
+        let radius = 6.0 / theta;
+        let bend = |z: Complex64| {
+            c(0.0, radius)
+                + (radius - z.im)
+                    * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+        };
+        let g = HarmonicMap {
+            cage: cage.vertices().to_vec(),
+            phi: cage.vertices().iter().map(|&z| bend(z)).collect(),
+            psi: cage.vertices().iter().map(|&z| 0.35 * z).collect(),
+        };
+        let mesh = Mesh::build(
+            &poly,
+            &MeshParams {
+                triangles: 1500,
+                extra_vertices: vec![c(3.0, 0.5)],
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let root = mesh.extra_vertices()[0];
+        let settings = ProjectionSettings {
+            boundary_samples: 200,
+            ..Default::default()
+        };
+        (Discretization::new(poly, cage, mesh, root, settings), g)
+    }
+}
+
 use std::sync::Arc;
 use std::time::Instant;
 

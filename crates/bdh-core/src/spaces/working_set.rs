@@ -37,9 +37,10 @@ pub struct WarmStart {
     key: Option<(Space, [u64; 3])>,
     /// The relative margin the last projection ended with.
     pub margin: f64,
-    /// Active samples of (13) (H) and of the ψ step (29).
+    /// Active samples of (13) (H), of the ψ step (29) and of Lν's bounds (20).
     pub(crate) h_active: Vec<usize>,
     pub(crate) psi_active: Vec<usize>,
+    pub(crate) nu_active: Vec<usize>,
 }
 
 impl WarmStart {
@@ -68,6 +69,7 @@ impl WarmStart {
     pub(crate) fn samples_changed(&mut self) {
         self.h_active.clear();
         self.psi_active.clear();
+        self.nu_active.clear();
     }
 }
 
