@@ -231,9 +231,10 @@ mod feasibility {
 fn ipm_and_clarabel_agree_on_the_space_problems() {
     use bdh_core::conic::Clarabel;
     use bdh_core::ipm::Ipm;
-    use bdh_core::spaces::l_psi;
+    use bdh_core::spaces::{l_nu, l_psi};
     for (cage, samples, degrees) in [(30, 120, 270.0), (50, 300, 330.0)] {
-        let disc = discretize(&bar(), cage, samples, vec![c(3.0, 0.5)]);
+        let mut disc = discretize(&bar(), cage, samples, vec![c(3.0, 0.5)]);
+        disc.set_interior_subsample(200);
         let g = bent_bar(disc.cage.vertices(), degrees, 0.4);
         let refs = ReferenceSamples::new(&disc, &g);
         let ln_gz: Vec<f64> = refs.gz_a.iter().map(|z| z.norm().ln()).collect();
@@ -248,6 +249,7 @@ fn ipm_and_clarabel_agree_on_the_space_problems() {
             let a = Ipm::default().solve(&problem);
             let b = Clarabel::default().solve(&problem);
             assert_eq!(a.status, b.status, "{name} cage {cage}");
+            assert_eq!(a.backend, "ipm");
             let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
             assert!(
                 rel < 1e-6,
@@ -256,6 +258,29 @@ fn ipm_and_clarabel_agree_on_the_space_problems() {
                 b.objective
             );
         }
+        // Lν (22) with its exponential cones, θ the continuous branch of arg g_z (the bend has
+        // no zero of g_z). The nonsymmetric end game may stop at the reduced tolerances.
+        let mut theta = vec![refs.gz_a[0].arg()];
+        for i in 1..refs.gz_a.len() {
+            theta.push(theta[i - 1] + (refs.gz_a[i] / refs.gz_a[i - 1]).arg());
+        }
+        let problem = l_nu::problem(&disc, &refs, &theta, &PAPER_BOUNDS);
+        let a = Ipm::default().solve(&problem);
+        let b = Clarabel::default().solve(&problem);
+        assert!(
+            a.status.is_usable() && b.status.is_usable(),
+            "{:?} {:?}",
+            a.status,
+            b.status
+        );
+        assert_eq!(a.backend, "ipm");
+        let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+        assert!(
+            rel < 1e-6,
+            "lnu cage {cage}: ipm {} vs clarabel {} ({rel:.1e})",
+            a.objective,
+            b.objective
+        );
     }
 }
 

@@ -1,7 +1,7 @@
 //! A primal-dual interior-point method for the conic problems of the spaces, built around their
 //! structure: `min ½xᵀPx + qᵀx  s.t.  Gx + s = h,  s ∈ K` with `K` a product of nonnegative
-//! orthants and second-order cones (the exponential cone and equality rows are passed to
-//! clarabel, see [`Ipm::fallback`]).
+//! orthants, second-order cones and exponential cones (the last by a nonsymmetric primal-dual
+//! scaling, `ipm::exponential`); equality rows are passed to clarabel, see [`Ipm::fallback`].
 //!
 //! Method (Vandenberghe 2010, "The CVXOPT linear and quadratic cone program solvers"):
 //! Nesterov-Todd scaling `W` with `W z = W⁻¹ s = λ`, Mehrotra predictor-corrector, and each
@@ -43,6 +43,7 @@ use nalgebra::DMatrix;
 use crate::conic::{Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus};
 
 mod clusters;
+mod exponential;
 
 /// Clarabel's reduced feasibility and gap tolerances, for `AlmostSolved`.
 const REDUCED_FEAS: f64 = 1e-4;
@@ -69,7 +70,7 @@ pub struct Ipm {
     pub cancel: Option<Arc<AtomicBool>>,
     /// Print residuals and step lengths of every iteration to stderr.
     pub trace: bool,
-    /// Used for problems with zero or exponential cones, which this method does not handle,
+    /// Used for problems with zero cones (equality rows), which this method does not handle,
     /// and (when `fallback_on_failure`) for problems it ends without a solution or a
     /// certificate of infeasibility on (`MaxIterations`, `NumericalError`).
     pub fallback: Clarabel,
@@ -110,18 +111,21 @@ impl Ipm {
 
     /// Whether the problem's cones are all handled here (otherwise the fallback solves it).
     pub fn handles(problem: &ConicProblem) -> bool {
-        problem
-            .cones
-            .iter()
-            .all(|c| matches!(c, Cone::Nonnegative(_) | Cone::SecondOrder(_)))
+        problem.cones.iter().all(|c| {
+            matches!(
+                c,
+                Cone::Nonnegative(_) | Cone::SecondOrder(_) | Cone::Exponential
+            )
+        })
     }
 }
 
-/// One scaling block: a single orthant row or one second-order cone.
+/// One scaling block: a single orthant row, one second-order cone or one exponential cone.
 #[derive(Debug, Clone, Copy)]
 enum Block {
     Orthant(usize),
     Soc { start: usize, dim: usize },
+    Exp { start: usize },
 }
 
 impl Block {
@@ -129,6 +133,16 @@ impl Block {
         match *self {
             Block::Orthant(i) => i..i + 1,
             Block::Soc { start, dim } => start..start + dim,
+            Block::Exp { start } => start..start + 3,
+        }
+    }
+
+    /// The barrier parameter: 1 for an orthant row and an SOC (in the Jordan-algebra
+    /// normalisation `sᵀz = μ` on the central path), 3 for the exponential cone.
+    fn degree(&self) -> f64 {
+        match self {
+            Block::Exp { .. } => 3.0,
+            _ => 1.0,
         }
     }
 }
@@ -140,12 +154,23 @@ enum Scaling {
     Orthant(f64),
     /// `η` and `w̄`.
     Soc { eta: f64, w: Vec<f64> },
+    /// The primal-dual scaling `H` of an exponential cone (see [`exponential`]).
+    Exp(Box<exponential::ExpScaling>),
 }
 
 impl Scaling {
-    /// `W u` (or `W⁻¹ u` when `inverse`), in place.
+    /// `W u` (or `W⁻¹ u` when `inverse`), in place. For the exponential cone `W = L` with
+    /// `LLᵀ = H`: what the normal matrix needs (`(W⁻¹)ᵀW⁻¹ = H⁻¹`); `W⁻²` and `W²` themselves are
+    /// [`Scaling::inverse_squared`] and [`Scaling::squared`].
     fn apply(&self, u: &mut [f64], inverse: bool) {
         match self {
+            Scaling::Exp(e) => {
+                if inverse {
+                    e.w_inverse(u)
+                } else {
+                    e.w(u)
+                }
+            }
             Scaling::Orthant(d) => u[0] *= if inverse { 1.0 / d } else { *d },
             Scaling::Soc { eta, w } => {
                 let sign = if inverse { -1.0 } else { 1.0 };
@@ -162,10 +187,36 @@ impl Scaling {
     }
 }
 
+impl Scaling {
+    /// `u ← W⁻² u` (`H⁻¹ u` for the exponential cone).
+    fn inverse_squared(&self, u: &mut [f64]) {
+        match self {
+            Scaling::Exp(e) => e.h_solve(u),
+            _ => {
+                self.apply(u, true);
+                self.apply(u, true);
+            }
+        }
+    }
+
+    /// `u ← W² u` (`H u` for the exponential cone).
+    fn squared(&self, u: &mut [f64]) {
+        match self {
+            Scaling::Exp(e) => e.h_times(u),
+            _ => {
+                self.apply(u, false);
+                self.apply(u, false);
+            }
+        }
+    }
+}
+
 /// `u ∘ v` (Jordan product) on one block.
 fn jordan(block: &Block, u: &[f64], v: &[f64], out: &mut [f64]) {
     match block {
         Block::Orthant(_) => out[0] = u[0] * v[0],
+        // Not a Jordan algebra: the iteration never multiplies exponential blocks.
+        Block::Exp { .. } => out.copy_from_slice(&[0.0; 3]),
         Block::Soc { .. } => {
             out[0] = u.iter().zip(v).map(|(a, b)| a * b).sum();
             for k in 1..u.len() {
@@ -179,6 +230,7 @@ fn jordan(block: &Block, u: &[f64], v: &[f64], out: &mut [f64]) {
 fn jordan_divide(block: &Block, lambda: &[f64], d: &[f64], out: &mut [f64]) {
     match block {
         Block::Orthant(_) => out[0] = d[0] / lambda[0],
+        Block::Exp { .. } => out.copy_from_slice(d),
         Block::Soc { .. } => {
             let l1d1: f64 = lambda[1..].iter().zip(&d[1..]).map(|(a, b)| a * b).sum();
             let det = lambda[0] * lambda[0] - lambda[1..].iter().map(|a| a * a).sum::<f64>();
@@ -194,6 +246,8 @@ fn jordan_divide(block: &Block, lambda: &[f64], d: &[f64], out: &mut [f64]) {
 /// Largest `α` with `u + α du` in the block's cone (`u` interior), `f64::INFINITY` if unbounded.
 fn max_step(block: &Block, u: &[f64], du: &[f64]) -> f64 {
     match block {
+        // By backtracking in the iteration.
+        Block::Exp { .. } => f64::INFINITY,
         Block::Orthant(_) => {
             if du[0] < 0.0 {
                 -u[0] / du[0]
@@ -237,12 +291,19 @@ fn cone_violation(block: &Block, u: &[f64]) -> f64 {
     match block {
         Block::Orthant(_) => -u[0],
         Block::Soc { .. } => u[1..].iter().map(|x| x * x).sum::<f64>().sqrt() - u[0],
+        // Started at the central point instead.
+        Block::Exp { .. } => f64::NEG_INFINITY,
     }
 }
 
-/// The scaling point of `s`, `z` (both interior) and `λ = W z`.
-fn nt_scaling(block: &Block, s: &[f64], z: &[f64], lambda: &mut [f64]) -> Scaling {
-    match block {
+/// The scaling point of `s`, `z` (both interior) and `λ = W z`; for the exponential cone the
+/// primal-dual `H` (`None` if it is not positive definite).
+fn nt_scaling(block: &Block, s: &[f64], z: &[f64], lambda: &mut [f64], mu: f64) -> Option<Scaling> {
+    Some(match block {
+        Block::Exp { .. } => {
+            lambda.copy_from_slice(&[0.0; 3]);
+            Scaling::Exp(Box::new(exponential::ExpScaling::new(s, z, mu)?))
+        }
         Block::Orthant(_) => {
             let d = (s[0] / z[0]).sqrt();
             lambda[0] = (s[0] * z[0]).sqrt();
@@ -270,7 +331,7 @@ fn nt_scaling(block: &Block, s: &[f64], z: &[f64], lambda: &mut [f64]) -> Scalin
             scaling.apply(lambda, false);
             scaling
         }
-    }
+    })
 }
 
 /// The problem in the layout the iteration needs, and the normal matrix's fixed pattern.
@@ -340,6 +401,7 @@ impl Structure {
                     blocks.extend((row..row + d).map(Block::Orthant));
                 }
                 Cone::SecondOrder(d) => blocks.push(Block::Soc { start: row, dim: d }),
+                Cone::Exponential => blocks.push(Block::Exp { start: row }),
                 _ => return Err("unsupported cone".into()),
             }
             row += c.dim();
@@ -393,7 +455,7 @@ impl Structure {
             .map(|b| match *b {
                 // A row's columns are sorted and unique already.
                 Block::Orthant(r) => rows[r].iter().map(|e| e.0).collect(),
-                Block::Soc { .. } => {
+                Block::Soc { .. } | Block::Exp { .. } => {
                     let mut cols: Vec<usize> = b
                         .range()
                         .flat_map(|r| rows[r].iter().map(|e| e.0))
@@ -648,7 +710,7 @@ fn dense_units(
                     }
                 }
             }
-            Block::Soc { .. } => {
+            Block::Soc { .. } | Block::Exp { .. } => {
                 let (mut offsets, mut vectors) = (Vec::new(), Vec::new());
                 for (k, r) in block.range().enumerate() {
                     let part = dense_part(r);
@@ -1182,7 +1244,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
     let (n, m) = (st.n, st.m);
     let q = &problem.q;
     let h = &problem.h;
-    let degree = st.blocks.len() as f64;
+    let degree: f64 = st.blocks.iter().map(Block::degree).sum();
     // Initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|², s = h - Gx, z = Gx - h, each shifted
     // into the cone.
     let normal = Factor::new(st, None).map_err(|_| 0u32)?;
@@ -1203,11 +1265,18 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 u[b.range().start] += 1.0 + alpha;
             }
         }
+        for b in &st.blocks {
+            if let Block::Exp { start } = *b {
+                u[start..start + 3].copy_from_slice(&exponential::START);
+            }
+        }
     }
     let (hnorm, qnorm) = (norm_inf(h).max(1.0), norm_inf(q).max(1.0));
     let mut lambda = vec![0.0; m];
     let mut best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None;
     let mut stalled = 0;
+    // The smallest relative gap seen, and since when it has not improved by 10%.
+    let (mut best_gap, mut since_best) = (f64::INFINITY, 0u32);
     // On a numerical failure or the iteration cap: the last iterate within the reduced
     // tolerances, if any.
     let give_up = |best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, iteration: u32| match best {
@@ -1259,7 +1328,14 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 stalled += 1;
             }
             best = Some((x.clone(), s.clone(), z.clone()));
-            if stalled >= 3 {
+            // A gap that stops closing within the reduced tolerances (the end game of the
+            // exponential cones' nonsymmetric scaling) ends the solve as well.
+            if rel_gap < 0.9 * best_gap {
+                (best_gap, since_best) = (rel_gap, 0);
+            } else {
+                since_best += 1;
+            }
+            if stalled >= 3 || since_best >= 5 {
                 let (x, s, z) = best.take().expect("just set");
                 return Ok((SolveStatus::AlmostSolved, x, s, z, iteration));
             }
@@ -1278,14 +1354,21 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 return Ok((SolveStatus::DualInfeasible, x, s, z, iteration));
             }
         }
-        let scalings: Vec<Scaling> = st
+        let mu = gap / degree;
+        let Some(scalings) = st
             .blocks
             .iter()
             .map(|b| {
                 let r = b.range();
-                nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r])
+                nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r], mu)
             })
-            .collect();
+            .collect::<Option<Vec<Scaling>>>()
+        else {
+            if settings.trace {
+                eprintln!("ipm: an exponential cone's barrier Hessian failed");
+            }
+            return give_up(best, iteration);
+        };
         let normal = match Factor::new(st, Some(&scalings)) {
             Ok(n) => n,
             Err(e) => {
@@ -1301,8 +1384,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
         let w_inv2 = |u: &mut [f64]| {
             for (k, b) in st.blocks.iter().enumerate() {
                 let r = b.range();
-                scalings[k].apply(&mut u[r.clone()], true);
-                scalings[k].apply(&mut u[r], true);
+                scalings[k].inverse_squared(&mut u[r]);
             }
         };
         let reduced = |e1: &[f64], e2: &[f64]| {
@@ -1324,7 +1406,11 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 let r = b.range();
                 jordan_divide(b, &lambda[r.clone()], &d[r.clone()], &mut c[r.clone()]);
                 wc[r.clone()].copy_from_slice(&c[r.clone()]);
-                scalings[k].apply(&mut wc[r], false);
+                match b {
+                    // `ds + H dz = r`: the right-hand side is r itself.
+                    Block::Exp { .. } => {}
+                    _ => scalings[k].apply(&mut wc[r], false),
+                }
             }
             // The 2×2 system [P Gᵀ; G -W²] [dx; dz] = [b_x; b_z - W c], by the normal
             // equations with refinement on the whole system (the reduced solve alone loses the
@@ -1349,8 +1435,7 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 let mut w2dz = dz.clone();
                 for (k, b) in st.blocks.iter().enumerate() {
                     let r = b.range();
-                    scalings[k].apply(&mut w2dz[r.clone()], false);
-                    scalings[k].apply(&mut w2dz[r], false);
+                    scalings[k].squared(&mut w2dz[r]);
                 }
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
@@ -1362,8 +1447,11 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
             let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
             (dx, ds, dz)
         };
-        let step = |ds: &[f64], dz: &[f64]| {
-            st.blocks
+        // The step to the boundary of the symmetric cones times `fraction`, at most 1, then
+        // shortened until every exponential block stays interior (primal and dual).
+        let step = |ds: &[f64], dz: &[f64], fraction: f64| {
+            let symmetric = st
+                .blocks
                 .iter()
                 .map(|b| {
                     let r = b.range();
@@ -1373,7 +1461,21 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                         &dz[r],
                     ))
                 })
-                .fold(f64::INFINITY, f64::min)
+                .fold(f64::INFINITY, f64::min);
+            let mut alpha = (fraction * symmetric).min(1.0);
+            for b in &st.blocks {
+                if let Block::Exp { .. } = b {
+                    let r = b.range();
+                    alpha = exponential::backtrack(
+                        &s[r.clone()],
+                        &ds[r.clone()],
+                        &z[r.clone()],
+                        &dz[r],
+                        alpha,
+                    );
+                }
+            }
+            alpha
         };
         // Predictor.
         let mut ll = vec![0.0; m];
@@ -1381,18 +1483,32 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
             let r = b.range();
             jordan(b, &lambda[r.clone()], &lambda[r.clone()], &mut ll[r]);
         }
-        let d_aff: Vec<f64> = ll.iter().map(|v| -v).collect();
+        let mut d_aff: Vec<f64> = ll.iter().map(|v| -v).collect();
+        for b in &st.blocks {
+            if let Block::Exp { .. } = b {
+                // ds + H dz = -s: the affine direction towards μ = 0.
+                for i in b.range() {
+                    d_aff[i] = -s[i];
+                }
+            }
+        }
         let (_, ds_a, dz_a) = newton(&d_aff);
-        let alpha_a = step(&ds_a, &dz_a).min(1.0);
+        let alpha_a = step(&ds_a, &dz_a, 1.0);
         let gap_a: f64 = (0..m)
             .map(|i| (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]))
             .sum();
-        let mu = gap / degree;
         let sigma = (gap_a / gap).clamp(0.0, 1.0).powi(3);
         // Corrector: d = -λ∘λ - (W⁻¹ds_a)∘(W dz_a) + σμe.
         let mut d = vec![0.0; m];
         for (k, b) in st.blocks.iter().enumerate() {
             let r = b.range();
+            if let Scaling::Exp(e) = &scalings[k] {
+                // ds + H dz = -s - σμ∇f*(z).
+                for (t, i) in r.enumerate() {
+                    d[i] = -s[i] - sigma * mu * e.grad[t];
+                }
+                continue;
+            }
             let mut a = ds_a[r.clone()].to_vec();
             scalings[k].apply(&mut a, true);
             let mut c = dz_a[r.clone()].to_vec();
@@ -1405,11 +1521,14 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
             d[r.start] += sigma * mu;
         }
         let (dx, ds, dz) = newton(&d);
-        let alpha = (0.99 * step(&ds, &dz)).min(1.0);
+        let alpha = step(&ds, &dz, 0.99);
         if settings.trace {
             eprintln!("    alpha_a {alpha_a:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
         }
         if !(alpha.is_finite() && alpha > 1e-12) {
+            if settings.trace {
+                eprintln!("ipm: step {alpha:e}");
+            }
             return give_up(best, iteration);
         }
         for j in 0..n {
@@ -1632,6 +1751,105 @@ mod tests {
     }
 
     #[test]
+    fn the_exponential_cone_alone() {
+        // min -x s.t. (x, 1, e) ∈ K_exp, i.e. e^x <= e: x = 1.
+        let mut g = Triplets::new(3, 1);
+        g.push(0, 0, -1.0);
+        let problem = ConicProblem {
+            p: Triplets::new(1, 1),
+            q: vec![-1.0],
+            g,
+            h: vec![0.0, 1.0, std::f64::consts::E],
+            cones: vec![Cone::Exponential],
+        };
+        let sol = Ipm {
+            fallback_on_failure: false,
+            ..Default::default()
+        }
+        .solve(&problem);
+        assert_eq!(sol.status, SolveStatus::Solved);
+        assert_eq!(sol.backend, "ipm");
+        assert!((sol.x[0] - 1.0).abs() < 1e-6, "{}", sol.x[0]);
+    }
+
+    /// A random feasible, bounded problem with orthant rows, SOCs and exponential cones
+    /// `(a·x + b, 1, c·x + d) ∈ K_exp` (the form of Lν's `σ e^{-Re l} <= e_i`).
+    fn random_exp_problem(seed: u64, n: usize, orthant: usize, exps: usize) -> ConicProblem {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let mut p = Triplets::new(n, n);
+        let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let pp = a.tr_mul(&a) * 0.1 + DMatrix::identity(n, n) * 0.05;
+        for j in 0..n {
+            for i in 0..=j {
+                p.push(i, j, pp[(i, j)]);
+            }
+        }
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..0.5)).collect();
+        let m = orthant + 3 * exps;
+        let mut g = Triplets::new(m, n);
+        let mut h = vec![0.0; m];
+        for (i, hi) in h.iter_mut().enumerate().take(orthant) {
+            let mut gx = 0.0;
+            for (j, xj) in x0.iter().enumerate() {
+                let v = rng.random_range(-1.0..1.0);
+                g.push(i, j, v);
+                gx += v * xj;
+            }
+            *hi = gx + rng.random_range(0.1..1.0);
+        }
+        for k in 0..exps {
+            let r = orthant + 3 * k;
+            // s0 = (x, 1, z) with e^x < z.
+            let sx: f64 = rng.random_range(-1.0..0.5);
+            let sz = sx.exp() + rng.random_range(0.2..1.0);
+            let (mut gx0, mut gx2) = (0.0, 0.0);
+            for (j, xj) in x0.iter().enumerate() {
+                let (v0, v2) = (rng.random_range(-1.0..1.0), rng.random_range(-0.3..0.3));
+                g.push(r, j, v0);
+                g.push(r + 2, j, v2);
+                gx0 += v0 * xj;
+                gx2 += v2 * xj;
+            }
+            h[r] = gx0 + sx;
+            h[r + 1] = 1.0;
+            h[r + 2] = gx2 + sz;
+        }
+        let mut cones = vec![Cone::Nonnegative(orthant)];
+        cones.extend(std::iter::repeat_n(Cone::Exponential, exps));
+        ConicProblem { p, q, g, h, cones }
+    }
+
+    #[test]
+    fn exponential_cones_agree_with_clarabel() {
+        for seed in 0..20 {
+            let problem = random_exp_problem(seed, 8, 6, 10);
+            let a = Ipm {
+                fallback_on_failure: false,
+                ..Default::default()
+            }
+            .solve(&problem);
+            let b = Clarabel::default().solve(&problem);
+            assert!(b.status.is_usable(), "seed {seed}: clarabel {:?}", b.status);
+            assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
+            let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+            assert!(
+                rel < 1e-6,
+                "seed {seed}: {} vs {}",
+                a.objective,
+                b.objective
+            );
+            // s in K_exp (closed), x feasible.
+            for k in 0..10 {
+                let sb = &a.s[6 + 3 * k..9 + 3 * k];
+                assert!(
+                    sb[1] > 0.0 && sb[1] * (sb[0] / sb[1]).exp() <= sb[2] * (1.0 + 1e-7) + 1e-9
+                );
+            }
+        }
+    }
+
+    #[test]
     fn infeasible_and_unbounded_problems_get_the_statuses_clarabel_gives() {
         // x <= -1 and x >= 1: primal infeasible.
         let mut g = Triplets::new(2, 1);
@@ -1682,7 +1900,7 @@ mod tests {
         let b = Block::Soc { start: 0, dim: 3 };
         let (s, z) = ([2.0, 0.5, -0.7], [1.5, -0.3, 0.9]);
         let mut lambda = [0.0; 3];
-        let w = nt_scaling(&b, &s, &z, &mut lambda);
+        let w = nt_scaling(&b, &s, &z, &mut lambda, 1.0).expect("an SOC scaling");
         let mut ws = s;
         w.apply(&mut ws, true);
         for k in 0..3 {
