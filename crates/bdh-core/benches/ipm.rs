@@ -3,8 +3,8 @@
 //! discretization, and *drag updates*: a projection on the discretization the previous one left
 //! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
 //! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
-//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν (exponential cones, still
-//! clarabel) is timed once at the small size and printed. The scaling of each stage of an H drag with |A|
+//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν drags are sampled at the small
+//! size and printed once at both. The scaling of each stage of an H drag with |A|
 //! (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
@@ -142,18 +142,25 @@ fn ipm(c: &mut Criterion) {
                 )
             });
         }
-        // Lν: its exponential cones go to clarabel; one drag at the small size, printed (at
-        // the large size clarabel takes minutes).
-        if cage != 50 {
-            continue;
-        }
+        // Lν (exponential cones, through the IPM's nonsymmetric scaling): one drag printed at
+        // both sizes, sampled at the small one.
         let warm = warmed("lnu", &disc, &g);
+        let moved = bent(&g, 331.0);
         let start = std::time::Instant::now();
-        let p = project("lnu", &mut warm.clone(), &bent(&g, 331.0));
+        let p = project("lnu", &mut warm.clone(), &moved);
         eprintln!(
             "lnu drag cage {cage} |A| {samples}: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
+        if cage == 50 {
+            group.bench_function(format!("lnu_drag_cage{cage}_a{samples}"), |b| {
+                b.iter_batched(
+                    || warm.clone(),
+                    |mut d| project("lnu", &mut d, &moved),
+                    BatchSize::LargeInput,
+                )
+            });
+        }
     }
     group.finish();
     // Scaling of the stages of an H drag (one run each, after a warming projection).
