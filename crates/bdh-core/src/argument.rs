@@ -107,16 +107,7 @@ fn segment(
     gb: Complex64,
     depth: u32,
 ) -> Option<f64> {
-    if ga.norm() == 0.0 || gb.norm() == 0.0 {
-        return None;
-    }
-    let step = (gb / ga).arg();
-    if step.abs() < PI / 4.0 || depth > 14 {
-        return Some(step);
-    }
-    let m = (a + b) * 0.5;
-    let gm = g.eval(m);
-    Some(segment(g, a, ga, m, gm, depth + 1)? + segment(g, m, gm, b, gb, depth + 1)?)
+    segment_refined(g, (a, ga), (b, gb), depth, false)
 }
 
 /// The change of `arg Γ` from `a` to `b` when every refined step turns by less than π/4 within
@@ -129,6 +120,18 @@ fn segment_certain(
     gb: Complex64,
     depth: u32,
 ) -> Option<f64> {
+    segment_refined(g, (a, ga), (b, gb), depth, true)
+}
+
+/// The bisection behind [`segment`] and [`segment_certain`]: at the depth limit a step of π/4
+/// or more is accepted unless `strict`.
+fn segment_refined(
+    g: &CauchyFunction,
+    (a, ga): (Complex64, Complex64),
+    (b, gb): (Complex64, Complex64),
+    depth: u32,
+    strict: bool,
+) -> Option<f64> {
     if ga.norm() == 0.0 || gb.norm() == 0.0 {
         return None;
     }
@@ -137,12 +140,13 @@ fn segment_certain(
         return Some(step);
     }
     if depth > 14 {
-        return None;
+        return (!strict).then_some(step);
     }
     let m = (a + b) * 0.5;
     let gm = g.eval(m);
     Some(
-        segment_certain(g, a, ga, m, gm, depth + 1)? + segment_certain(g, m, gm, b, gb, depth + 1)?,
+        segment_refined(g, (a, ga), (m, gm), depth + 1, strict)?
+            + segment_refined(g, (m, gm), (b, gb), depth + 1, strict)?,
     )
 }
 
