@@ -91,7 +91,8 @@ pub(crate) fn solve_on_working_set<T>(
     outside: impl Fn(&T, &[bool]) -> (Vec<usize>, Vec<usize>),
 ) -> Result<Solved<T>, SolveStatus> {
     let mut whole = false;
-    for round in 0.. {
+    let mut round = 0;
+    loop {
         let count = start.iter().filter(|&&w| w).count();
         if count as f64 > WHOLE * na as f64 || round >= MAX_ROUNDS {
             whole = true;
@@ -118,8 +119,8 @@ pub(crate) fn solve_on_working_set<T>(
         for i in violated.into_iter().chain(near) {
             start[i] = true;
         }
+        round += 1;
     }
-    unreachable!("the loop returns once the set is whole")
 }
 
 /// For per-sample values `|Ψ'(p_i)|` and radii: the samples outside `set` that violate
