@@ -114,7 +114,12 @@ fn solve_once(
         l: l.clone(),
         anti: Antiholomorphic::Psi(vec![]),
     };
-    let phi = disc.integrate_phi(&l_map, pin_vertex, pin_value);
+    // Φ at the handles only matters with a second handle (the positional term below).
+    let phi = if handles.len() > 1 {
+        disc.integrate_phi(&l_map, pin_vertex, pin_value)
+    } else {
+        Vec::new()
+    };
     let r: Vec<f64> = disc.l_at_a(&l).iter().map(|l| l.re.exp()).collect();
 
     // The positional term in ξ_ψ: rows of Ψ(c_i) - Ψ(c_1) and targets conj(f_i - Φ(c_i)).
