@@ -31,18 +31,7 @@ pub fn setup_with(
         },
     )
     .unwrap();
-    let theta = 330f64.to_radians();
-    let radius = 6.0 / theta;
-    let bend = |z: Complex64| {
-        c(0.0, radius)
-            + (radius - z.im)
-                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
-    };
-    let g = HarmonicMap {
-        cage: cage.vertices().to_vec(),
-        phi: cage.vertices().iter().map(|&z| bend(z)).collect(),
-        psi: cage.vertices().iter().map(|&z| 0.35 * z).collect(),
-    };
+    let g = bent_map(cage.vertices(), 330.0);
     let mesh = Mesh::build(
         &poly,
         &MeshParams {
@@ -64,6 +53,22 @@ pub fn setup_with(
         },
     );
     (disc, g)
+}
+
+/// The bar bent by `degrees` through a Cauchy cage deformation on `cage`, plus `conj(0.35 z)`.
+pub fn bent_map(cage: &[Complex64], degrees: f64) -> HarmonicMap {
+    let theta = degrees.to_radians();
+    let radius = 6.0 / theta;
+    let bend = |z: Complex64| {
+        c(0.0, radius)
+            + (radius - z.im)
+                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
+    };
+    HarmonicMap {
+        cage: cage.to_vec(),
+        phi: cage.iter().map(|&z| bend(z)).collect(),
+        psi: cage.iter().map(|&z| 0.35 * z).collect(),
+    }
 }
 
 pub const BOUNDS: Bounds = Bounds {

@@ -13,27 +13,15 @@ use bdh_core::conic::{Clarabel, ConicProblem, ConicSolver};
 use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::ipm::Ipm;
 use bdh_core::spaces::{Discretization, Projection, ReferenceSamples, h, l_nu, l_psi};
-use bdh_core::{Complex64, c};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 #[path = "bend.rs"]
 mod bend;
-use bend::{BOUNDS, setup, setup_with};
+use bend::{BOUNDS, bent_map, setup, setup_with};
 
 /// The bench bend at `degrees` instead of 330° (same cage, same ψ).
 fn bent(g: &HarmonicMap, degrees: f64) -> HarmonicMap {
-    let theta = degrees.to_radians();
-    let radius = 6.0 / theta;
-    let bend = |z: Complex64| {
-        c(0.0, radius)
-            + (radius - z.im)
-                * Complex64::from_polar(1.0, z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2)
-    };
-    HarmonicMap {
-        cage: g.cage.clone(),
-        phi: g.cage.iter().map(|&z| bend(z)).collect(),
-        psi: g.psi.clone(),
-    }
+    bent_map(&g.cage, degrees)
 }
 
 fn project(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {

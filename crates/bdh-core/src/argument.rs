@@ -110,21 +110,8 @@ fn segment(
     segment_refined(g, (a, ga), (b, gb), depth, false)
 }
 
-/// The change of `arg Γ` from `a` to `b` when every refined step turns by less than π/4 within
-/// the depth limit (`None` where `Γ` vanishes or the limit is reached).
-fn segment_certain(
-    g: &CauchyFunction,
-    a: Complex64,
-    ga: Complex64,
-    b: Complex64,
-    gb: Complex64,
-    depth: u32,
-) -> Option<f64> {
-    segment_refined(g, (a, ga), (b, gb), depth, true)
-}
-
-/// The bisection behind [`segment`] and [`segment_certain`]: at the depth limit a step of π/4
-/// or more is accepted unless `strict`.
+/// The bisection behind [`segment`]: at the depth limit a step of π/4 or more is accepted unless
+/// `strict` (then `None`, as where `Γ` vanishes).
 fn segment_refined(
     g: &CauchyFunction,
     (a, ga): (Complex64, Complex64),
@@ -173,7 +160,7 @@ pub fn boundary_winding(
         );
         path.push((a[j], gamma_a[j]));
         for w in path.windows(2) {
-            total += segment_certain(gamma, w[0].0, w[0].1, w[1].0, w[1].1, 0)?;
+            total += segment_refined(gamma, w[0], w[1], 0, true)?;
         }
     }
     Some((total / TAU).round() as i64)
