@@ -209,6 +209,12 @@ pub struct ConicSolution {
 /// A back end that solves [`ConicProblem`]s.
 pub trait ConicSolver {
     fn solve(&self, problem: &ConicProblem) -> ConicSolution;
+
+    /// Whether the Lψ LP (28) may be solved as a piecewise-linear minimisation by
+    /// [`crate::piecewise_linear`] (warm-started between drags) instead of by this solver.
+    fn vertex_lp(&self) -> bool {
+        false
+    }
 }
 
 /// Clarabel 0.11 with presolve off (our problems have no redundant rows) and its default

@@ -18,6 +18,7 @@
 //! - [`reference`](mod@reference): reference maps g (harmonic, Cauchy cage, point-to-point, ARAP, PL maps).
 //! - [`argument`]: argument extraction (Section 6.3, Algorithm 4).
 //! - [`conic`]: the solver-neutral conic problem and the clarabel back end.
+//! - [`piecewise_linear`]: sums of convex piecewise-linear functions (the LP (28)) by a warm-startable simplex.
 //! - [`integration`]: Gauss-Legendre integration of `Φ'` along the spanning tree.
 //! - [`certificate`]: distortion measured where the bounds were not imposed.
 //! - [`spaces`]: the projections via H, Lν and Lψ (Algorithms 1-3) and their precomputation.
@@ -38,6 +39,7 @@ pub mod integration;
 pub mod ipm;
 pub mod mesh;
 pub mod obj;
+pub mod piecewise_linear;
 pub mod polygon;
 pub mod reference;
 pub mod samples;

@@ -78,6 +78,9 @@ pub struct Ipm {
     /// Eliminate the local variables per sample cluster (`ipm::clusters`) where the problem has
     /// that structure; `false` forces the general sparse path (for comparisons).
     pub local_elimination: bool,
+    /// Solve the Lψ LP (28) by the warm-started simplex of [`crate::piecewise_linear`]
+    /// ([`ConicSolver::vertex_lp`]); this IPM is its fallback.
+    pub simplex_lp: bool,
 }
 
 impl Default for Ipm {
@@ -92,6 +95,7 @@ impl Default for Ipm {
             fallback: Clarabel::default(),
             fallback_on_failure: true,
             local_elimination: true,
+            simplex_lp: true,
         }
     }
 }
@@ -1187,6 +1191,10 @@ fn gather(x: &[f64], idx: &[usize]) -> nalgebra::DVector<f64> {
 }
 
 impl ConicSolver for Ipm {
+    fn vertex_lp(&self) -> bool {
+        self.simplex_lp
+    }
+
     fn solve(&self, problem: &ConicProblem) -> ConicSolution {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);

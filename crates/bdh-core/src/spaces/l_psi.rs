@@ -25,6 +25,7 @@ use crate::argument::ArgumentExtraction;
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
 use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
+use crate::piecewise_linear::{Kink, PiecewiseLinear, PiecewiseLinearError};
 use crate::reference::ReferenceMap;
 
 /// λ_p2p of Eq. (29).
@@ -81,6 +82,145 @@ pub fn log_lp(
     }
 }
 
+/// Labels of the kinks of (28) as a piecewise-linear problem.
+const DATA: u8 = 0;
+const LOWER: u8 = 1;
+const UPPER: u8 = 2;
+
+/// The LP (28) as `min Σ_A φ_i(Re l(p_i)) + |Im l(p_i) - θ_i|` with
+/// `φ_i(t) = |t - a_i| + M (max(0, t - ln Σ) + max(0, ln σ - t))`: the bounds as an exact
+/// penalty of weight `M` (exact once `M` exceeds their multipliers; [`vertex_log_fit`] checks).
+pub(crate) fn log_lp_piecewise(
+    disc: &Discretization,
+    ln_gz: &[f64],
+    theta: &[f64],
+    bounds: &Bounds,
+    penalty: f64,
+) -> PiecewiseLinear {
+    let na = ln_gz.len();
+    let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
+    let mut kinks = Vec::with_capacity(4 * na);
+    let mut start = Vec::with_capacity(2 * na + 1);
+    let mut base = Vec::with_capacity(2 * na);
+    let data = |at| Kink {
+        at,
+        jump: 2.0,
+        label: DATA,
+    };
+    for &a in ln_gz {
+        start.push(kinks.len());
+        base.push(-1.0 - penalty);
+        kinks.push(data(a));
+        for (at, label) in [(lo, LOWER), (hi, UPPER)] {
+            kinks.push(Kink {
+                at,
+                jump: penalty,
+                label,
+            });
+        }
+    }
+    for &t in theta {
+        start.push(kinks.len());
+        base.push(-1.0);
+        kinks.push(data(t));
+    }
+    start.push(kinks.len());
+    PiecewiseLinear {
+        g: disc.l_rows().clone(),
+        base,
+        kinks,
+        start,
+    }
+}
+
+/// The LP (28) by the simplex of [`crate::piecewise_linear`], from the last optimal vertex in
+/// `warm` when there is one; the penalty weight grows ×100 until the bounds hold (to 1e-9).
+/// Returns ξ_l and the pivots taken.
+fn vertex_log_fit(
+    disc: &Discretization,
+    ln_gz: &[f64],
+    theta: &[f64],
+    bounds: &Bounds,
+    warm: &mut WarmStart,
+) -> Result<(Vec<f64>, u32), PiecewiseLinearError> {
+    let basis = disc.l_basis();
+    let na = ln_gz.len();
+    let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
+    // Cold start: the least-squares fit to the clamped data on the orthonormal basis.
+    let clamped: Vec<f64> = ln_gz.iter().map(|a| a.clamp(lo, hi)).collect();
+    let start = (basis.re.tr_mul(&DVector::from_column_slice(&clamped))
+        + basis.im.tr_mul(&DVector::from_column_slice(theta)))
+        / na as f64;
+    let mut penalty = if warm.lp_penalty > 0.0 {
+        warm.lp_penalty
+    } else {
+        1e3
+    };
+    let mut pivots = 0;
+    loop {
+        let problem = log_lp_piecewise(disc, ln_gz, theta, bounds, penalty);
+        let max_pivots = 20 * problem.g.nrows() as u32 + 1000;
+        let sol = problem.minimise(warm.lp_vertex.as_ref(), &start, max_pivots);
+        let sol = match sol {
+            Ok(sol) => sol,
+            Err(e) => {
+                warm.lp_vertex = None;
+                return Err(e);
+            }
+        };
+        pivots += sol.pivots;
+        warm.lp_vertex = Some(sol.vertex);
+        let re = &basis.re * &sol.x;
+        let tol = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
+        if re.iter().all(|&t| t >= lo - tol && t <= hi + tol) {
+            warm.lp_penalty = penalty;
+            return Ok((sol.x.as_slice().to_vec(), pivots));
+        }
+        if penalty >= 1e9 {
+            return Err(PiecewiseLinearError::PivotLimit(pivots));
+        }
+        penalty *= 100.0;
+    }
+}
+
+/// Solves (28): by the warm-started simplex when the solver allows it (falling back to the
+/// solver), else as the conic LP [`log_lp`].
+fn solve_log_lp(
+    disc: &Discretization,
+    ln_gz: &[f64],
+    theta: &[f64],
+    bounds: &Bounds,
+    warm: &mut WarmStart,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) -> Result<Vec<f64>, SolveStatus> {
+    if solver.vertex_lp() {
+        let start = std::time::Instant::now();
+        let fit = vertex_log_fit(disc, ln_gz, theta, bounds, warm);
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        if let Ok((x, pivots)) = fit {
+            records.push(SolveRecord {
+                name: "lpsi_lp",
+                status: SolveStatus::Solved,
+                iterations: pivots,
+                ms,
+                backend: "simplex",
+            });
+            return Ok(x);
+        }
+    }
+    let sol = timed_solve(
+        "lpsi_lp",
+        solver,
+        &log_lp(disc, ln_gz, theta, bounds),
+        records,
+    );
+    if !sol.status.is_usable() {
+        return Err(sol.status);
+    }
+    Ok(sol.x[..disc.l_basis().dim()].to_vec())
+}
+
 #[allow(clippy::too_many_arguments)] // one round's inputs
 fn solve_once(
     disc: &Discretization,
@@ -93,18 +233,8 @@ fn solve_once(
     records: &mut Vec<SolveRecord>,
 ) -> Result<Solved, SolveStatus> {
     let ln_gz = log_modulus(&refs.gz_a);
-    let sol = timed_solve(
-        "lpsi_lp",
-        solver,
-        &log_lp(disc, &ln_gz, &arg.theta, bounds),
-        records,
-    );
-    if !sol.status.is_usable() {
-        return Err(sol.status);
-    }
-    let basis = disc.l_basis();
-    let m = basis.dim();
-    let l = basis.coefficients(&sol.x[..m]);
+    let xi = solve_log_lp(disc, &ln_gz, &arg.theta, bounds, warm, solver, records)?;
+    let l = disc.l_basis().coefficients(&xi);
     let (pin_vertex, pin_value) = match handles.first() {
         Some(h) => (h.vertex, h.target),
         None => (disc.tree.root, refs.g_anchor),
@@ -217,4 +347,66 @@ pub fn project(
             .collect();
     }
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::conic::Clarabel;
+    use crate::spaces::test_bend::bent;
+
+    /// `E_l` of (23) at ξ_l, and the largest violation of `ln σ <= Re l <= ln Σ` on A.
+    fn energy_and_violation(
+        disc: &Discretization,
+        xi: &[f64],
+        ln_gz: &[f64],
+        theta: &[f64],
+        bounds: &Bounds,
+    ) -> (f64, f64) {
+        let basis = disc.l_basis();
+        let x = DVector::from_column_slice(xi);
+        let (re, im) = (&basis.re * &x, &basis.im * &x);
+        let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
+        let energy = (0..re.len())
+            .map(|i| (re[i] - ln_gz[i]).abs() + (im[i] - theta[i]).abs())
+            .sum();
+        let violation = re
+            .iter()
+            .map(|&t| (t - hi).max(lo - t))
+            .fold(f64::MIN, f64::max);
+        (energy, violation)
+    }
+
+    /// The simplex's optimum of (28) equals clarabel's, cold and warm-started after a drag, with
+    /// bounds tight enough that the penalty is active on many samples.
+    #[test]
+    fn simplex_solves_the_lp_as_clarabel_does() {
+        let bounds = Bounds {
+            sigma: 0.6,
+            big_sigma: 1.5,
+            k: 0.5,
+        };
+        let mut warm = WarmStart::default();
+        for degrees in [300.0, 302.0, 90.0] {
+            let (disc, g) = bent(degrees);
+            let refs = ReferenceSamples::new(&disc, &g);
+            let ln_gz = log_modulus(&refs.gz_a);
+            let theta: Vec<f64> = refs.gz_a.iter().map(|z| z.arg()).collect();
+            let (xi, pivots) = vertex_log_fit(&disc, &ln_gz, &theta, &bounds, &mut warm)
+                .expect("the simplex solves (28)");
+            let lp = Clarabel::default().solve(&log_lp(&disc, &ln_gz, &theta, &bounds));
+            assert_eq!(lp.status, SolveStatus::Solved);
+            let m = disc.l_basis().dim();
+            let (ours, violation) = energy_and_violation(&disc, &xi, &ln_gz, &theta, &bounds);
+            let (theirs, _) = energy_and_violation(&disc, &lp.x[..m], &ln_gz, &theta, &bounds);
+            assert!(
+                violation < 1e-9,
+                "{degrees}°: bounds violated by {violation}"
+            );
+            assert!(
+                (ours - theirs).abs() <= 1e-6 * theirs,
+                "{degrees}°: E_l {ours} vs clarabel {theirs} ({pivots} pivots)"
+            );
+        }
+    }
 }

@@ -368,6 +368,8 @@ impl ValueBasis {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LogSpaceBases {
     l: std::sync::OnceLock<ValueBasis>,
+    /// `[Re; Im]` of the l basis at A (2|A| x m): the rows of the LP (28) for the simplex.
+    l_rows: std::sync::OnceLock<DMatrix<f64>>,
     nu: std::sync::OnceLock<(ValueBasis, DMatrix<f64>, DMatrix<f64>)>,
 }
 
@@ -624,6 +626,18 @@ impl Discretization {
         self.log_bases
             .l
             .get_or_init(|| ValueBasis::new(&[&self.c_a]))
+    }
+
+    /// `[Re; Im]` of [`Self::l_basis`] at A, stacked (2|A| x m).
+    pub(crate) fn l_rows(&self) -> &DMatrix<f64> {
+        self.log_bases.l_rows.get_or_init(|| {
+            let b = self.l_basis();
+            let (na, m) = (b.re.nrows(), b.dim());
+            let mut rows = DMatrix::zeros(2 * na, m);
+            rows.rows_mut(0, na).copy_from(&b.re);
+            rows.rows_mut(na, na).copy_from(&b.im);
+            rows
+        })
     }
 
     /// The basis for `ν` of Lν (values at A and at S) with its rows at S.

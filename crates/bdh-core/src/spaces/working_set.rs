@@ -41,6 +41,9 @@ pub struct WarmStart {
     pub(crate) h_active: Vec<usize>,
     pub(crate) psi_active: Vec<usize>,
     pub(crate) nu_active: Vec<usize>,
+    /// The last optimal vertex of the Lψ LP (28) and its exact-penalty weight.
+    pub(crate) lp_vertex: Option<crate::piecewise_linear::Vertex>,
+    pub(crate) lp_penalty: f64,
 }
 
 impl WarmStart {
@@ -70,6 +73,7 @@ impl WarmStart {
         self.h_active.clear();
         self.psi_active.clear();
         self.nu_active.clear();
+        self.lp_vertex = None;
     }
 }
 
