@@ -5,8 +5,12 @@
 //! `min E_l + λ_ν E_ν` with `E_l` the L1 energy (23) against `ln|g_z|` and the extracted
 //! argument `θ`, and `E_ν = Σ |ν - ν_g|` (24), subject at every `p_i ∈ A` to (20):
 //! `|ν| <= k`, `|ν| <= ln Σ - Re l` (the convexification (19) of the Σ bound), and
-//! `σ e^{-Re l} + |ν| <= 1`. The last is an exponential cone: with `t_i >= |ν(p_i)|` and
-//! `(ln σ - Re l(p_i), 1, e_i) ∈ K_exp` (i.e. `σ e^{-Re l} <= e_i`), `e_i + t_i <= 1`.
+//! `σ e^{-Re l} + |ν| <= 1`. With `t_i >= |ν(p_i)|`: `t_i <= k`, `t_i + Re l(p_i) <= ln Σ`, and
+//! the last is the exponential cone `(ln σ - Re l(p_i), 1, 1 - t_i) ∈ K_exp` (i.e.
+//! `σ e^{-Re l} <= 1 - t_i`). Each `t_i` carries the objective weight `1e-9`, which pins it to
+//! `|ν(p_i)|` where no bound is active: without it `t_i` ranges over an interval there, and the
+//! interior-point end game crawls towards that interval's centre (on the bench bend, drags took
+//! 51-57 iterations with a slack variable `e_i` for `1 - t_i`, 26-33 in this form).
 //!
 //! `E_ν` over all |B| ≈ 10k interior samples makes the problem huge; it is taken over a
 //! farthest-point subsample S of at most 500 interior samples, each weighted |B|/|S| so the
@@ -30,6 +34,9 @@ use crate::spaces::working_set::WarmStart;
 /// λ_ν of Eq. (22).
 pub const LAMBDA_NU: f64 = 1.0;
 
+/// The objective weight of each `t_i` (see the module text).
+const T_WEIGHT: f64 = 1e-9;
+
 /// Column offsets of the variable blocks of (22).
 struct Layout {
     l: usize,
@@ -37,7 +44,6 @@ struct Layout {
     u: usize,
     v: usize,
     t: usize,
-    e: usize,
     w: usize,
     total: usize,
 }
@@ -50,15 +56,13 @@ fn layout(ml: usize, mn: usize, na: usize, nw: usize, ns: usize) -> Layout {
     let u = nu + mn;
     let v = u + na;
     let t = v + na;
-    let e = t + nw;
-    let w = e + nw;
+    let w = t + nw;
     Layout {
         l,
         nu,
         u,
         v,
         t,
-        e,
         w,
         total: w + ns,
     }
@@ -99,8 +103,11 @@ fn problem_on(
     for v in &mut q[lay.w..] {
         *v = weight;
     }
-    // Rows: 4|A| + 3|W| nonnegative, 3|W| SOC (t, ν), 3|S| SOC (w, ν - ν_g), 3|W| exponential.
-    let (soc_a, soc_s) = (4 * na + 3 * nw, 4 * na + 6 * nw);
+    for v in &mut q[lay.t..lay.w] {
+        *v = T_WEIGHT;
+    }
+    // Rows: 4|A| + 2|W| nonnegative, 3|W| SOC (t, ν), 3|S| SOC (w, ν - ν_g), 3|W| exponential.
+    let (soc_a, soc_s) = (4 * na + 2 * nw, 4 * na + 5 * nw);
     let exp0 = soc_s + 3 * ns;
     let rows = exp0 + 3 * nw;
     let mut g = Triplets::new(rows, lay.total);
@@ -108,7 +115,7 @@ fn problem_on(
     push_l1_fit(&mut g, &mut h, 0, (lay.l, lay.u, lay.v), lb, &ln_gz, theta);
     let ln_big = bounds.big_sigma.ln();
     for (k, &i) in set.iter().enumerate() {
-        let r = 4 * na + 3 * k;
+        let r = 4 * na + 2 * k;
         // t_i <= k
         g.push(r, lay.t + k, 1.0);
         h[r] = bounds.k;
@@ -118,10 +125,6 @@ fn problem_on(
             g.push(r + 1, lay.l + j, lb.re[(i, j)]);
         }
         h[r + 1] = ln_big;
-        // e_i + t_i <= 1
-        g.push(r + 2, lay.e + k, 1.0);
-        g.push(r + 2, lay.t + k, 1.0);
-        h[r + 2] = 1.0;
         // (t_i, Re ν_i, Im ν_i) ∈ Q³
         let s = soc_a + 3 * k;
         g.push(s, lay.t + k, -1.0);
@@ -129,14 +132,15 @@ fn problem_on(
             g.push(s + 1, lay.nu + j, -nb.re[(i, j)]);
             g.push(s + 2, lay.nu + j, -nb.im[(i, j)]);
         }
-        // (ln σ - Re l_i, 1, e_i) ∈ K_exp
+        // (ln σ - Re l_i, 1, 1 - t_i) ∈ K_exp: σ e^{-Re l_i} <= 1 - t_i
         let x = exp0 + 3 * k;
         for j in 0..lb.dim() {
             g.push(x, lay.l + j, lb.re[(i, j)]);
         }
         h[x] = bounds.sigma.ln();
         h[x + 1] = 1.0;
-        g.push(x + 2, lay.e + k, -1.0);
+        g.push(x + 2, lay.t + k, 1.0);
+        h[x + 2] = 1.0;
     }
     for (k, &b) in s_idx.iter().enumerate() {
         let gz = refs.gz_b[b];
@@ -159,7 +163,7 @@ fn problem_on(
         h[s + 1] = -nu_g.re;
         h[s + 2] = -nu_g.im;
     }
-    let mut cones = vec![Cone::Nonnegative(4 * na + 3 * nw)];
+    let mut cones = vec![Cone::Nonnegative(4 * na + 2 * nw)];
     cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), nw + ns));
     cones.extend(std::iter::repeat_n(Cone::Exponential, nw));
     ConicProblem {
@@ -378,8 +382,8 @@ mod tests {
                 &mut records,
             )
             .unwrap();
-            // The objective Σ(u + v) + weight Σ w does not involve t and e: read it off the
-            // working-set solution's u, v and w.
+            // The objective Σ(u + v) + weight Σ w (and 1e-9 Σ t, negligible): read it
+            // off the working-set solution's u, v and w.
             let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
             let (na, ns) = (disc.a.len(), disc.interior_subsample.len());
             let weight = LAMBDA_NU * disc.b.len() as f64 / ns as f64;
