@@ -204,11 +204,30 @@ pub struct ConicSolution {
     pub seconds: f64,
     /// The back end that produced it ("clarabel", "ipm", or "ipm+clarabel" after a fallback).
     pub backend: &'static str,
+    /// A well-centred iterate from part-way through the solve, to start the next solve of a
+    /// problem of the same shape (a drag) with [`ConicSolver::solve_from`]; `None` where the
+    /// back end cannot use one.
+    pub restart: Option<StartPoint>,
+}
+
+/// An interior point `(x, s, z)`: `s` in the cones' interior, `z` in their duals'.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartPoint {
+    pub x: Vec<f64>,
+    pub s: Vec<f64>,
+    pub z: Vec<f64>,
 }
 
 /// A back end that solves [`ConicProblem`]s.
 pub trait ConicSolver {
     fn solve(&self, problem: &ConicProblem) -> ConicSolution;
+
+    /// [`Self::solve`] from `start` (the [`ConicSolution::restart`] of a problem of the same
+    /// shape) where the back end can use it; a start that does not fit is ignored.
+    fn solve_from(&self, problem: &ConicProblem, start: Option<&StartPoint>) -> ConicSolution {
+        let _ = start;
+        self.solve(problem)
+    }
 
     /// Whether the Lψ LP (28) may be solved as a piecewise-linear minimisation by
     /// [`crate::piecewise_linear`] (warm-started between drags) instead of by this solver.
@@ -256,6 +275,7 @@ impl ConicSolver for Clarabel {
             objective: f64::NAN,
             seconds: 0.0,
             backend: "clarabel",
+            restart: None,
         };
         let cones: Vec<SupportedConeT<f64>> = problem
             .cones
@@ -315,6 +335,7 @@ impl ConicSolver for Clarabel {
             objective: sol.obj_val,
             seconds: sol.solve_time,
             backend: "clarabel",
+            restart: None,
         }
     }
 }

@@ -40,7 +40,9 @@ use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use nalgebra::DMatrix;
 
-use crate::conic::{Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus};
+use crate::conic::{
+    Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus, StartPoint,
+};
 
 mod clusters;
 mod exponential;
@@ -287,6 +289,16 @@ fn max_step(block: &Block, u: &[f64], du: &[f64]) -> f64 {
             }
             best
         }
+    }
+}
+
+/// Whether `u` is in the interior of the block's cone (or of its dual, for the exponential cone:
+/// the other cones are self-dual).
+fn interior(block: &Block, u: &[f64], dual: bool) -> bool {
+    match block {
+        Block::Exp { .. } if dual => exponential::dual_interior(u),
+        Block::Exp { .. } => exponential::primal_interior(u),
+        _ => cone_violation(block, u) < 0.0,
     }
 }
 
@@ -1196,11 +1208,15 @@ impl ConicSolver for Ipm {
     }
 
     fn solve(&self, problem: &ConicProblem) -> ConicSolution {
+        self.solve_from(problem, None)
+    }
+
+    fn solve_from(&self, problem: &ConicProblem, start: Option<&StartPoint>) -> ConicSolution {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
         let _flush = crate::denormals::FlushDenormals::new();
-        let start = Instant::now();
+        let clock = Instant::now();
         let n = problem.num_vars();
         let fail = |status, iterations| ConicSolution {
             status,
@@ -1209,35 +1225,45 @@ impl ConicSolver for Ipm {
             s: vec![],
             iterations,
             objective: f64::NAN,
-            seconds: start.elapsed().as_secs_f64(),
+            seconds: clock.elapsed().as_secs_f64(),
             backend: "ipm",
+            restart: None,
         };
         let st = match Structure::new(problem, self.local_elimination) {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
-        let own = match iterate(self, problem, &st) {
-            Ok((status, x, s, z, iterations)) => ConicSolution {
+        // Iterations are counted from `first` (a failed restart's).
+        let run = |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start)
+        {
+            Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
                 status,
                 objective: problem.objective(&x),
                 x,
                 z,
                 s,
-                iterations,
-                seconds: start.elapsed().as_secs_f64(),
+                iterations: first + iterations,
+                seconds: clock.elapsed().as_secs_f64(),
                 backend: "ipm",
+                restart,
             },
-            Err(iterations) => fail(SolveStatus::NumericalError, iterations),
+            Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
         };
-        if self.fallback_on_failure
-            && matches!(
-                own.status,
+        let failed = |s: &ConicSolution| {
+            matches!(
+                s.status,
                 SolveStatus::MaxIterations | SolveStatus::NumericalError
             )
-        {
+        };
+        let mut own = run(start, 0);
+        // A restart that fails is retried from the default start before the fallback.
+        if start.is_some() && failed(&own) {
+            own = run(None, own.iterations);
+        }
+        if self.fallback_on_failure && failed(&own) {
             let mut sol = self.fallback.solve(problem);
             sol.iterations += own.iterations;
-            sol.seconds = start.elapsed().as_secs_f64();
+            sol.seconds = clock.elapsed().as_secs_f64();
             sol.backend = "ipm+clarabel";
             return sol;
         }
@@ -1247,12 +1273,40 @@ impl ConicSolver for Ipm {
 
 type Iterate = (SolveStatus, Vec<f64>, Vec<f64>, Vec<f64>, u32);
 
-/// The predictor-corrector iteration; `Err(iterations)` on a numerical failure.
-fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Iterate, u32> {
+/// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
+/// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
+/// the first iterate whose relative gap fell below [`RESTART_GAP`], to start the next solve of
+/// a problem of the same shape.
+fn iterate(
+    settings: &Ipm,
+    problem: &ConicProblem,
+    st: &Structure,
+    start: Option<&StartPoint>,
+) -> Result<(Iterate, Option<StartPoint>), u32> {
+    let mut restart = None;
+    let result = iterate_from(settings, problem, st, start, &mut restart)?;
+    Ok((result, restart))
+}
+
+/// The relative gap at which an iterate is kept as the restart point of the next solve. On the
+/// bench bend's drags (1° and 10° steps) a restart at 1e-4 took the H and ψ solves from 9-14
+/// to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves took more than from cold.
+const RESTART_GAP: f64 = 1e-4;
+
+fn iterate_from(
+    settings: &Ipm,
+    problem: &ConicProblem,
+    st: &Structure,
+    start: Option<&StartPoint>,
+    restart: &mut Option<StartPoint>,
+) -> Result<Iterate, u32> {
     let (n, m) = (st.n, st.m);
     let q = &problem.q;
     let h = &problem.h;
     let degree: f64 = st.blocks.iter().map(Block::degree).sum();
+    // Problems with exponential cones keep no restart point: on Lν's drags a restart took 55-100
+    // iterations where a cold start takes 26-33 (the nonsymmetric scaling recentres slowly).
+    let exponential = st.blocks.iter().any(|b| matches!(b, Block::Exp { .. }));
     // Initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|², s = h - Gx, z = Gx - h, each shifted
     // into the cone.
     let normal = Factor::new(st, None).map_err(|_| 0u32)?;
@@ -1278,6 +1332,19 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
                 u[start..start + 3].copy_from_slice(&exponential::START);
             }
         }
+    }
+    if let Some(p) = start.filter(|p| {
+        p.x.len() == n
+            && p.s.len() == m
+            && p.z.len() == m
+            && st.blocks.iter().all(|b| {
+                let r = b.range();
+                interior(b, &p.s[r.clone()], false) && interior(b, &p.z[r], true)
+            })
+    }) {
+        x.clone_from(&p.x);
+        s.clone_from(&p.s);
+        z.clone_from(&p.z);
     }
     let (hnorm, qnorm) = (norm_inf(h).max(1.0), norm_inf(q).max(1.0));
     let mut lambda = vec![0.0; m];
@@ -1314,6 +1381,13 @@ fn iterate(settings: &Ipm, problem: &ConicProblem, st: &Structure) -> Result<Ite
         let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
         let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
+        if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
+            *restart = Some(StartPoint {
+                x: x.clone(),
+                s: s.clone(),
+                z: z.clone(),
+            });
+        }
         if settings.trace {
             eprintln!(
                 "ipm {iteration}: pobj {pobj:.6e} dobj {dobj:.6e} gap {gap:.2e} pres {pres:.2e} dres {dres:.2e}"
@@ -1623,6 +1697,33 @@ mod tests {
                 "seed {seed}: {k:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_restart_reaches_the_same_optimum_in_fewer_iterations() {
+        let mut fewer = 0;
+        for seed in 0..10 {
+            let problem = random_problem(seed, 12, 10, 8);
+            let first = Ipm::default().solve(&problem);
+            let restart = first.restart.clone().expect("a restart point");
+            // The next problem of a drag: q and h moved by 1%.
+            let mut moved = problem.clone();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(100 + seed);
+            for v in moved.q.iter_mut().chain(moved.h.iter_mut()) {
+                *v += 0.01 * rng.random_range(-1.0..1.0);
+            }
+            let cold = Ipm::default().solve(&moved);
+            let warm = Ipm::default().solve_from(&moved, Some(&restart));
+            assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
+            let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            assert!(rel < 1e-7, "seed {seed}: {rel:e}");
+            fewer += usize::from(warm.iterations < cold.iterations);
+            // A start of another shape is ignored.
+            let other = random_problem(seed, 12, 9, 8);
+            let ignored = Ipm::default().solve_from(&other, Some(&restart));
+            assert_eq!(ignored.iterations, Ipm::default().solve(&other).iterations);
+        }
+        assert!(fewer >= 8, "fewer iterations in {fewer} of 10");
     }
 
     #[test]

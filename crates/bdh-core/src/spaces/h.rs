@@ -28,7 +28,7 @@ use num_complex::Complex64;
 use super::working_set::{self, WarmStart};
 use super::{
     Discretization, Projection, ReferenceSamples, SolveRecord, Solved, Space, Timings, fit_log,
-    solve_psi_given_r, timed_solve, worse,
+    solve_psi_given_r, worse,
 };
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
@@ -112,7 +112,7 @@ fn solve_socp(
     disc: &Discretization,
     refs: &ReferenceSamples,
     bounds: &Bounds,
-    hint: &mut Vec<usize>,
+    hint: &mut working_set::Carried,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<(DVector<f64>, Vec<f64>), SolveStatus> {
@@ -128,7 +128,8 @@ fn solve_socp(
         .map(|v| -2.0 * disc.settings.lambda * v)
         .collect();
     let free = super::unconstrained_minimiser(&pm, &q);
-    let start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, hint);
+    let start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, &hint.active);
+    let restart = &mut hint.restart;
     let solved = working_set::solve_on_working_set(
         disc.a.len(),
         start,
@@ -136,10 +137,12 @@ fn solve_socp(
             if set.is_empty() {
                 return Ok((free.clone(), gz_abs.clone()));
             }
-            let sol = timed_solve(
+            let sol = working_set::solve_restarted(
                 "h_socp",
                 solver,
                 &socp_problem_on(disc, refs, bounds, set),
+                set,
+                restart,
                 records,
             );
             if !sol.status.is_usable() {
@@ -157,7 +160,7 @@ fn solve_socp(
     )?;
     let (xi, r) = solved.value;
     let radii: Vec<f64> = r.iter().map(|&ri| radius(bounds, ri)).collect();
-    *hint = working_set::active(&basis.abs_at_a(&xi), &radii, &solved.working_set);
+    hint.active = working_set::active(&basis.abs_at_a(&xi), &radii, &solved.working_set);
     Ok((xi, r))
 }
 
@@ -268,7 +271,7 @@ mod tests {
                 let full = socp_problem(&disc, &refs, &BOUNDS);
                 let whole = solver.solve(&full);
                 assert!(whole.status.is_usable());
-                let mut hint = Vec::new();
+                let mut hint = working_set::Carried::default();
                 let mut records = Vec::new();
                 for pass in 0..2 {
                     let (xi, r) =
@@ -308,7 +311,10 @@ mod tests {
                 .collect();
             let solver = Ipm::default();
             let mut records = Vec::new();
-            let mut all: Vec<usize> = (0..disc.a.len()).collect();
+            let mut all = working_set::Carried {
+                active: (0..disc.a.len()).collect(),
+                restart: None,
+            };
             let whole = solve_psi_given_r(
                 &disc,
                 &r,
@@ -321,7 +327,7 @@ mod tests {
             )
             .unwrap();
             let whole_solves = records.len();
-            let mut hint = Vec::new();
+            let mut hint = working_set::Carried::default();
             let ws = solve_psi_given_r(
                 &disc,
                 &r,
@@ -346,7 +352,10 @@ mod tests {
                 assert!(a <= rad + 1e-7, "{degrees}° sample {i}: {a} > {rad}");
             }
             assert_eq!(whole_solves, 1);
-            assert!(!hint.is_empty(), "{degrees}°: the active samples are kept");
+            assert!(
+                !hint.active.is_empty(),
+                "{degrees}°: the active samples are kept"
+            );
         }
     }
 }

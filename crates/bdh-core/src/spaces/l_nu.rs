@@ -21,7 +21,7 @@
 
 use super::{
     Discretization, Projection, ReferenceSamples, ReferenceZeros, SolveRecord, Solved, Space,
-    project_with_resampling, push_l1_fit, timed_solve,
+    project_with_resampling, push_l1_fit,
 };
 use crate::argument::ArgumentExtraction;
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
@@ -223,7 +223,7 @@ fn solve_problem(
     refs: &ReferenceSamples,
     theta: &[f64],
     bounds: &Bounds,
-    hint: &mut Vec<usize>,
+    hint: &mut super::working_set::Carried,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Vec<f64>, SolveStatus> {
@@ -233,17 +233,20 @@ fn solve_problem(
         let r = gz.norm();
         start[i] = r < 1.1 * bounds.sigma || r > bounds.big_sigma / 1.1;
     }
-    for &i in hint.iter() {
+    for &i in hint.active.iter() {
         if i < na {
             start[i] = true;
         }
     }
+    let restart = &mut hint.restart;
     let solved = super::working_set::solve_on_working_set(
         na,
         start,
         |set| {
             let prob = problem_on(disc, refs, theta, bounds, set);
-            let sol = timed_solve("lnu_socp", solver, &prob, records);
+            let sol = super::working_set::solve_restarted(
+                "lnu_socp", solver, &prob, set, restart, records,
+            );
             if !sol.status.is_usable() {
                 return Err(sol.status);
             }
@@ -255,7 +258,7 @@ fn solve_problem(
         },
     )?;
     let (abs_nu, radius) = nu_and_radius(disc, &solved.value, bounds);
-    *hint = super::working_set::active(&abs_nu, &radius, &solved.working_set);
+    hint.active = super::working_set::active(&abs_nu, &radius, &solved.working_set);
     Ok(solved.value)
 }
 
@@ -370,7 +373,7 @@ mod tests {
             let full = problem(&disc, &refs, &theta, &bounds);
             let whole = Clarabel::default().solve(&full);
             assert!(whole.status.is_usable());
-            let mut hint = Vec::new();
+            let mut hint = super::super::working_set::Carried::default();
             let mut records = Vec::new();
             let x = solve_problem(
                 &disc,
@@ -398,7 +401,7 @@ mod tests {
             // The mild bend: one solve, and no sample where the bounds are active.
             if degrees == 90.0 {
                 assert_eq!(records.len(), 1, "{records:?}");
-                assert!(hint.is_empty(), "{hint:?}");
+                assert!(hint.active.is_empty(), "{:?}", hint.active);
             }
             assert!(rel < 1e-6, "{degrees}°: {rel:e}");
         }

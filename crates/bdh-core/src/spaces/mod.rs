@@ -1060,13 +1060,24 @@ pub(crate) fn timed_solve(
     problem: &ConicProblem,
     records: &mut Vec<SolveRecord>,
 ) -> crate::conic::ConicSolution {
-    let start = Instant::now();
-    let sol = solver.solve(problem);
+    timed_solve_from(name, solver, problem, None, records)
+}
+
+/// [`timed_solve`] from a restart point.
+pub(crate) fn timed_solve_from(
+    name: &'static str,
+    solver: &dyn ConicSolver,
+    problem: &ConicProblem,
+    start: Option<&crate::conic::StartPoint>,
+    records: &mut Vec<SolveRecord>,
+) -> crate::conic::ConicSolution {
+    let start_time = Instant::now();
+    let sol = solver.solve_from(problem, start);
     records.push(SolveRecord {
         name,
         status: sol.status,
         iterations: sol.iterations,
-        ms: start.elapsed().as_secs_f64() * 1e3,
+        ms: start_time.elapsed().as_secs_f64() * 1e3,
         backend: sol.backend,
     });
     sol
@@ -1142,7 +1153,7 @@ pub(crate) fn solve_psi_given_r(
     beta: &[Complex64],
     bounds: &Bounds,
     extra: Option<&QuadraticTerm>,
-    hint: &mut Vec<usize>,
+    hint: &mut working_set::Carried,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<DVector<f64>, SolveStatus> {
@@ -1173,7 +1184,8 @@ pub(crate) fn solve_psi_given_r(
         })
         .collect();
     let free = unconstrained_minimiser(&pm, &q);
-    let start = working_set::initial_set(&basis.abs_at_a(&free), &radius, hint);
+    let start = working_set::initial_set(&basis.abs_at_a(&free), &radius, &hint.active);
+    let restart = &mut hint.restart;
     let solved = working_set::solve_on_working_set(
         na,
         start,
@@ -1205,7 +1217,8 @@ pub(crate) fn solve_psi_given_r(
                 h,
                 cones: vec![Cone::SecondOrder(3); set.len()],
             };
-            let sol = timed_solve("psi_socp", solver, &prob, records);
+            let sol =
+                working_set::solve_restarted("psi_socp", solver, &prob, set, restart, records);
             if !sol.status.is_usable() {
                 return Err(sol.status);
             }
@@ -1213,7 +1226,7 @@ pub(crate) fn solve_psi_given_r(
         },
         |xi, set| working_set::violations(&basis.abs_at_a(xi), &radius, set, bounds.sigma),
     )?;
-    *hint = working_set::active(&basis.abs_at_a(&solved.value), &radius, &solved.working_set);
+    hint.active = working_set::active(&basis.abs_at_a(&solved.value), &radius, &solved.working_set);
     Ok(solved.value)
 }
 

@@ -15,8 +15,8 @@
 //! violates. [`WarmStart`] carries that, and the margin the bounds were last tightened by, from
 //! one projection to the next.
 
-use super::Space;
-use crate::conic::SolveStatus;
+use super::{SolveRecord, Space};
+use crate::conic::{ConicProblem, ConicSolution, ConicSolver, SolveStatus, StartPoint};
 use crate::distortion::Bounds;
 
 /// A sample outside `W` with `|Ψ'| > NEAR · radius` joins `W`.
@@ -37,10 +37,10 @@ pub struct WarmStart {
     key: Option<(Space, [u64; 3])>,
     /// The relative margin the last projection ended with.
     pub margin: f64,
-    /// Active samples of (13) (H), of the ψ step (29) and of Lν's bounds (20).
-    pub(crate) h_active: Vec<usize>,
-    pub(crate) psi_active: Vec<usize>,
-    pub(crate) nu_active: Vec<usize>,
+    /// What (13) (H), the ψ step (29) and Lν's problem (22) carry to the next projection.
+    pub(crate) h_active: Carried,
+    pub(crate) psi_active: Carried,
+    pub(crate) nu_active: Carried,
     /// The last optimal vertex of the Lψ LP (28) and its exact-penalty weight.
     pub(crate) lp_vertex: Option<crate::piecewise_linear::Vertex>,
     pub(crate) lp_penalty: f64,
@@ -70,11 +70,39 @@ impl WarmStart {
 
     /// Forgets the active samples (A changed).
     pub(crate) fn samples_changed(&mut self) {
-        self.h_active.clear();
-        self.psi_active.clear();
-        self.nu_active.clear();
+        self.h_active = Carried::default();
+        self.psi_active = Carried::default();
+        self.nu_active = Carried::default();
         self.lp_vertex = None;
     }
+}
+
+/// What one working-set problem carries from one projection to the next: the samples where its
+/// constraints were active, and the interior-point method's restart point
+/// ([`crate::conic::ConicSolution::restart`]) on the working set it was solved on last.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Carried {
+    pub active: Vec<usize>,
+    pub restart: Option<(Vec<usize>, StartPoint)>,
+}
+
+/// A solve of `problem` on working set `set` from the restart point `carried` holds for that
+/// set (if any), which then holds the new solve's.
+pub(crate) fn solve_restarted(
+    name: &'static str,
+    solver: &dyn ConicSolver,
+    problem: &ConicProblem,
+    set: &[usize],
+    carried: &mut Option<(Vec<usize>, StartPoint)>,
+    records: &mut Vec<SolveRecord>,
+) -> ConicSolution {
+    let start = carried
+        .as_ref()
+        .filter(|(s, _)| s.as_slice() == set)
+        .map(|(_, p)| p);
+    let sol = super::timed_solve_from(name, solver, problem, start, records);
+    *carried = sol.restart.clone().map(|p| (set.to_vec(), p));
+    sol
 }
 
 /// The result of a working-set solve: the value, the final working set.
@@ -219,13 +247,13 @@ mod tests {
         };
         let mut w = WarmStart::default().for_projection(Space::H, &b);
         w.margin = 0.01;
-        w.h_active = vec![3];
+        w.h_active.active = vec![3];
         let same = w.clone().for_projection(Space::H, &b);
         assert_eq!(same.margin, 0.01);
-        assert_eq!(same.h_active, vec![3]);
+        assert_eq!(same.h_active.active, vec![3]);
         let other = w.clone().for_projection(Space::Lpsi, &b);
         assert_eq!(other.margin, 0.0);
         let tighter = w.for_projection(Space::H, &Bounds { k: 0.5, ..b });
-        assert!(tighter.h_active.is_empty());
+        assert!(tighter.h_active.active.is_empty());
     }
 }
