@@ -1,5 +1,6 @@
 //! The interior-point back end ([`bdh_core::ipm`]) on the bench bend, beside clarabel:
-//! the H SOCP (13) and the Lψ LP (28) alone, whole H and Lψ projections from a cold
+//! the H SOCP (13) and the Lψ LP (28) alone (the LP also by the simplex of
+//! [`bdh_core::piecewise_linear`], cold and warm), whole H and Lψ projections from a cold
 //! discretization, and *drag updates*: a projection on the discretization the previous one left
 //! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
 //! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
@@ -93,6 +94,28 @@ fn ipm(c: &mut Criterion) {
                 b.iter(|| Ipm::default().solve(black_box(problem)))
             });
         }
+        // The LP (28) by the simplex of `piecewise_linear`: from cold, and from the 330° optimum
+        // for the data of 331° (a drag). The penalty is the first one Lψ tries.
+        let pl = l_psi::log_lp_piecewise(&disc, &ln, &theta, &BOUNDS, 1e3);
+        let zero = nalgebra::DVector::zeros(pl.g.ncols());
+        let cold = pl.minimise(None, &zero, 100_000).expect("the simplex solves (28)");
+        let moved_refs = ReferenceSamples::new(&disc, &bent(&g, 331.0));
+        let moved_theta: Vec<f64> = moved_refs.gz_a.iter().map(|z| z.arg()).collect();
+        let moved_ln: Vec<f64> = moved_refs.gz_a.iter().map(|z| z.norm().ln()).collect();
+        let moved_pl = l_psi::log_lp_piecewise(&disc, &moved_ln, &moved_theta, &BOUNDS, 1e3);
+        let warm = moved_pl
+            .minimise(Some(&cold.vertex), &zero, 100_000)
+            .expect("the simplex solves (28)");
+        eprintln!(
+            "lpsi_lp simplex cage {cage} |A| {samples}: cold {} pivots, drag {} pivots",
+            cold.pivots, warm.pivots
+        );
+        group.bench_function(format!("lpsi_lp_simplex_cold_cage{cage}_a{samples}"), |b| {
+            b.iter(|| pl.minimise(None, black_box(&zero), 100_000))
+        });
+        group.bench_function(format!("lpsi_lp_simplex_drag_cage{cage}_a{samples}"), |b| {
+            b.iter(|| moved_pl.minimise(Some(&cold.vertex), black_box(&zero), 100_000))
+        });
         for space in ["h", "lpsi"] {
             let p = project(space, &mut disc.clone(), &g);
             eprintln!(
