@@ -98,7 +98,9 @@ fn ipm(c: &mut Criterion) {
         // for the data of 331° (a drag). The penalty is the first one Lψ tries.
         let pl = l_psi::log_lp_piecewise(&disc, &ln, &theta, &BOUNDS, 1e3);
         let zero = nalgebra::DVector::zeros(pl.g.ncols());
-        let cold = pl.minimise(None, &zero, 100_000).expect("the simplex solves (28)");
+        let cold = pl
+            .minimise(None, &zero, 100_000)
+            .expect("the simplex solves (28)");
         let moved_refs = ReferenceSamples::new(&disc, &bent(&g, 331.0));
         let moved_theta: Vec<f64> = moved_refs.gz_a.iter().map(|z| z.arg()).collect();
         let moved_ln: Vec<f64> = moved_refs.gz_a.iter().map(|z| z.norm().ln()).collect();

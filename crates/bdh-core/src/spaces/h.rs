@@ -128,7 +128,8 @@ fn solve_socp(
         .map(|v| -2.0 * disc.settings.lambda * v)
         .collect();
     let free = super::unconstrained_minimiser(&pm, &q);
-    let start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, &hint.active);
+    let mut start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, &hint.active);
+    working_set::adopt_restart_set(&mut start, &hint.restart);
     let restart = &mut hint.restart;
     let solved = working_set::solve_on_working_set(
         disc.a.len(),

@@ -134,23 +134,26 @@ pub fn log_lp_piecewise(
 }
 
 /// The LP (28) by the simplex of [`crate::piecewise_linear`], from the last optimal vertex in
-/// `warm` when there is one; the penalty weight grows ×100 until the bounds hold (to 1e-9).
-/// Returns ξ_l and the pivots taken.
+/// `warm` when there is one, else from the vertex of the rows nearest their kinks at `near`
+/// (an approximate optimum) or at the least-squares fit to the clamped data; the penalty weight
+/// grows ×100 until the bounds hold (to 1e-9). Returns ξ_l and the pivots taken.
 fn vertex_log_fit(
     disc: &Discretization,
     ln_gz: &[f64],
     theta: &[f64],
     bounds: &Bounds,
     warm: &mut WarmStart,
+    near: Option<DVector<f64>>,
 ) -> Result<(Vec<f64>, u32), PiecewiseLinearError> {
     let basis = disc.l_basis();
     let na = ln_gz.len();
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
-    // Cold start: the least-squares fit to the clamped data on the orthonormal basis.
-    let clamped: Vec<f64> = ln_gz.iter().map(|a| a.clamp(lo, hi)).collect();
-    let start = (basis.re.tr_mul(&DVector::from_column_slice(&clamped))
-        + basis.im.tr_mul(&DVector::from_column_slice(theta)))
-        / na as f64;
+    let start = near.unwrap_or_else(|| {
+        let clamped: Vec<f64> = ln_gz.iter().map(|a| a.clamp(lo, hi)).collect();
+        (basis.re.tr_mul(&DVector::from_column_slice(&clamped))
+            + basis.im.tr_mul(&DVector::from_column_slice(theta)))
+            / na as f64
+    });
     let mut penalty = if warm.lp_penalty > 0.0 {
         warm.lp_penalty
     } else {
@@ -184,7 +187,9 @@ fn vertex_log_fit(
 }
 
 /// Solves (28): by the warm-started simplex when the solver allows it (falling back to the
-/// solver), else as the conic LP [`log_lp`].
+/// solver), else as the conic LP [`log_lp`]. Without a vertex to start from, the solver's
+/// optimum of the conic LP places the simplex's first vertex (on the bench bend at cage 150
+/// the simplex alone took 1142 pivots, 0.5-0.7 s, the interior-point method 0.33 s).
 fn solve_log_lp(
     disc: &Discretization,
     ln_gz: &[f64],
@@ -194,9 +199,27 @@ fn solve_log_lp(
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Vec<f64>, SolveStatus> {
+    let m = disc.l_basis().dim();
+    let conic = |records: &mut Vec<SolveRecord>| {
+        let sol = timed_solve(
+            "lpsi_lp",
+            solver,
+            &log_lp(disc, ln_gz, theta, bounds),
+            records,
+        );
+        if sol.status.is_usable() {
+            Ok(sol.x[..m].to_vec())
+        } else {
+            Err(sol.status)
+        }
+    };
     if solver.vertex_lp() {
+        let near = match warm.lp_vertex {
+            Some(_) => None,
+            None => Some(DVector::from_vec(conic(records)?)),
+        };
         let start = std::time::Instant::now();
-        let fit = vertex_log_fit(disc, ln_gz, theta, bounds, warm);
+        let fit = vertex_log_fit(disc, ln_gz, theta, bounds, warm, near);
         let ms = start.elapsed().as_secs_f64() * 1e3;
         if let Ok((x, pivots)) = fit {
             records.push(SolveRecord {
@@ -209,16 +232,7 @@ fn solve_log_lp(
             return Ok(x);
         }
     }
-    let sol = timed_solve(
-        "lpsi_lp",
-        solver,
-        &log_lp(disc, ln_gz, theta, bounds),
-        records,
-    );
-    if !sol.status.is_usable() {
-        return Err(sol.status);
-    }
-    Ok(sol.x[..disc.l_basis().dim()].to_vec())
+    conic(records)
 }
 
 #[allow(clippy::too_many_arguments)] // one round's inputs
@@ -392,7 +406,7 @@ mod tests {
             let refs = ReferenceSamples::new(&disc, &g);
             let ln_gz = log_modulus(&refs.gz_a);
             let theta: Vec<f64> = refs.gz_a.iter().map(|z| z.arg()).collect();
-            let (xi, pivots) = vertex_log_fit(&disc, &ln_gz, &theta, &bounds, &mut warm)
+            let (xi, pivots) = vertex_log_fit(&disc, &ln_gz, &theta, &bounds, &mut warm, None)
                 .expect("the simplex solves (28)");
             let lp = Clarabel::default().solve(&log_lp(&disc, &ln_gz, &theta, &bounds));
             assert_eq!(lp.status, SolveStatus::Solved);

@@ -1184,7 +1184,8 @@ pub(crate) fn solve_psi_given_r(
         })
         .collect();
     let free = unconstrained_minimiser(&pm, &q);
-    let start = working_set::initial_set(&basis.abs_at_a(&free), &radius, &hint.active);
+    let mut start = working_set::initial_set(&basis.abs_at_a(&free), &radius, &hint.active);
+    working_set::adopt_restart_set(&mut start, &hint.restart);
     let restart = &mut hint.restart;
     let solved = working_set::solve_on_working_set(
         na,

@@ -86,6 +86,22 @@ pub(crate) struct Carried {
     pub restart: Option<(Vec<usize>, StartPoint)>,
 }
 
+/// The initial working set `start`, replaced by the set of the carried restart point when it
+/// contains `start`: a superset is as good a working set, and on it the restart applies.
+pub(crate) fn adopt_restart_set(start: &mut [bool], carried: &Option<(Vec<usize>, StartPoint)>) {
+    let Some((set, _)) = carried else { return };
+    if set.iter().any(|&i| i >= start.len()) {
+        return;
+    }
+    let mut marks = vec![false; start.len()];
+    for &i in set {
+        marks[i] = true;
+    }
+    if start.iter().zip(&marks).all(|(&s, &m)| !s || m) {
+        start.copy_from_slice(&marks);
+    }
+}
+
 /// A solve of `problem` on working set `set` from the restart point `carried` holds for that
 /// set (if any), which then holds the new solve's.
 pub(crate) fn solve_restarted(
