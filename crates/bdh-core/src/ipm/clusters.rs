@@ -40,6 +40,11 @@ struct Cluster {
     e: Vec<f64>,
     /// The first row of the cluster's distinct dense vectors in [`Clusters::v`].
     v0: usize,
+    /// The first of its rows of `R` (the columns of `Factored::new`'s `rmat`), which are
+    /// ordered by support (see [`Support`]).
+    r0: usize,
+    /// The dense columns its vectors touch, as one range (their hull).
+    hull: std::ops::Range<usize>,
     /// `√P_ii` of the local columns (P diagonal among them).
     p_sqrt: Vec<f64>,
 }
@@ -56,12 +61,59 @@ impl Cluster {
     }
 }
 
+/// Runs of rows that touch the same range of dense columns. In Lν the L1 fit's vectors touch
+/// only ξ_l and E_ν's only ξ_ν: products restricted to those ranges do half the work.
+#[derive(Debug, Clone)]
+struct Support {
+    /// `(rows, columns)`: rows `rows` (in the sorted order) are zero outside `columns`.
+    segments: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)>,
+}
+
+/// More distinct supports than this are treated as one (all columns).
+const MAX_SEGMENTS: usize = 4;
+
+/// The hull of the nonzero positions of `v`, `0..0` when there are none.
+fn hull(v: &[f64]) -> std::ops::Range<usize> {
+    match (
+        v.iter().position(|&x| x != 0.0),
+        v.iter().rposition(|&x| x != 0.0),
+    ) {
+        (Some(a), Some(b)) => a..b + 1,
+        _ => 0..0,
+    }
+}
+
+/// The order that sorts `hulls` by (start, end), and the segments of equal hulls in it (one
+/// segment over `0..nd` when there would be more than [`MAX_SEGMENTS`]).
+fn by_support(hulls: &[std::ops::Range<usize>], nd: usize) -> (Vec<usize>, Support) {
+    let mut order: Vec<usize> = (0..hulls.len()).collect();
+    order.sort_by_key(|&i| (hulls[i].start, hulls[i].end));
+    let mut segments: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)> = Vec::new();
+    for (k, &i) in order.iter().enumerate() {
+        match segments.last_mut() {
+            Some((rows, cols)) if *cols == hulls[i] => rows.end = k + 1,
+            _ => segments.push((k..k + 1, hulls[i].clone())),
+        }
+    }
+    if segments.len() > MAX_SEGMENTS {
+        segments = vec![(0..hulls.len(), 0..nd)];
+    }
+    (order, Support { segments })
+}
+
 /// The clusters of a problem, when it has the structure.
 #[derive(Debug, Clone)]
 pub(super) struct Clusters {
     list: Vec<Cluster>,
     /// The distinct dense vectors of all clusters as rows (`Σ_C d_C × nd`).
     v: faer::Mat<f64>,
+    /// The rows of `v` sorted by support (`v_sorted` row `k` is `v` row `v_order[k]`), for the
+    /// products with `V` and `Vᵀ`.
+    v_sorted: faer::Mat<f64>,
+    v_order: Vec<usize>,
+    v_support: Support,
+    /// The segments of the rows of `R` (ordered by their clusters' hulls).
+    r_support: Support,
     /// `P` among the dense columns, full (`nd × nd`), and its diagonal entries among the local
     /// columns (column, value).
     p_dense: faer::Mat<f64>,
@@ -256,11 +308,52 @@ impl Clusters {
                 g_s,
                 e,
                 v0: dense_rows,
+                r0: 0,
+                hull: 0..0,
             });
             dense_rows += d;
             all_vectors.extend(vectors);
         }
         let v = faer::Mat::<f64>::from_fn(dense_rows, nd, |g, k| all_vectors[g * nd + k]);
+        let v_hulls: Vec<std::ops::Range<usize>> = (0..dense_rows)
+            .map(|g| hull(&all_vectors[g * nd..(g + 1) * nd]))
+            .collect();
+        let (v_order, v_support) = by_support(&v_hulls, nd);
+        let v_sorted = faer::Mat::<f64>::from_fn(dense_rows, nd, |k, c| v[(v_order[k], c)]);
+        // Each cluster's rows of R combine its vectors: their hull, clusters ordered by it.
+        for cl in &mut list {
+            let d = cl.d();
+            let hs = &v_hulls[cl.v0..cl.v0 + d];
+            cl.hull = match (
+                hs.iter().map(|h| h.start).min(),
+                hs.iter().map(|h| h.end).max(),
+            ) {
+                (Some(a), Some(b)) if a < b => a..b,
+                _ => 0..0,
+            };
+        }
+        let cluster_hulls: Vec<std::ops::Range<usize>> =
+            list.iter().map(|cl| cl.hull.clone()).collect();
+        let (cluster_order, cluster_support) = by_support(&cluster_hulls, nd);
+        let mut r0 = 0;
+        let mut r_segments = Vec::new();
+        for (rows, cols) in &cluster_support.segments {
+            let start = r0;
+            for &c in &cluster_order[rows.clone()] {
+                list[c].r0 = r0;
+                r0 += list[c].d();
+            }
+            r_segments.push((start..r0, cols.clone()));
+        }
+        if cluster_support.segments.len() == 1 && cluster_support.segments[0].1 == (0..nd) {
+            // One segment over all columns: the hulls do not restrict the products.
+            for cl in &mut list {
+                cl.hull = 0..nd;
+            }
+        }
+        let r_support = Support {
+            segments: r_segments,
+        };
         let mut p_dense = faer::Mat::<f64>::zeros(nd, nd);
         for (i, j, val) in p_dd {
             p_dense[(i, j)] += val;
@@ -275,6 +368,10 @@ impl Clusters {
         Some(Self {
             list,
             v,
+            v_sorted,
+            v_order,
+            v_support,
+            r_support,
             p_dense,
             p_local,
             dense_rows,
@@ -342,7 +439,6 @@ impl<'a> Factored<'a> {
     ) -> Result<Self, String> {
         let nd = st.dense.len();
         let mut rmat = faer::Mat::<f64>::zeros(nd, clusters.dense_rows);
-        let mut next = 0;
         let mut factors = Vec::with_capacity(clusters.list.len());
         let mut a = Vec::new();
         for cl in &clusters.list {
@@ -383,28 +479,38 @@ impl<'a> Factored<'a> {
                     r12[i * d + g] = r[i * cols + q + g];
                 }
             }
-            // The rows R₂₂ V of R.
+            // The rows R₂₂ V of R (zero outside the cluster's hull).
             for t in 0..d {
-                let mut col = rmat.col_mut(next + t);
+                let mut col = rmat.col_mut(cl.r0 + t);
                 for g in t..d {
                     let f = r[(q + t) * cols + q + g];
                     if f == 0.0 {
                         continue;
                     }
                     let v = clusters.v.row(cl.v0 + g);
-                    for pos in 0..nd {
+                    for pos in cl.hull.clone() {
                         col[pos] += f * v[pos];
                     }
                 }
             }
-            next += d;
             factors.push(Factor { r11, r12 });
         }
-        let gram = if clusters.dense_rows > 0 {
-            lower_gram(rmat.as_ref(), rmat.transpose())
-        } else {
-            faer::Mat::<f64>::zeros(nd, nd)
-        };
+        // RᵀR by segments of R's rows, each on the columns it touches.
+        let mut gram = faer::Mat::<f64>::zeros(nd, nd);
+        for (rows, cols) in &clusters.r_support.segments {
+            if rows.is_empty() || cols.is_empty() {
+                continue;
+            }
+            let sub = rmat
+                .as_ref()
+                .submatrix(cols.start, rows.start, cols.len(), rows.len());
+            let block = lower_gram(sub, sub.transpose());
+            for j in 0..cols.len() {
+                for i in j..cols.len() {
+                    gram[(cols.start + i, cols.start + j)] += block[(i, j)];
+                }
+            }
+        }
         let mut m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| {
             let (i, j) = (i.max(j), i.min(j));
             gram[(i, j)]
@@ -444,17 +550,8 @@ impl<'a> Factored<'a> {
             ys.push(y);
         }
         let mut xd: Vec<f64> = st.dense.iter().map(|&c| b[c]).collect();
-        if cs.dense_rows > 0 {
-            let wm = faer::MatRef::from_column_major_slice(&w, cs.dense_rows, 1);
-            let rhs = faer::MatMut::from_column_major_slice_mut(&mut xd, nd, 1);
-            faer::linalg::matmul::matmul(
-                rhs,
-                faer::Accum::Add,
-                cs.v.transpose(),
-                wm,
-                -1.0,
-                faer::Par::Seq,
-            );
+        for (x, vw) in xd.iter_mut().zip(cs.vt_times(&w, nd)) {
+            *x -= vw;
         }
         self.schur.solve_in_place(&mut xd);
         let vx = cs.v_times(&xd);
@@ -495,21 +592,58 @@ impl Clusters {
         self.dense_rows
     }
 
-    /// `V x_D` (one value per distinct vector).
+    /// Segments of equal support among the rows of `V` and of `R`.
+    #[cfg(test)]
+    pub(super) fn segments(&self) -> (usize, usize) {
+        (self.v_support.segments.len(), self.r_support.segments.len())
+    }
+
+    /// `V x_D` (one value per distinct vector), by segments of equal support.
     fn v_times(&self, xd: &[f64]) -> Vec<f64> {
-        let mut out = faer::Mat::<f64>::zeros(self.dense_rows, 1);
-        if self.dense_rows > 0 {
-            let xm = faer::MatRef::from_column_major_slice(xd, xd.len(), 1);
+        let mut sorted = vec![0.0; self.dense_rows];
+        for (rows, cols) in &self.v_support.segments {
+            if rows.is_empty() || cols.is_empty() {
+                continue;
+            }
             faer::linalg::matmul::matmul(
-                out.as_mut(),
+                faer::MatMut::from_column_major_slice_mut(&mut sorted[rows.clone()], rows.len(), 1),
                 faer::Accum::Replace,
-                self.v.as_ref(),
-                xm,
+                self.v_sorted
+                    .as_ref()
+                    .submatrix(rows.start, cols.start, rows.len(), cols.len()),
+                faer::MatRef::from_column_major_slice(&xd[cols.clone()], cols.len(), 1),
                 1.0,
                 faer::Par::Seq,
             );
         }
-        (0..self.dense_rows).map(|g| out[(g, 0)]).collect()
+        let mut out = vec![0.0; self.dense_rows];
+        for (k, &g) in self.v_order.iter().enumerate() {
+            out[g] = sorted[k];
+        }
+        out
+    }
+
+    /// `Vᵀ w` (`nd` values), by segments of equal support.
+    fn vt_times(&self, w: &[f64], nd: usize) -> Vec<f64> {
+        let sorted: Vec<f64> = self.v_order.iter().map(|&g| w[g]).collect();
+        let mut out = vec![0.0; nd];
+        for (rows, cols) in &self.v_support.segments {
+            if rows.is_empty() || cols.is_empty() {
+                continue;
+            }
+            faer::linalg::matmul::matmul(
+                faer::MatMut::from_column_major_slice_mut(&mut out[cols.clone()], cols.len(), 1),
+                faer::Accum::Add,
+                self.v_sorted
+                    .as_ref()
+                    .submatrix(rows.start, cols.start, rows.len(), cols.len())
+                    .transpose(),
+                faer::MatRef::from_column_major_slice(&sorted[rows.clone()], rows.len(), 1),
+                1.0,
+                faer::Par::Seq,
+            );
+        }
+        out
     }
 
     /// `P x`: one dense product on the dense columns and the local diagonal.
@@ -580,20 +714,8 @@ impl Clusters {
                     .sum();
             }
         }
-        if self.dense_rows > 0 {
-            let mut od = faer::Mat::<f64>::zeros(st.dense.len(), 1);
-            let wm = faer::MatRef::from_column_major_slice(&w, self.dense_rows, 1);
-            faer::linalg::matmul::matmul(
-                od.as_mut(),
-                faer::Accum::Replace,
-                self.v.transpose(),
-                wm,
-                1.0,
-                faer::Par::Seq,
-            );
-            for (k, &c) in st.dense.iter().enumerate() {
-                out[c] += od[(k, 0)];
-            }
+        for (k, vw) in self.vt_times(&w, st.dense.len()).into_iter().enumerate() {
+            out[st.dense[k]] += vw;
         }
         out
     }

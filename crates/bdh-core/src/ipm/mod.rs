@@ -1759,7 +1759,10 @@ mod tests {
     /// sample, per sample two local columns (`r` with a P entry, `t` without), an L1-style
     /// pair `±(a·ξ) - t <= h`, an SOC `(t, b·ξ, c·ξ)`, and bound rows `±(a·ξ) <= h` without
     /// local columns.
-    fn clustered_problem(seed: u64, nd: usize, samples: usize) -> ConicProblem {
+    /// With `split`, the vectors of a third of the samples touch only the first half of the
+    /// dense columns and those of another third only the second half (as Lν's L1 fit touches
+    /// only ξ_l and E_ν only ξ_ν).
+    fn clustered_problem(seed: u64, nd: usize, samples: usize, split: bool) -> ConicProblem {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let n = nd + 2 * samples;
         let mut p = Triplets::new(n, n);
@@ -1779,9 +1782,21 @@ mod tests {
         for i in 0..samples {
             let (r, t) = (nd + 2 * i, nd + 2 * i + 1);
             p.push(r, r, 1.0);
-            let va: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let vb: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let vc: Vec<f64> = (0..nd).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let support = match i % 3 {
+                _ if !split => 0..nd,
+                0 => 0..nd,
+                1 => 0..nd / 2,
+                _ => nd / 2..nd,
+            };
+            let mut vector = || -> Vec<f64> {
+                (0..nd)
+                    .map(|j| {
+                        let v = rng.random_range(-1.0..1.0);
+                        if support.contains(&j) { v } else { 0.0 }
+                    })
+                    .collect()
+            };
+            let (va, vb, vc) = (vector(), vector(), vector());
             let off = rng.random_range(-0.5..0.5);
             for sign in [1.0, -1.0] {
                 let mut row: Vec<(usize, f64)> =
@@ -1822,8 +1837,10 @@ mod tests {
 
     #[test]
     fn cluster_elimination_agrees_with_the_general_path_and_clarabel() {
-        for seed in 0..10 {
-            let problem = clustered_problem(seed, 8, 30);
+        for seed in 0..20 {
+            // Seeds from 10: vectors restricted to halves of the dense columns (products by
+            // segments of equal support).
+            let problem = clustered_problem(seed, 8, 30, seed >= 10);
             let st = Structure::new(&problem, true).expect("structure");
             let cl = st
                 .clusters
@@ -1832,6 +1849,8 @@ mod tests {
             // One cluster per sample (the bound rows joined their sample's), three rows of R each.
             assert_eq!(cl.len(), 30, "seed {seed}");
             assert_eq!(cl.dense_rows(), 90, "seed {seed}");
+            let segments = if seed >= 10 { (3, 3) } else { (1, 1) };
+            assert_eq!(cl.segments(), segments, "seed {seed}");
             let a = Ipm::default().solve(&problem);
             let general = Ipm {
                 local_elimination: false,
