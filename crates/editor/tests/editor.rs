@@ -196,13 +196,17 @@ fn window_snapshot() {
 }
 
 /// Not a check but a measurement (`cargo test --release -p editor --test editor -- --ignored
-/// --nocapture`): UI frame times while a cage 150 / |A| 1000 solve runs, and the time from an
-/// edit to its result on screen at cage 50 / |A| 300.
+/// --nocapture`): UI frame times while the worker solves, and the time from an edit to its
+/// result on screen, at cage 150 / |A| 1000 and cage 50 / |A| 300, in each space.
 #[test]
 #[ignore]
 fn measure_frames_and_latency() {
     use bdh_core::scene::{CageSpec, ReferenceSpec, SamplesSpec};
-    for (cage, samples) in [(150usize, 1000usize), (50, 300)] {
+    use bdh_core::spaces::Space;
+    let cases = [Space::H, Space::Lpsi, Space::Lnu]
+        .into_iter()
+        .flat_map(|space| [(space, 150usize, 1000usize), (space, 50, 300)]);
+    for (space, cage, samples) in cases {
         let mut h = harness();
         let mut doc = h.state().doc.clone();
         doc.scene.cage = Some(CageSpec {
@@ -240,6 +244,7 @@ fn measure_frames_and_latency() {
             sigma_max: 1.3,
             k: 0.2,
         };
+        doc.scene.space = space;
         h.state_mut()
             .pending
             .push(editor::command::Command::Load(Box::new(doc)));
@@ -275,15 +280,15 @@ fn measure_frames_and_latency() {
             latencies.push(t0.elapsed().as_secs_f64() * 1e3);
             let s = h.state().solution.as_ref().unwrap();
             eprintln!(
-                "cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; {}",
+                "{space:?} cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; {}",
                 latencies[step], s.timings, s.certificate
             );
         }
         let mut sorted = latencies[1..].to_vec();
         sorted.sort_by(f64::total_cmp);
         eprintln!(
-            "cage {cage} |A| {samples}: drag-to-screen first {:.0} ms, then median {:.0} ms \
-             (max {:.0}) over {frames} frames, worst frame {worst:.1} ms",
+            "{space:?} cage {cage} |A| {samples}: drag-to-screen first {:.0} ms, then median \
+             {:.0} ms (max {:.0}) over {frames} frames, worst frame {worst:.1} ms",
             latencies[0],
             sorted[sorted.len() / 2],
             sorted[sorted.len() - 1]
