@@ -1292,6 +1292,9 @@ fn iterate(
 /// bench bend's drags (1° and 10° steps) a restart at 1e-4 took the H and ψ solves from 9-14
 /// to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
+/// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this.
+const RESTART_MIN_STEP: f64 = 0.05;
+const RESTART_TRIAL: u32 = 3;
 
 fn iterate_from(
     settings: &Ipm,
@@ -1333,7 +1336,7 @@ fn iterate_from(
             }
         }
     }
-    if let Some(p) = start.filter(|p| {
+    let restarted = if let Some(p) = start.filter(|p| {
         p.x.len() == n
             && p.s.len() == m
             && p.z.len() == m
@@ -1345,7 +1348,10 @@ fn iterate_from(
         x.clone_from(&p.x);
         s.clone_from(&p.s);
         z.clone_from(&p.z);
-    }
+        true
+    } else {
+        false
+    };
     let (hnorm, qnorm) = (norm_inf(h).max(1.0), norm_inf(q).max(1.0));
     let mut lambda = vec![0.0; m];
     let mut best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None;
@@ -1607,6 +1613,15 @@ fn iterate_from(
         if settings.trace {
             eprintln!("    alpha_a {alpha_a:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
         }
+        // A restart far from the new problem's central path shows in short steps at once (in
+        // the editor, tight bounds moved the ψ step's radii so far that a restart crawled at
+        // steps of 1e-7 for 50 iterations): start again from the default point.
+        if restarted && iteration < RESTART_TRIAL && alpha < RESTART_MIN_STEP {
+            if settings.trace {
+                eprintln!("ipm: the restart point is abandoned (step {alpha:e})");
+            }
+            return Err(iteration + 1);
+        }
         if !(alpha.is_finite() && alpha > 1e-12) {
             if settings.trace {
                 eprintln!("ipm: step {alpha:e}");
@@ -1724,6 +1739,40 @@ mod tests {
             assert_eq!(ignored.iterations, Ipm::default().solve(&other).iterations);
         }
         assert!(fewer >= 8, "fewer iterations in {fewer} of 10");
+    }
+
+    #[test]
+    fn a_restart_far_from_the_new_problem_costs_at_most_a_few_iterations() {
+        for seed in 0..10 {
+            let problem = random_problem(seed, 12, 10, 8);
+            let restart = Ipm::default()
+                .solve(&problem)
+                .restart
+                .expect("a restart point");
+            // Same shape, other data: q drawn afresh, h moved by G δ for a large δ (so that
+            // x₀ + δ is as feasible as x₀ was).
+            let mut other = problem.clone();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            for v in other.q.iter_mut() {
+                *v = rng.random_range(-1.0..1.0);
+            }
+            let delta: Vec<f64> = (0..12).map(|_| rng.random_range(-1.0..1.0)).collect();
+            for &(i, j, v) in &problem.g.entries {
+                other.h[i] += v * delta[j];
+            }
+            let cold = Ipm::default().solve(&other);
+            let warm = Ipm::default().solve_from(&other, Some(&restart));
+            assert_eq!(cold.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(warm.status, cold.status, "seed {seed}");
+            let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            assert!(rel < 1e-7, "seed {seed}: {rel:e}");
+            assert!(
+                warm.iterations <= cold.iterations + RESTART_TRIAL,
+                "seed {seed}: {} iterations from the restart, {} cold",
+                warm.iterations,
+                cold.iterations
+            );
+        }
     }
 
     #[test]
