@@ -89,7 +89,7 @@ const UPPER: u8 = 2;
 
 /// The LP (28) as `min Σ_A φ_i(Re l(p_i)) + |Im l(p_i) - θ_i|` with
 /// `φ_i(t) = |t - a_i| + M (max(0, t - ln Σ) + max(0, ln σ - t))`: the bounds as an exact
-/// penalty of weight `M` (exact once `M` exceeds their multipliers; [`vertex_log_fit`] checks).
+/// penalty of weight `M` (exact once `M` exceeds their multipliers; the Lψ projection grows `M` until they hold).
 pub fn log_lp_piecewise(
     disc: &Discretization,
     ln_gz: &[f64],
