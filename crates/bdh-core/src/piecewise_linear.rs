@@ -112,23 +112,46 @@ impl PiecewiseLinear {
             kinks[self.kinks_of(j)].sort_by(|a, b| a.at.total_cmp(&b.at));
         }
         let _flush = crate::denormals::FlushDenormals::new();
-        let mut state = match warm.filter(|w| w.rows.len() == m && w.binv.nrows() == m) {
+        // A vertex of a problem with other rows is not one of this problem; the caller keeps
+        // vertices only while the rows stay (only their number and kinks are checked here).
+        let fits = |w: &&Vertex| {
+            w.rows.len() == m
+                && w.binv.nrows() == m
+                && w.rows.iter().zip(&w.labels).all(|(&r, &label)| {
+                    r < n
+                        && self.kinks[self.kinks_of(r)]
+                            .iter()
+                            .any(|k| k.label == label)
+                })
+        };
+        let mut state = match warm.filter(fits) {
             Some(w) => State::from_vertex(self, &kinks, w)?,
             None => State::cold(self, &kinks, start)?,
         };
+        // Directional derivatives are sums of slopes times |g_jᵀd|: the tolerance scales with
+        // Σ‖g_j‖ and with the largest jump's rounding (an exact penalty's weight).
         let norm_sum: f64 = (0..n).map(|j| self.g.row(j).norm()).sum();
-        let tol = 1e-11 * norm_sum.max(1e-300);
+        let largest = self.kinks.iter().map(|k| k.jump).fold(1.0, f64::max);
+        let tol = norm_sum.max(1e-300) * 1e-11f64.max(1e-14 * largest);
         let mut pivots = 0u32;
+        // Whether v was recomputed from scratch since the last pivot.
+        let mut fresh = true;
         loop {
             if state.updates >= REFACTOR_EVERY {
                 state.refactor(self, &kinks)?;
             }
-            match state.pivot(self, &kinks, tol)? {
-                false => break,
-                true => pivots += 1,
-            }
-            if pivots >= max_pivots {
-                return Err(PiecewiseLinearError::PivotLimit(pivots));
+            if state.pivot(self, &kinks, tol)? {
+                pivots += 1;
+                fresh = false;
+                if pivots >= max_pivots {
+                    return Err(PiecewiseLinearError::PivotLimit(pivots));
+                }
+            } else if fresh {
+                break;
+            } else {
+                // Optimal on the incrementally updated v: confirm on v afresh.
+                state.place(self, &kinks);
+                fresh = true;
             }
         }
         // The final vertex with the kinks as given.

@@ -292,6 +292,17 @@ fn max_step(block: &Block, u: &[f64], du: &[f64]) -> f64 {
     }
 }
 
+/// Whether a start point fits a problem: its sizes, `s` and `z` interior.
+fn fits(st: &Structure, p: &StartPoint) -> bool {
+    p.x.len() == st.n
+        && p.s.len() == st.m
+        && p.z.len() == st.m
+        && st.blocks.iter().all(|b| {
+            let r = b.range();
+            interior(b, &p.s[r.clone()], false) && interior(b, &p.z[r], true)
+        })
+}
+
 /// Whether `u` is in the interior of the block's cone (or of its dual, for the exponential cone:
 /// the other cones are self-dual).
 fn interior(block: &Block, u: &[f64], dual: bool) -> bool {
@@ -1233,6 +1244,7 @@ impl ConicSolver for Ipm {
             Ok(s) => s,
             Err(_) => return fail(SolveStatus::NumericalError, 0),
         };
+        let start = start.filter(|p| fits(&st, p));
         // Iterations are counted from `first` (a failed restart's).
         let run = |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start)
         {
@@ -1275,8 +1287,8 @@ type Iterate = (SolveStatus, Vec<f64>, Vec<f64>, Vec<f64>, u32);
 
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
-/// the first iterate whose relative gap fell below [`RESTART_GAP`], to start the next solve of
-/// a problem of the same shape.
+/// for a solve from the default start, the first iterate whose relative gap fell below
+/// [`RESTART_GAP`], to start later solves of problems of the same shape.
 fn iterate(
     settings: &Ipm,
     problem: &ConicProblem,
@@ -1288,9 +1300,11 @@ fn iterate(
     Ok((result, restart))
 }
 
-/// The relative gap at which an iterate is kept as the restart point of the next solve. On the
-/// bench bend's drags (1° and 10° steps) a restart at 1e-4 took the H and ψ solves from 9-14
-/// to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves took more than from cold.
+/// The relative gap at which an iterate of a solve from the default start is kept as the
+/// restart point of later solves (restarted solves keep none: their points would creep towards
+/// the optimum, drag after drag). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
+/// took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves
+/// took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
 /// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this.
 const RESTART_MIN_STEP: f64 = 0.05;
@@ -1336,15 +1350,7 @@ fn iterate_from(
             }
         }
     }
-    let restarted = if let Some(p) = start.filter(|p| {
-        p.x.len() == n
-            && p.s.len() == m
-            && p.z.len() == m
-            && st.blocks.iter().all(|b| {
-                let r = b.range();
-                interior(b, &p.s[r.clone()], false) && interior(b, &p.z[r], true)
-            })
-    }) {
+    let restarted = if let Some(p) = start.filter(|p| fits(st, p)) {
         x.clone_from(&p.x);
         s.clone_from(&p.s);
         z.clone_from(&p.z);
@@ -1387,7 +1393,12 @@ fn iterate_from(
         let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
         let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
-        if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
+        if restart.is_none()
+            && !restarted
+            && iteration > 0
+            && rel_gap <= RESTART_GAP
+            && !exponential
+        {
             *restart = Some(StartPoint {
                 x: x.clone(),
                 s: s.clone(),

@@ -216,10 +216,17 @@ fn solve_log_lp(
     if solver.vertex_lp() {
         let near = match warm.lp_vertex {
             Some(_) => None,
-            None => Some(DVector::from_vec(conic(records)?)),
+            None => Some(conic(records)?),
         };
         let start = std::time::Instant::now();
-        let fit = vertex_log_fit(disc, ln_gz, theta, bounds, warm, near);
+        let fit = vertex_log_fit(
+            disc,
+            ln_gz,
+            theta,
+            bounds,
+            warm,
+            near.clone().map(DVector::from_vec),
+        );
         let ms = start.elapsed().as_secs_f64() * 1e3;
         if let Ok((x, pivots)) = fit {
             records.push(SolveRecord {
@@ -229,6 +236,10 @@ fn solve_log_lp(
                 ms,
                 backend: "simplex",
             });
+            return Ok(x);
+        }
+        // The simplex failed: the conic optimum, if there is one already.
+        if let Some(x) = near {
             return Ok(x);
         }
     }

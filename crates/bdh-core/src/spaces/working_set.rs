@@ -87,10 +87,13 @@ pub(crate) struct Carried {
 }
 
 /// The initial working set `start`, replaced by the set of the carried restart point when it
-/// contains `start`: a superset is as good a working set, and on it the restart applies.
+/// contains `start` and is not much larger (a quarter and 8 samples more at most, so that sets
+/// still shrink over a drag): a superset is as good a working set, and on it the restart
+/// applies.
 pub(crate) fn adopt_restart_set(start: &mut [bool], carried: &Option<(Vec<usize>, StartPoint)>) {
     let Some((set, _)) = carried else { return };
-    if set.iter().any(|&i| i >= start.len()) {
+    let count = start.iter().filter(|&&s| s).count();
+    if set.iter().any(|&i| i >= start.len()) || set.len() > count + count / 4 + 8 {
         return;
     }
     let mut marks = vec![false; start.len()];
@@ -117,7 +120,10 @@ pub(crate) fn solve_restarted(
         .filter(|(s, _)| s.as_slice() == set)
         .map(|(_, p)| p);
     let sol = super::timed_solve_from(name, solver, problem, start, records);
-    *carried = sol.restart.clone().map(|p| (set.to_vec(), p));
+    // A solve from the default start leaves a new point; a restarted one keeps the old.
+    if let Some(p) = &sol.restart {
+        *carried = Some((set.to_vec(), p.clone()));
+    }
     sol
 }
 
