@@ -103,8 +103,9 @@ struct ProjectArgs {
     /// Write a JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Conic back end: the structure-exploiting interior-point method (with clarabel for the
-    /// exponential cones of Lν and as a fallback), or clarabel alone.
+    /// Conic back end: the structure-exploiting interior-point method (exponential cones
+    /// included, Lψ's LP by the warm-started simplex, clarabel as its fallback), or clarabel
+    /// alone.
     #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
     solver: SolverArg,
 }
