@@ -33,11 +33,12 @@ pub struct Kink {
     pub label: u8,
 }
 
-/// `F(x) = Σ_j φ_j(g_jᵀx)`: rows `g` (N × m); `φ_j` has slope `base[j]` left of all its kinks,
-/// `kinks[start[j]..start[j + 1]]` (any order).
+/// `F(x) = Σ_j φ_j(g_jᵀx)`: rows `g` (N × m, borrowed where they are precomputed, as Lψ's
+/// are); `φ_j` has slope `base[j]` left of all its kinks, `kinks[start[j]..start[j + 1]]` (any
+/// order).
 #[derive(Debug, Clone)]
-pub struct PiecewiseLinear {
-    pub g: DMatrix<f64>,
+pub struct PiecewiseLinear<'a> {
+    pub g: std::borrow::Cow<'a, DMatrix<f64>>,
     pub base: Vec<f64>,
     pub kinks: Vec<Kink>,
     pub start: Vec<usize>,
@@ -77,7 +78,7 @@ const REFACTOR_EVERY: u32 = 50;
 /// Relative size of the kinks' perturbation.
 const PERTURBATION: f64 = 1e-11;
 
-impl PiecewiseLinear {
+impl PiecewiseLinear<'_> {
     fn kinks_of(&self, j: usize) -> std::ops::Range<usize> {
         self.start[j]..self.start[j + 1]
     }
@@ -281,7 +282,7 @@ impl State {
         start: &DVector<f64>,
     ) -> Result<Self, PiecewiseLinearError> {
         let (n, m) = pl.g.shape();
-        let t = &pl.g * start;
+        let t = &*pl.g * start;
         let nearest = |j: usize| -> Option<(usize, f64)> {
             pl.kinks_of(j)
                 .map(|k| (k, (kinks[k].at - t[j]).abs()))
@@ -520,7 +521,7 @@ mod tests {
 
     /// `φ_j(t) = base_j t + Σ jump (t - at)_+`, the form the LP below uses.
     fn value(pl: &PiecewiseLinear, x: &DVector<f64>) -> f64 {
-        let t = &pl.g * x;
+        let t = &*pl.g * x;
         (0..t.len())
             .map(|j| {
                 pl.base[j] * t[j]
@@ -570,7 +571,7 @@ mod tests {
 
     /// Rows of L1 terms `|t - a|` and, every third row, a bounded one `|t - a| + M((t - hi)_+ +
     /// (lo - t)_+)` like Lψ's.
-    fn random(seed: u64, n: usize, m: usize) -> PiecewiseLinear {
+    fn random(seed: u64, n: usize, m: usize) -> PiecewiseLinear<'static> {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let g = DMatrix::from_fn(n, m, |_, _| rng.random_range(-1.0..1.0));
         let (mut base, mut kinks, mut start) = (vec![], vec![], vec![]);
@@ -598,7 +599,7 @@ mod tests {
         }
         start.push(kinks.len());
         PiecewiseLinear {
-            g,
+            g: std::borrow::Cow::Owned(g),
             base,
             kinks,
             start,
@@ -652,7 +653,7 @@ mod tests {
         let (n, m) = (60, 5);
         let mut pl = random(3, n, m);
         let truth = DVector::from_fn(m, |i, _| 0.1 * i as f64 - 0.2);
-        let t = &pl.g * &truth;
+        let t = &*pl.g * &truth;
         for j in 0..n {
             for q in pl.kinks_of(j) {
                 if pl.kinks[q].label == 0 {
@@ -671,7 +672,7 @@ mod tests {
     #[test]
     fn rows_that_do_not_span_are_an_error() {
         let mut pl = random(1, 40, 4);
-        pl.g.column_mut(3).fill(0.0);
+        pl.g.to_mut().column_mut(3).fill(0.0);
         assert_eq!(
             pl.minimise(None, &DVector::zeros(4), 1000).unwrap_err(),
             PiecewiseLinearError::RankDeficient

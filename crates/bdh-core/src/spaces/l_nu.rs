@@ -10,7 +10,7 @@
 //! `σ e^{-Re l} <= 1 - t_i`). Each `t_i` carries the objective weight `1e-9`, which pins it to
 //! `|ν(p_i)|` where no bound is active: without it `t_i` ranges over an interval there, and the
 //! interior-point end game crawls towards that interval's centre (on the bench bend, drags took
-//! 51-57 iterations with a slack variable `e_i` for `1 - t_i`, 26-33 in this form).
+//! 51-57 iterations with a slack variable `e_i` for `1 - t_i`, 26-42 in this form).
 //!
 //! `E_ν` over all |B| ≈ 10k interior samples makes the problem huge; it is taken over a
 //! farthest-point subsample S of at most 500 interior samples, each weighted |B|/|S| so the

@@ -89,14 +89,15 @@ const UPPER: u8 = 2;
 
 /// The LP (28) as `min Σ_A φ_i(Re l(p_i)) + |Im l(p_i) - θ_i|` with
 /// `φ_i(t) = |t - a_i| + M (max(0, t - ln Σ) + max(0, ln σ - t))`: the bounds as an exact
-/// penalty of weight `M` (exact once `M` exceeds their multipliers; the Lψ projection grows `M` until they hold).
-pub fn log_lp_piecewise(
-    disc: &Discretization,
+/// penalty of weight `M` (exact once `M` exceeds their multipliers; the Lψ projection grows `M`
+/// until they hold). The rows are the discretization's precomputed `l_rows`, borrowed.
+pub fn log_lp_piecewise<'a>(
+    disc: &'a Discretization,
     ln_gz: &[f64],
     theta: &[f64],
     bounds: &Bounds,
     penalty: f64,
-) -> PiecewiseLinear {
+) -> PiecewiseLinear<'a> {
     let na = ln_gz.len();
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
     let mut kinks = Vec::with_capacity(4 * na);
@@ -126,7 +127,7 @@ pub fn log_lp_piecewise(
     }
     start.push(kinks.len());
     PiecewiseLinear {
-        g: disc.l_rows().clone(),
+        g: std::borrow::Cow::Borrowed(disc.l_rows()),
         base,
         kinks,
         start,
