@@ -84,14 +84,17 @@ impl WarmStart {
 pub(crate) struct Carried {
     pub active: Vec<usize>,
     pub restart: Option<(Vec<usize>, StartPoint)>,
+    /// Per-sample values of the last solution on a working set (Lν: `Re l(p_i)`, the centres
+    /// of its chords).
+    pub centres: Option<(Vec<usize>, Vec<f64>)>,
 }
 
-/// The initial working set `start`, replaced by the set of the carried restart point when it
-/// contains `start` and is not much larger (a quarter and 8 samples more at most, so that sets
-/// still shrink over a drag): a superset is as good a working set, and on it the restart
-/// applies.
-pub(crate) fn adopt_restart_set(start: &mut [bool], carried: &Option<(Vec<usize>, StartPoint)>) {
-    let Some((set, _)) = carried else { return };
+/// The initial working set `start`, replaced by `carried` (the set of a carried restart point or
+/// of Lν's chord centres) when that contains `start` and is not much larger (a quarter and 8
+/// samples more at most, so that sets still shrink over a drag): a superset is as good a
+/// working set, and on it what was carried applies.
+pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) {
+    let Some(set) = carried else { return };
     let count = start.iter().filter(|&&s| s).count();
     if set.iter().any(|&i| i >= start.len()) || set.len() > count + count / 4 + 8 {
         return;
