@@ -238,6 +238,46 @@ fn chord_nodes(c: f64, bounds: &Bounds) -> [f64; CHORDS + 1] {
     nodes
 }
 
+/// The centres known for every sample of `set`, if they are (`known`: samples and values).
+fn known_centres(
+    known: &Option<(Vec<usize>, Vec<f64>)>,
+    set: &[usize],
+    na: usize,
+) -> Option<Vec<f64>> {
+    let (samples, values) = known.as_ref()?;
+    let mut at = vec![f64::NAN; na];
+    for (&i, &v) in samples.iter().zip(values) {
+        if i < na {
+            at[i] = v;
+        }
+    }
+    let c: Vec<f64> = set.iter().map(|&i| at[i]).collect();
+    c.iter().all(|v| v.is_finite()).then_some(c)
+}
+
+/// `known` with the values `x` at `set` (kept for the samples outside it).
+fn remember_centres(
+    known: &mut Option<(Vec<usize>, Vec<f64>)>,
+    set: &[usize],
+    x: &[f64],
+    na: usize,
+) {
+    let mut at = vec![f64::NAN; na];
+    if let Some((samples, values)) = known.as_ref() {
+        for (&i, &v) in samples.iter().zip(values) {
+            if i < na {
+                at[i] = v;
+            }
+        }
+    }
+    for (&i, &v) in set.iter().zip(x) {
+        at[i] = v;
+    }
+    let samples: Vec<usize> = (0..na).filter(|&i| at[i].is_finite()).collect();
+    let values = samples.iter().map(|&i| at[i]).collect();
+    *known = Some((samples, values));
+}
+
 /// The chords' bound on `t` at `Re l = x` (their minimum: the interpolant is concave).
 fn chords_at(x: f64, c: f64, bounds: &Bounds) -> f64 {
     chord_nodes(c, bounds)
@@ -325,12 +365,10 @@ fn solve_problem(
         na,
         start,
         |set| {
-            // With the centres of the last solution on this set: chords instead of exponential
-            // cones, re-centred until every sample whose chord binds lies in its window.
-            let mut current = centres
-                .as_ref()
-                .filter(|(s, _)| s.as_slice() == set)
-                .map(|(_, c)| c.clone());
+            // With a centre for every sample of the set (the last value of Re l there, from
+            // this projection or the last): chords instead of exponential cones, re-centred
+            // until no binding chord lies far below the curve.
+            let mut current = known_centres(centres, set, na);
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
                 let prob = problem_on(disc, refs, theta, bounds, set, Some(&c));
@@ -353,7 +391,7 @@ fn solve_problem(
                     let binds = sol.x[lay.t + k] >= chord - 1e-7;
                     binds && sigma_room(x_now[k], bounds) - chord > CHORD_SAG
                 });
-                *centres = Some((set.to_vec(), x_now.clone()));
+                remember_centres(centres, set, &x_now, na);
                 if !outside {
                     return Ok(sol.x);
                 }
@@ -366,7 +404,7 @@ fn solve_problem(
             if !sol.status.is_usable() {
                 return Err(sol.status);
             }
-            *centres = Some((set.to_vec(), re_l_at(&sol.x, set)));
+            remember_centres(centres, set, &re_l_at(&sol.x, set), na);
             Ok(sol.x)
         },
         |x, set| {
