@@ -12,8 +12,9 @@
 //! interior-point end game crawls towards that interval's centre (on the bench bend, drags took
 //! 51-57 iterations with a slack variable `e_i` for `1 - t_i`, 26-42 in this form).
 //!
-//! A drag knows where `Re l(p_i)` was: the last solution's values `c_i` on the working set. The
-//! exponential cone is then replaced by six chords of `1 - σ e^{-x}` with nodes `ln σ`,
+//! A drag knows where `Re l(p_i)` was: the last value `c_i` a solve found at each sample (kept
+//! across solves and projections until A changes). Where every sample of the working set has
+//! one, the exponential cone is replaced by six chords of `1 - σ e^{-x}` with nodes `ln σ`,
 //! `c_i ∓ 4w`, `c_i ∓ w`, `c_i`, `ln Σ` (`w = 1e-3`): `t_i <=` each chord. The chords lie below
 //! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
 //! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with

@@ -84,7 +84,7 @@ impl WarmStart {
 pub(crate) struct Carried {
     pub active: Vec<usize>,
     pub restart: Option<(Vec<usize>, StartPoint)>,
-    /// Per-sample values of the last solution on a working set (Lν: `Re l(p_i)`, the centres
+    /// Per-sample values of the last solutions (samples, values; Lν: `Re l(p_i)`, the centres
     /// of its chords).
     pub centres: Option<(Vec<usize>, Vec<f64>)>,
 }
