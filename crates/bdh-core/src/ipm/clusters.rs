@@ -598,6 +598,17 @@ impl Clusters {
         (self.v_support.segments.len(), self.r_support.segments.len())
     }
 
+    /// The block of the sorted `V` that a segment touches.
+    fn v_segment(
+        &self,
+        rows: &std::ops::Range<usize>,
+        cols: &std::ops::Range<usize>,
+    ) -> faer::MatRef<'_, f64> {
+        self.v_sorted
+            .as_ref()
+            .submatrix(rows.start, cols.start, rows.len(), cols.len())
+    }
+
     /// `V x_D` (one value per distinct vector), by segments of equal support.
     fn v_times(&self, xd: &[f64]) -> Vec<f64> {
         let mut sorted = vec![0.0; self.dense_rows];
@@ -606,12 +617,10 @@ impl Clusters {
                 continue;
             }
             faer::linalg::matmul::matmul(
-                faer::MatMut::from_column_major_slice_mut(&mut sorted[rows.clone()], rows.len(), 1),
+                column_mut(&mut sorted[rows.clone()]),
                 faer::Accum::Replace,
-                self.v_sorted
-                    .as_ref()
-                    .submatrix(rows.start, cols.start, rows.len(), cols.len()),
-                faer::MatRef::from_column_major_slice(&xd[cols.clone()], cols.len(), 1),
+                self.v_segment(rows, cols),
+                column(&xd[cols.clone()]),
                 1.0,
                 faer::Par::Seq,
             );
@@ -632,13 +641,10 @@ impl Clusters {
                 continue;
             }
             faer::linalg::matmul::matmul(
-                faer::MatMut::from_column_major_slice_mut(&mut out[cols.clone()], cols.len(), 1),
+                column_mut(&mut out[cols.clone()]),
                 faer::Accum::Add,
-                self.v_sorted
-                    .as_ref()
-                    .submatrix(rows.start, cols.start, rows.len(), cols.len())
-                    .transpose(),
-                faer::MatRef::from_column_major_slice(&sorted[rows.clone()], rows.len(), 1),
+                self.v_segment(rows, cols).transpose(),
+                column(&sorted[rows.clone()]),
                 1.0,
                 faer::Par::Seq,
             );
@@ -719,4 +725,14 @@ impl Clusters {
         }
         out
     }
+}
+
+/// A slice as a one-column faer matrix.
+fn column(v: &[f64]) -> faer::MatRef<'_, f64> {
+    faer::MatRef::from_column_major_slice(v, v.len(), 1)
+}
+
+fn column_mut(v: &mut [f64]) -> faer::MatMut<'_, f64> {
+    let n = v.len();
+    faer::MatMut::from_column_major_slice_mut(v, n, 1)
 }

@@ -1659,19 +1659,29 @@ mod tests {
     use crate::conic::Triplets;
     use rand::{Rng, SeedableRng};
 
-    /// A random feasible, bounded problem: P = AᵀA + I/10, rows of G in orthant and SOC blocks,
-    /// h = G x0 + s0 with s0 interior.
-    fn random_problem(seed: u64, n: usize, orthant: usize, socs: usize) -> ConicProblem {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    /// A random objective: `P = AᵀA/10 + ridge I` (upper triangle) and `q` uniform in [-1, 1].
+    fn random_objective(
+        rng: &mut rand::rngs::StdRng,
+        n: usize,
+        ridge: f64,
+    ) -> (Triplets, Vec<f64>) {
         let mut p = Triplets::new(n, n);
         let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
-        let pp = a.tr_mul(&a) * 0.1 + DMatrix::identity(n, n) * 0.1;
+        let pp = a.tr_mul(&a) * 0.1 + DMatrix::identity(n, n) * ridge;
         for j in 0..n {
             for i in 0..=j {
                 p.push(i, j, pp[(i, j)]);
             }
         }
-        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let q = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        (p, q)
+    }
+
+    /// A random feasible, bounded problem: P = AᵀA + I/10, rows of G in orthant and SOC blocks,
+    /// h = G x0 + s0 with s0 interior.
+    fn random_problem(seed: u64, n: usize, orthant: usize, socs: usize) -> ConicProblem {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let (p, q) = random_objective(&mut rng, n, 0.1);
         let m = orthant + 3 * socs;
         let mut g = Triplets::new(m, n);
         for i in 0..m {
@@ -1964,15 +1974,7 @@ mod tests {
     /// `(a·x + b, 1, c·x + d) ∈ K_exp` (the form of Lν's `σ e^{-Re l} <= e_i`).
     fn random_exp_problem(seed: u64, n: usize, orthant: usize, exps: usize) -> ConicProblem {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let mut p = Triplets::new(n, n);
-        let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
-        let pp = a.tr_mul(&a) * 0.1 + DMatrix::identity(n, n) * 0.05;
-        for j in 0..n {
-            for i in 0..=j {
-                p.push(i, j, pp[(i, j)]);
-            }
-        }
-        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (p, q) = random_objective(&mut rng, n, 0.05);
         let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..0.5)).collect();
         let m = orthant + 3 * exps;
         let mut g = Triplets::new(m, n);

@@ -151,16 +151,13 @@ fn problem_on(
             // t_i <= the chords of 1 - σ e^{-Re l_i} around c_k: below the curve, so the σ
             // bound holds wherever they do. Each as t_i / slope - Re l_i <= ..., so that its
             // dense part is exactly -Re l_i's and joins the sample's other rows in one vector.
-            let nodes = chord_nodes(c[k], bounds);
-            for (n, pair) in nodes.windows(2).enumerate() {
-                let (a, b) = (pair[0], pair[1]);
-                let slope = (sigma_room(a, bounds) - sigma_room(b, bounds)) / (a - b);
+            for (n, (a, room, slope)) in chords(c[k], bounds).into_iter().enumerate() {
                 let r = 4 * na + 2 * nw + CHORDS * k + n;
                 g.push(r, lay.t + k, 1.0 / slope);
                 for j in 0..lb.dim() {
                     g.push(r, lay.l + j, -lb.re[(i, j)]);
                 }
-                h[r] = sigma_room(a, bounds) / slope - a;
+                h[r] = room / slope - a;
             }
             continue;
         }
@@ -223,10 +220,11 @@ fn sigma_room(x: f64, bounds: &Bounds) -> f64 {
     1.0 - bounds.sigma * (-x).exp()
 }
 
-/// The nodes of the chords at a sample: `ln σ`, `c ∓ 4w`, `c ∓ w`, `c`, `ln Σ` (w the half-width),
-/// kept strictly inside `[ln σ, ln Σ]` and increasing (`Re l` lies there wherever the bounds
-/// hold: `t + Re l <= ln Σ` and `t <= 1 - σe^{-Re l}` with `t >= 0`).
-fn chord_nodes(c: f64, bounds: &Bounds) -> [f64; CHORDS + 1] {
+/// The chords at a sample, each as `(a, 1 - σe^{-a}, slope)` (the line through its left node
+/// `a`): nodes `ln σ`, `c ∓ 4w`, `c ∓ w`, `c`, `ln Σ` (w the half-width), kept strictly inside
+/// `[ln σ, ln Σ]` and increasing (`Re l` lies there wherever the bounds hold: `t + Re l <= ln Σ`
+/// and `t <= 1 - σe^{-Re l}` with `t >= 0`).
+fn chords(c: f64, bounds: &Bounds) -> [(f64, f64, f64); CHORDS] {
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
     let w = CHORD_HALF_WIDTH;
     let gap = (hi - lo) * 1e-6;
@@ -236,58 +234,35 @@ fn chord_nodes(c: f64, bounds: &Bounds) -> [f64; CHORDS + 1] {
             .max(nodes[k - 1] + gap)
             .min(hi - (CHORDS - k) as f64 * gap);
     }
-    nodes
-}
-
-/// The centres known for every sample of `set`, if they are (`known`: samples and values).
-fn known_centres(
-    known: &Option<(Vec<usize>, Vec<f64>)>,
-    set: &[usize],
-    na: usize,
-) -> Option<Vec<f64>> {
-    let (samples, values) = known.as_ref()?;
-    let mut at = vec![f64::NAN; na];
-    for (&i, &v) in samples.iter().zip(values) {
-        if i < na {
-            at[i] = v;
-        }
-    }
-    let c: Vec<f64> = set.iter().map(|&i| at[i]).collect();
-    c.iter().all(|v| v.is_finite()).then_some(c)
-}
-
-/// `known` with the values `x` at `set` (kept for the samples outside it).
-fn remember_centres(
-    known: &mut Option<(Vec<usize>, Vec<f64>)>,
-    set: &[usize],
-    x: &[f64],
-    na: usize,
-) {
-    let mut at = vec![f64::NAN; na];
-    if let Some((samples, values)) = known.as_ref() {
-        for (&i, &v) in samples.iter().zip(values) {
-            if i < na {
-                at[i] = v;
-            }
-        }
-    }
-    for (&i, &v) in set.iter().zip(x) {
-        at[i] = v;
-    }
-    let samples: Vec<usize> = (0..na).filter(|&i| at[i].is_finite()).collect();
-    let values = samples.iter().map(|&i| at[i]).collect();
-    *known = Some((samples, values));
+    std::array::from_fn(|k| {
+        let (a, b) = (nodes[k], nodes[k + 1]);
+        let (ra, rb) = (sigma_room(a, bounds), sigma_room(b, bounds));
+        (a, ra, (rb - ra) / (b - a))
+    })
 }
 
 /// The chords' bound on `t` at `Re l = x` (their minimum: the interpolant is concave).
 fn chords_at(x: f64, c: f64, bounds: &Bounds) -> f64 {
-    chord_nodes(c, bounds)
-        .windows(2)
-        .map(|p| {
-            let slope = (sigma_room(p[0], bounds) - sigma_room(p[1], bounds)) / (p[0] - p[1]);
-            sigma_room(p[0], bounds) + slope * (x - p[0])
-        })
+    chords(c, bounds)
+        .iter()
+        .map(|&(a, room, slope)| room + slope * (x - a))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The centres (`known`: per sample of A, NaN where none) of the samples of `set`, if every one
+/// has one.
+fn known_centres(known: &[f64], set: &[usize]) -> Option<Vec<f64>> {
+    set.iter()
+        .map(|&i| known.get(i).copied().filter(|v| v.is_finite()))
+        .collect()
+}
+
+/// `known` with the values `x` at `set`.
+fn remember_centres(known: &mut Vec<f64>, set: &[usize], x: &[f64], na: usize) {
+    known.resize(na, f64::NAN);
+    for (&i, &v) in set.iter().zip(x) {
+        known[i] = v;
+    }
 }
 
 fn lb_dim(disc: &Discretization) -> usize {
@@ -353,7 +328,12 @@ fn solve_problem(
             start[i] = true;
         }
     }
-    super::working_set::adopt_set(&mut start, hint.centres.as_ref().map(|(s, _)| s.as_slice()));
+    let with_centre: Vec<usize> = (0..hint.centres.len().min(na))
+        .filter(|&i| hint.centres[i].is_finite())
+        .collect();
+    if !with_centre.is_empty() {
+        super::working_set::adopt_set(&mut start, Some(&with_centre));
+    }
     let (restart, centres) = (&mut hint.restart, &mut hint.centres);
     let lb = disc.l_basis();
     let ml = lb.dim();
@@ -369,7 +349,7 @@ fn solve_problem(
             // With a centre for every sample of the set (the last value of Re l there, from
             // this projection or the last): chords instead of exponential cones, re-centred
             // until no binding chord lies far below the curve.
-            let mut current = known_centres(centres, set, na);
+            let mut current = known_centres(centres, set);
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
                 let prob = problem_on(disc, refs, theta, bounds, set, Some(&c));

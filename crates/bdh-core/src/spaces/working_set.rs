@@ -84,9 +84,9 @@ impl WarmStart {
 pub(crate) struct Carried {
     pub active: Vec<usize>,
     pub restart: Option<(Vec<usize>, StartPoint)>,
-    /// Per-sample values of the last solutions (samples, values; Lν: `Re l(p_i)`, the centres
-    /// of its chords).
-    pub centres: Option<(Vec<usize>, Vec<f64>)>,
+    /// Per sample of A, the last value a solve found there (NaN where none; Lν: `Re l(p_i)`,
+    /// the centres of its chords).
+    pub centres: Vec<f64>,
 }
 
 /// The initial working set `start`, replaced by `carried` (the set of a carried restart point or
