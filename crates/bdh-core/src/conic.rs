@@ -218,6 +218,33 @@ pub struct StartPoint {
     pub z: Vec<f64>,
 }
 
+/// What a back end keeps from one solve for the next solve of a problem of the same family (a
+/// drag's): opaque to callers, shared by clones. The interior-point back end keeps its analysis
+/// of `G` there (row layout, sample clusters, distinct dense vectors), which it reuses when the
+/// next problem has the same pattern and the same values on its dense columns.
+#[derive(Clone, Default)]
+pub struct Prepared(std::sync::Arc<std::sync::Mutex<Option<Box<dyn std::any::Any + Send>>>>);
+
+impl Prepared {
+    /// Takes what is kept (none while another solve holds it).
+    pub fn take(&self) -> Option<Box<dyn std::any::Any + Send>> {
+        self.0.lock().ok().and_then(|mut k| k.take())
+    }
+
+    /// Keeps `value` for the next solve.
+    pub fn put(&self, value: Box<dyn std::any::Any + Send>) {
+        if let Ok(mut k) = self.0.lock() {
+            *k = Some(value);
+        }
+    }
+}
+
+impl std::fmt::Debug for Prepared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Prepared")
+    }
+}
+
 /// A back end that solves [`ConicProblem`]s.
 pub trait ConicSolver {
     fn solve(&self, problem: &ConicProblem) -> ConicSolution;
@@ -227,6 +254,18 @@ pub trait ConicSolver {
     fn solve_from(&self, problem: &ConicProblem, start: Option<&StartPoint>) -> ConicSolution {
         let _ = start;
         self.solve(problem)
+    }
+
+    /// [`Self::solve_from`], keeping in `prepared` what the next solve of a problem of the same
+    /// family can reuse.
+    fn solve_prepared(
+        &self,
+        problem: &ConicProblem,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
+        let _ = prepared;
+        self.solve_from(problem, start)
     }
 
     /// Whether the Lψ LP (28) may be solved as a piecewise-linear minimisation by

@@ -120,6 +120,8 @@ pub(super) struct Clusters {
     p_local: Vec<(usize, f64)>,
     /// Rows of `R` in all: `Σ_C d_C`.
     dense_rows: usize,
+    /// Per row of `G`: its cluster and its position among the cluster's rows.
+    row_owner: Vec<(u32, u32)>,
 }
 
 /// Disjoint sets over blocks.
@@ -365,7 +367,14 @@ impl Clusters {
             .filter(|&c| p_diag[c] != 0.0)
             .map(|c| (c, p_diag[c]))
             .collect();
+        let mut row_owner = vec![(u32::MAX, 0); st.m];
+        for (c, cl) in list.iter().enumerate() {
+            for (k, &r) in cl.rows.iter().enumerate() {
+                row_owner[r] = (c as u32, k as u32);
+            }
+        }
         Some(Self {
+            row_owner,
             list,
             v,
             v_sorted,
@@ -580,6 +589,19 @@ impl<'a> Factored<'a> {
 }
 
 impl Clusters {
+    /// Sets `G`'s entry at row `row` and local column `col` (one the row has: see
+    /// `Structure::refresh`) to `value`.
+    pub(super) fn set_local(&mut self, row: usize, col: usize, value: f64) {
+        let (c, k) = self.row_owner[row];
+        let cl = &mut self.list[c as usize];
+        let l = cl
+            .locals
+            .binary_search(&col)
+            .expect("a local column of the row's cluster");
+        let p = cl.rows.len();
+        cl.g_s[l * p + k as usize] = value;
+    }
+
     /// Number of clusters.
     #[cfg(test)]
     pub(super) fn len(&self) -> usize {

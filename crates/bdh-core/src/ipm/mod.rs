@@ -25,6 +25,17 @@
 //! an AMD ordering computed once per problem (the pattern does not change between iterations):
 //! the local variables are eliminated first and the dense block is a dense Cholesky at the end.
 //!
+//! Steps: with a linear objective (`P = 0`) and symmetric cones only, the primal `(x, s)` and
+//! the dual `z` step apart, each to 99% of its own boundary (the residuals `Gx + s - h` and
+//! `q + Gᵀz` are independent then); otherwise one step for both. On Lν's chord problems this
+//! took a drag from 10-11 to 8-9 iterations.
+//!
+//! Between solves: the analysis of `G` (rows, clusters, distinct dense vectors), some 20 ms on
+//! Lν's problem at |A| 300, is kept in a [`Prepared`] and reused when the next problem has the
+//! same sizes, cones, `P`, pattern of `G` in the same entry order and the same values on the
+//! dense columns (`Structure::refresh`); new values on local columns are written in. A solve
+//! from a restart point skips the default initial point.
+//!
 //! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
 //! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`
 //! dual infeasibility (unboundedness); the iterates of an infeasible-start method diverge along
@@ -41,7 +52,7 @@ use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use nalgebra::DMatrix;
 
 use crate::conic::{
-    Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, SolveStatus, StartPoint,
+    Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, Prepared, SolveStatus, StartPoint,
 };
 
 mod clusters;
@@ -56,7 +67,7 @@ const DENSE_COLUMN: usize = 16;
 
 /// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
 /// its right-hand side (at most three steps).
-const REFINE_TOL: f64 = 1e-10;
+const REFINE_TOL: f64 = 1e-8;
 
 /// The interior-point back end.
 #[derive(Debug, Clone)]
@@ -127,7 +138,7 @@ impl Ipm {
 }
 
 /// One scaling block: a single orthant row, one second-order cone or one exponential cone.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Block {
     Orthant(usize),
     Soc { start: usize, dim: usize },
@@ -393,6 +404,11 @@ struct Structure {
     unit_rows: usize,
     /// The sample clusters, when the problem has that structure.
     clusters: Option<clusters::Clusters>,
+    /// For each entry of the problem's `G` (in its order) its position in `vals`, when no two
+    /// entries share a position ([`Structure::refresh`]).
+    origin: Option<Vec<u32>>,
+    /// The `local_elimination` it was built with.
+    local_elimination: bool,
 }
 
 /// Rows of `R` with `RᵀR = Σ_b G_{b,D}ᵀ W_b⁻² G_{b,D}` (the dense block of the normal matrix).
@@ -415,24 +431,68 @@ enum DenseUnit {
     },
 }
 
+/// The scaling blocks of `cones`, in order.
+fn blocks_of(cones: &[Cone]) -> Result<Vec<Block>, String> {
+    let mut blocks = Vec::new();
+    let mut row = 0;
+    for c in cones {
+        match *c {
+            Cone::Nonnegative(d) => blocks.extend((row..row + d).map(Block::Orthant)),
+            Cone::SecondOrder(d) => blocks.push(Block::Soc { start: row, dim: d }),
+            Cone::Exponential => blocks.push(Block::Exp { start: row }),
+            _ => return Err("unsupported cone".into()),
+        }
+        row += c.dim();
+    }
+    Ok(blocks)
+}
+
 impl Structure {
+    /// Makes this structure (of an earlier problem) that of `problem`, if it can: the same
+    /// sizes, cones, `P` and pattern of `G` (entry by entry, in the same order), and the same
+    /// values on the dense columns. Values on local columns may differ where the problem has
+    /// sample clusters (Lν's chords move only the coefficients of `t_i`); they are written into
+    /// the rows and the clusters. `false` leaves the structure unusable for `problem`.
+    fn refresh(&mut self, problem: &ConicProblem) -> bool {
+        let Some(origin) = &self.origin else {
+            return false;
+        };
+        if problem.num_vars() != self.n
+            || problem.h.len() != self.m
+            || problem.g.entries.len() != origin.len()
+            || problem.p.entries != self.p_entries
+            || blocks_of(&problem.cones).ok().as_ref() != Some(&self.blocks)
+        {
+            return false;
+        }
+        let mut changed = Vec::new();
+        for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
+            let e = origin[k] as usize;
+            if e < self.row_ptr[i] || e >= self.row_ptr[i + 1] || self.col_idx[e] as usize != j {
+                return false;
+            }
+            if self.vals[e] != v {
+                if self.is_dense[j] || self.clusters.is_none() {
+                    return false;
+                }
+                changed.push((e, i, j, v));
+            }
+        }
+        if let Some(c) = self.clusters.as_mut() {
+            for &(e, i, j, v) in &changed {
+                self.vals[e] = v;
+                c.set_local(i, j, v);
+            }
+        }
+        true
+    }
+
     /// The layout of `problem`; with `local_elimination`, by sample clusters where the problem
     /// has them.
     fn new(problem: &ConicProblem, local_elimination: bool) -> Result<Self, String> {
         let (n, m) = (problem.num_vars(), problem.h.len());
-        let mut blocks = Vec::new();
-        let mut row = 0;
-        for c in &problem.cones {
-            match *c {
-                Cone::Nonnegative(d) => {
-                    blocks.extend((row..row + d).map(Block::Orthant));
-                }
-                Cone::SecondOrder(d) => blocks.push(Block::Soc { start: row, dim: d }),
-                Cone::Exponential => blocks.push(Block::Exp { start: row }),
-                _ => return Err("unsupported cone".into()),
-            }
-            row += c.dim();
-        }
+        let blocks = blocks_of(&problem.cones)?;
+        let row = blocks.last().map_or(0, |b| b.range().end);
         if row != m {
             return Err(format!("the cones cover {row} rows but G has {m}"));
         }
@@ -446,25 +506,35 @@ impl Structure {
             count[i + 1] += count[i];
         }
         let mut slot = count.clone();
-        let mut flat = vec![(0usize, 0.0f64); problem.g.entries.len()];
-        for &(i, j, v) in &problem.g.entries {
-            flat[slot[i]] = (j, v);
+        let entries = problem.g.entries.len();
+        let mut flat = vec![(0usize, 0.0f64, 0usize); entries];
+        for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
+            flat[slot[i]] = (j, v, k);
             slot[i] += 1;
         }
         let mut rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(m);
         let mut col_nnz = vec![0usize; n];
+        let mut origin = (entries < u32::MAX as usize).then(|| vec![0u32; entries]);
+        let mut position_in_vals = 0;
         for i in 0..m {
             let part = &mut flat[count[i]..count[i + 1]];
             if !part.is_sorted_by_key(|e| e.0) {
                 part.sort_unstable_by_key(|e| e.0);
             }
             let mut row: Vec<(usize, f64)> = Vec::with_capacity(part.len());
-            for &(j, v) in part.iter() {
+            for &(j, v, k) in part.iter() {
                 match row.last_mut() {
-                    Some(last) if last.0 == j => last.1 += v,
+                    Some(last) if last.0 == j => {
+                        last.1 += v;
+                        origin = None;
+                    }
                     _ => {
                         row.push((j, v));
                         col_nnz[j] += 1;
+                        if let Some(o) = origin.as_mut() {
+                            o[k] = position_in_vals as u32;
+                        }
+                        position_in_vals += 1;
                     }
                 }
             }
@@ -523,12 +593,18 @@ impl Structure {
                 units: Vec::new(),
                 unit_rows: 0,
                 clusters: None,
+                origin,
+                local_elimination,
             };
             if let Some(c) = clusters::Clusters::new(&st) {
                 st.clusters = Some(c);
                 return Ok(st);
             }
-            return Self::new(problem, false);
+            // The general path, kept under the setting it was asked for.
+            return Self::new(problem, false).map(|st| Self {
+                local_elimination,
+                ..st
+            });
         }
         // The pattern of M_SS (lower, in S positions): P, the sparse pairs of every block, the
         // diagonal.
@@ -632,6 +708,8 @@ impl Structure {
             units,
             unit_rows,
             clusters: None,
+            origin,
+            local_elimination,
         })
     }
 
@@ -1223,6 +1301,15 @@ impl ConicSolver for Ipm {
     }
 
     fn solve_from(&self, problem: &ConicProblem, start: Option<&StartPoint>) -> ConicSolution {
+        self.solve_prepared(problem, start, &Prepared::default())
+    }
+
+    fn solve_prepared(
+        &self,
+        problem: &ConicProblem,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
@@ -1240,9 +1327,18 @@ impl ConicSolver for Ipm {
             backend: "ipm",
             restart: None,
         };
-        let st = match Structure::new(problem, self.local_elimination) {
-            Ok(s) => s,
-            Err(_) => return fail(SolveStatus::NumericalError, 0),
+        // The last solve's structure where it applies (a drag), else a new one.
+        let kept = prepared
+            .take()
+            .and_then(|b| b.downcast::<Structure>().ok())
+            .filter(|st| st.local_elimination == self.local_elimination)
+            .and_then(|mut st| st.refresh(problem).then_some(st));
+        let st = match kept {
+            Some(st) => *st,
+            None => match Structure::new(problem, self.local_elimination) {
+                Ok(s) => s,
+                Err(_) => return fail(SolveStatus::NumericalError, 0),
+            },
         };
         let start = start.filter(|p| fits(&st, p));
         // Iterations are counted from `first` (a failed restart's).
@@ -1272,6 +1368,7 @@ impl ConicSolver for Ipm {
         if start.is_some() && failed(&own) {
             own = run(None, own.iterations);
         }
+        prepared.put(Box::new(st));
         if self.fallback_on_failure && failed(&own) {
             let mut sol = self.fallback.solve(problem);
             sol.iterations += own.iterations;
@@ -1284,6 +1381,8 @@ impl ConicSolver for Ipm {
 }
 
 type Iterate = (SolveStatus, Vec<f64>, Vec<f64>, Vec<f64>, u32);
+/// `(x, s, z)`.
+type Point = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
@@ -1310,26 +1409,14 @@ const RESTART_GAP: f64 = 1e-4;
 const RESTART_MIN_STEP: f64 = 0.05;
 const RESTART_TRIAL: u32 = 3;
 
-fn iterate_from(
-    settings: &Ipm,
-    problem: &ConicProblem,
-    st: &Structure,
-    start: Option<&StartPoint>,
-    restart: &mut Option<StartPoint>,
-) -> Result<Iterate, u32> {
+/// The default initial point of [`iterate_from`]; `Err(0)` when its factorisation fails.
+fn initial_point(problem: &ConicProblem, st: &Structure) -> Result<Point, u32> {
     let (n, m) = (st.n, st.m);
-    let q = &problem.q;
-    let h = &problem.h;
-    let degree: f64 = st.blocks.iter().map(Block::degree).sum();
-    // Problems with exponential cones keep no restart point: on Lν's drags a restart took 55-100
-    // iterations where a cold start takes 26-33 (the nonsymmetric scaling recentres slowly).
-    let exponential = st.blocks.iter().any(|b| matches!(b, Block::Exp { .. }));
-    // Initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|², s = h - Gx, z = Gx - h, each shifted
-    // into the cone.
+    let (q, h) = (&problem.q, &problem.h);
     let normal = Factor::new(st, None).map_err(|_| 0u32)?;
     let gth = st.gtz(h);
     let b: Vec<f64> = (0..n).map(|j| gth[j] - q[j]).collect();
-    let mut x = normal.solve_identity(st, &b);
+    let x = normal.solve_identity(st, &b);
     let gx = st.gx(&x);
     let mut s: Vec<f64> = (0..m).map(|i| h[i] - gx[i]).collect();
     let mut z: Vec<f64> = s.iter().map(|v| -v).collect();
@@ -1350,13 +1437,31 @@ fn iterate_from(
             }
         }
     }
-    let restarted = if let Some(p) = start.filter(|p| fits(st, p)) {
-        x.clone_from(&p.x);
-        s.clone_from(&p.s);
-        z.clone_from(&p.z);
-        true
-    } else {
-        false
+    Ok((x, s, z))
+}
+
+fn iterate_from(
+    settings: &Ipm,
+    problem: &ConicProblem,
+    st: &Structure,
+    start: Option<&StartPoint>,
+    restart: &mut Option<StartPoint>,
+) -> Result<Iterate, u32> {
+    let (n, m) = (st.n, st.m);
+    let q = &problem.q;
+    let h = &problem.h;
+    let degree: f64 = st.blocks.iter().map(Block::degree).sum();
+    // Problems with exponential cones keep no restart point: on Lν's drags a restart took 55-100
+    // iterations where a cold start takes 26-33 (the nonsymmetric scaling recentres slowly).
+    let exponential = st.blocks.iter().any(|b| matches!(b, Block::Exp { .. }));
+    let separable = !exponential && problem.p.entries.iter().all(|e| e.2 == 0.0);
+    // The start when it fits, else the initial point: x minimises ½xᵀPx + qᵀx + ½|Gx - h|²,
+    // s = h - Gx, z = Gx - h, each shifted into the cone.
+    let start = start.filter(|p| fits(st, p));
+    let restarted = start.is_some();
+    let (mut x, mut s, mut z) = match start {
+        Some(p) => (p.x.clone(), p.s.clone(), p.z.clone()),
+        None => initial_point(problem, st)?,
     };
     let (hnorm, qnorm) = (norm_inf(h).max(1.0), norm_inf(q).max(1.0));
     let mut lambda = vec![0.0; m];
@@ -1546,22 +1651,23 @@ fn iterate_from(
             let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
             (dx, ds, dz)
         };
-        // The step to the boundary of the symmetric cones times `fraction`, at most 1, then
-        // shortened until every exponential block stays interior (primal and dual).
+        // The steps to the boundary of the symmetric cones times `fraction`, at most 1: primal
+        // (x, s) and dual (z) apart when the objective is linear and every cone symmetric (the
+        // residuals `Gx + s - h` and `q + Gᵀz` then shrink independently, by `1 - α_p` and
+        // `1 - α_d`), else one step shortened until every exponential block stays interior
+        // (primal and dual).
         let step = |ds: &[f64], dz: &[f64], fraction: f64| {
-            let symmetric = st
-                .blocks
-                .iter()
-                .map(|b| {
-                    let r = b.range();
-                    max_step(b, &s[r.clone()], &ds[r.clone()]).min(max_step(
-                        b,
-                        &z[r.clone()],
-                        &dz[r],
-                    ))
-                })
-                .fold(f64::INFINITY, f64::min);
-            let mut alpha = (fraction * symmetric).min(1.0);
+            let (mut primal, mut dual) = (f64::INFINITY, f64::INFINITY);
+            for b in &st.blocks {
+                let r = b.range();
+                primal = primal.min(max_step(b, &s[r.clone()], &ds[r.clone()]));
+                dual = dual.min(max_step(b, &z[r.clone()], &dz[r]));
+            }
+            let (primal, dual) = ((fraction * primal).min(1.0), (fraction * dual).min(1.0));
+            if separable {
+                return (primal, dual);
+            }
+            let mut alpha = primal.min(dual);
             for b in &st.blocks {
                 if let Block::Exp { .. } = b {
                     let r = b.range();
@@ -1574,7 +1680,7 @@ fn iterate_from(
                     );
                 }
             }
-            alpha
+            (alpha, alpha)
         };
         // Predictor.
         let mut ll = vec![0.0; m];
@@ -1592,9 +1698,9 @@ fn iterate_from(
             }
         }
         let (_, ds_a, dz_a) = newton(&d_aff);
-        let alpha_a = step(&ds_a, &dz_a, 1.0);
+        let (alpha_pa, alpha_da) = step(&ds_a, &dz_a, 1.0);
         let gap_a: f64 = (0..m)
-            .map(|i| (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]))
+            .map(|i| (s[i] + alpha_pa * ds_a[i]) * (z[i] + alpha_da * dz_a[i]))
             .sum();
         let sigma = (gap_a / gap).clamp(0.0, 1.0).powi(3);
         // Corrector: d = -λ∘λ - (W⁻¹ds_a)∘(W dz_a) + σμe.
@@ -1620,9 +1726,12 @@ fn iterate_from(
             d[r.start] += sigma * mu;
         }
         let (dx, ds, dz) = newton(&d);
-        let alpha = step(&ds, &dz, 0.99);
+        let (alpha_p, alpha_d) = step(&ds, &dz, 0.99);
+        let alpha = alpha_p.min(alpha_d);
         if settings.trace {
-            eprintln!("    alpha_a {alpha_a:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
+            eprintln!(
+                "    alpha_a {alpha_pa:.3e}/{alpha_da:.3e} sigma {sigma:.3e} alpha {alpha_p:.3e}/{alpha_d:.3e}"
+            );
         }
         // A restart far from the new problem's central path shows in short steps at once (in
         // the editor, tight bounds moved the ψ step's radii so far that a restart crawled at
@@ -1640,11 +1749,11 @@ fn iterate_from(
             return give_up(best, iteration);
         }
         for j in 0..n {
-            x[j] += alpha * dx[j];
+            x[j] += alpha_p * dx[j];
         }
         for i in 0..m {
-            s[i] += alpha * ds[i];
-            z[i] += alpha * dz[i];
+            s[i] += alpha_p * ds[i];
+            z[i] += alpha_d * dz[i];
         }
     }
     match best {
@@ -1945,6 +2054,89 @@ mod tests {
                 k.stationarity < 1e-6 && k.primal < 1e-6 && k.complementarity < 1e-6,
                 "seed {seed}: {k:?}"
             );
+        }
+    }
+
+    /// `problem` with the coefficient of every local column in its orthant rows scaled by
+    /// `factor` (as Lν's chords move the coefficients of `t_i` between drags).
+    fn with_local_coefficients_scaled(
+        problem: &ConicProblem,
+        nd: usize,
+        factor: f64,
+    ) -> ConicProblem {
+        let mut moved = problem.clone();
+        let orthant = match problem.cones[0] {
+            Cone::Nonnegative(d) => d,
+            _ => unreachable!(),
+        };
+        for e in &mut moved.g.entries {
+            if e.1 >= nd && e.0 < orthant {
+                e.2 *= factor;
+            }
+        }
+        moved
+    }
+
+    #[test]
+    fn a_kept_structure_is_refreshed_for_new_local_coefficients_and_refused_otherwise() {
+        for seed in 0..6 {
+            let problem = clustered_problem(seed, 8, 30, seed >= 3);
+            let moved = with_local_coefficients_scaled(&problem, 8, 1.5);
+            let mut st = Structure::new(&problem, true).expect("structure");
+            assert!(
+                st.refresh(&moved),
+                "seed {seed}: only local coefficients moved"
+            );
+            // The refreshed structure is the one built afresh, entry for entry and cluster for
+            // cluster, and a solve through it reaches the fresh solve's optimum.
+            let fresh = Structure::new(&moved, true).expect("structure");
+            assert_eq!(st.vals, fresh.vals, "seed {seed}");
+            let prepared = Prepared::default();
+            let first = Ipm::default().solve_prepared(&problem, None, &prepared);
+            let reused = Ipm::default().solve_prepared(&moved, None, &prepared);
+            let cold = Ipm::default().solve(&moved);
+            assert_eq!(first.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(reused.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(reused.iterations, cold.iterations, "seed {seed}");
+            let rel = (reused.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            assert!(
+                rel < 1e-12,
+                "seed {seed}: {} vs {}",
+                reused.objective,
+                cold.objective
+            );
+            assert!(
+                (moved.objective(&reused.x) - cold.objective).abs() < 1e-6,
+                "seed {seed}"
+            );
+            // A dense value, the pattern, or the cones moved: the structure is refused.
+            let mut dense = moved.clone();
+            let e = dense
+                .g
+                .entries
+                .iter()
+                .position(|e| e.1 < 8)
+                .expect("a dense entry");
+            dense.g.entries[e].2 *= 1.0 + 1e-12;
+            assert!(!st.refresh(&dense), "seed {seed}: a dense value moved");
+            let mut pattern = moved.clone();
+            pattern.g.entries.pop();
+            assert!(!st.refresh(&pattern), "seed {seed}: an entry is gone");
+            let mut swapped = moved.clone();
+            swapped.g.entries.swap(0, 1);
+            assert!(
+                !st.refresh(&swapped),
+                "seed {seed}: entries in another order"
+            );
+            let mut cones = moved.clone();
+            if let Cone::Nonnegative(d) = cones.cones[0] {
+                cones.cones[0] = Cone::Nonnegative(d - 3);
+                cones.cones.insert(1, Cone::SecondOrder(3));
+            }
+            assert!(!st.refresh(&cones), "seed {seed}: other cones");
+            let mut q = moved.clone();
+            q.p.entries[0].2 += 1.0;
+            assert!(!st.refresh(&q), "seed {seed}: another P");
         }
     }
 

@@ -130,7 +130,7 @@ fn solve_socp(
     let free = super::unconstrained_minimiser(&pm, &q);
     let mut start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, &hint.active);
     working_set::adopt_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
-    let restart = &mut hint.restart;
+    let (restart, prepared) = (&mut hint.restart, &hint.prepared);
     let solved = working_set::solve_on_working_set(
         disc.a.len(),
         start,
@@ -144,6 +144,7 @@ fn solve_socp(
                 &socp_problem_on(disc, refs, bounds, set),
                 set,
                 restart,
+                prepared,
                 records,
             );
             if !sol.status.is_usable() {

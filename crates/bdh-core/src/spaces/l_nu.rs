@@ -334,7 +334,7 @@ fn solve_problem(
     if !with_centre.is_empty() {
         super::working_set::adopt_set(&mut start, Some(&with_centre));
     }
-    let (restart, centres) = (&mut hint.restart, &mut hint.centres);
+    let (restart, centres, prepared) = (&mut hint.restart, &mut hint.centres, &hint.prepared);
     let lb = disc.l_basis();
     let ml = lb.dim();
     let re_l_at = |x: &[f64], set: &[usize]| -> Vec<f64> {
@@ -359,6 +359,7 @@ fn solve_problem(
                     &prob,
                     set,
                     restart,
+                    prepared,
                     records,
                 );
                 if !sol.status.is_usable() {
@@ -380,7 +381,7 @@ fn solve_problem(
             }
             let prob = problem_on(disc, refs, theta, bounds, set, None);
             let sol = super::working_set::solve_restarted(
-                "lnu_socp", solver, &prob, set, restart, records,
+                "lnu_socp", solver, &prob, set, restart, prepared, records,
             );
             if !sol.status.is_usable() {
                 return Err(sol.status);

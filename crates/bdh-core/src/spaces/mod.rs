@@ -1060,7 +1060,7 @@ pub(crate) fn timed_solve(
     problem: &ConicProblem,
     records: &mut Vec<SolveRecord>,
 ) -> crate::conic::ConicSolution {
-    timed_solve_from(name, solver, problem, None, records)
+    timed_solve_from(name, solver, problem, None, None, records)
 }
 
 /// [`timed_solve`] from a restart point.
@@ -1069,10 +1069,14 @@ pub(crate) fn timed_solve_from(
     solver: &dyn ConicSolver,
     problem: &ConicProblem,
     start: Option<&crate::conic::StartPoint>,
+    prepared: Option<&crate::conic::Prepared>,
     records: &mut Vec<SolveRecord>,
 ) -> crate::conic::ConicSolution {
     let start_time = Instant::now();
-    let sol = solver.solve_from(problem, start);
+    let sol = match prepared {
+        Some(p) => solver.solve_prepared(problem, start, p),
+        None => solver.solve_from(problem, start),
+    };
     records.push(SolveRecord {
         name,
         status: sol.status,
@@ -1186,7 +1190,7 @@ pub(crate) fn solve_psi_given_r(
     let free = unconstrained_minimiser(&pm, &q);
     let mut start = working_set::initial_set(&basis.abs_at_a(&free), &radius, &hint.active);
     working_set::adopt_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
-    let restart = &mut hint.restart;
+    let (restart, prepared) = (&mut hint.restart, &hint.prepared);
     let solved = working_set::solve_on_working_set(
         na,
         start,
@@ -1218,8 +1222,9 @@ pub(crate) fn solve_psi_given_r(
                 h,
                 cones: vec![Cone::SecondOrder(3); set.len()],
             };
-            let sol =
-                working_set::solve_restarted("psi_socp", solver, &prob, set, restart, records);
+            let sol = working_set::solve_restarted(
+                "psi_socp", solver, &prob, set, restart, prepared, records,
+            );
             if !sol.status.is_usable() {
                 return Err(sol.status);
             }

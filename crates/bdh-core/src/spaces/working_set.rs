@@ -16,7 +16,7 @@
 //! one projection to the next.
 
 use super::{SolveRecord, Space};
-use crate::conic::{ConicProblem, ConicSolution, ConicSolver, SolveStatus, StartPoint};
+use crate::conic::{ConicProblem, ConicSolution, ConicSolver, Prepared, SolveStatus, StartPoint};
 use crate::distortion::Bounds;
 
 /// A sample outside `W` with `|Ψ'| > NEAR · radius` joins `W`.
@@ -87,6 +87,8 @@ pub(crate) struct Carried {
     /// Per sample of A, the last value a solve found there (NaN where none; Lν: `Re l(p_i)`,
     /// the centres of its chords).
     pub centres: Vec<f64>,
+    /// What the back end keeps between solves of this problem ([`Prepared`]).
+    pub prepared: Prepared,
 }
 
 /// The initial working set `start`, replaced by `carried` (the set of a carried restart point or
@@ -116,13 +118,14 @@ pub(crate) fn solve_restarted(
     problem: &ConicProblem,
     set: &[usize],
     carried: &mut Option<(Vec<usize>, StartPoint)>,
+    prepared: &Prepared,
     records: &mut Vec<SolveRecord>,
 ) -> ConicSolution {
     let start = carried
         .as_ref()
         .filter(|(s, _)| s.as_slice() == set)
         .map(|(_, p)| p);
-    let sol = super::timed_solve_from(name, solver, problem, start, records);
+    let sol = super::timed_solve_from(name, solver, problem, start, Some(prepared), records);
     // A solve from the default start leaves a new point; a restarted one keeps the old.
     if let Some(p) = &sol.restart {
         *carried = Some((set.to_vec(), p.clone()));
