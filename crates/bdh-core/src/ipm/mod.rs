@@ -66,8 +66,12 @@ const REDUCED_GAP: f64 = 5e-5;
 const DENSE_COLUMN: usize = 16;
 
 /// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
-/// its right-hand side (at most three steps).
+/// its right-hand side (at most three steps; after one the residual is near 1e-3 late in Lν's
+/// solves, after two near 1e-8, a third gains less than a digit).
 const REFINE_TOL: f64 = 1e-8;
+/// Solves of the predictor's (affine) Newton system: it sets only the step to the boundary and
+/// the centring σ, which need no refinement (the same iteration counts on the bench drags).
+const PREDICTOR_ROUNDS: usize = 1;
 
 /// The interior-point back end.
 #[derive(Debug, Clone)]
@@ -1591,6 +1595,7 @@ fn iterate_from(
                 scalings[k].inverse_squared(&mut u[r]);
             }
         };
+        // One solve of the reduced system for the right-hand side (e1, e2): (dx, dz, G dx).
         let reduced = |e1: &[f64], e2: &[f64]| {
             let mut u = e2.to_vec();
             w_inv2(&mut u);
@@ -1600,10 +1605,10 @@ fn iterate_from(
             let gdx = st.gx(&dx);
             let mut dz: Vec<f64> = (0..m).map(|i| gdx[i] - e2[i]).collect();
             w_inv2(&mut dz);
-            (dx, dz)
+            (dx, dz, gdx)
         };
         // The Newton step for λ ∘ (W⁻¹ds + W dz) = d.
-        let newton = |d: &[f64]| {
+        let newton = |d: &[f64], rounds: usize| {
             let mut c = vec![0.0; m];
             let mut wc = vec![0.0; m];
             for (k, b) in st.blocks.iter().enumerate() {
@@ -1622,20 +1627,24 @@ fn iterate_from(
             let r2: Vec<f64> = (0..m).map(|i| bz[i] - wc[i]).collect();
             let (mut dx, mut dz) = (vec![0.0; n], vec![0.0; m]);
             let (mut e1, mut e2) = (bx.clone(), r2.clone());
-            // G dx of the last refinement step, for ds.
-            let mut gdx = Vec::new();
-            for _ in 0..3 {
-                let (cx, cz) = reduced(&e1, &e2);
+            // G dx, summed over the refinement steps (for ds and the residuals).
+            let mut gdx = vec![0.0; m];
+            let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
+            for round in 0..rounds {
+                let (cx, cz, gcx) = reduced(&e1, &e2);
                 for j in 0..n {
                     dx[j] += cx[j];
                 }
                 for i in 0..m {
                     dz[i] += cz[i];
+                    gdx[i] += gcx[i];
                 }
-                // Residuals of the whole system.
+                if round + 1 == rounds {
+                    break;
+                }
+                // Residuals of the whole system, for the next step.
                 let pdx = st.p_times(&dx);
                 let gtdz = st.gtz(&dz);
-                gdx = st.gx(&dx);
                 let mut w2dz = dz.clone();
                 for (k, b) in st.blocks.iter().enumerate() {
                     let r = b.range();
@@ -1643,7 +1652,6 @@ fn iterate_from(
                 }
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
-                let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
                 if norm_inf(&e1).max(norm_inf(&e2)) <= REFINE_TOL * scale {
                     break;
                 }
@@ -1697,7 +1705,7 @@ fn iterate_from(
                 }
             }
         }
-        let (_, ds_a, dz_a) = newton(&d_aff);
+        let (_, ds_a, dz_a) = newton(&d_aff, PREDICTOR_ROUNDS);
         let (alpha_pa, alpha_da) = step(&ds_a, &dz_a, 1.0);
         let gap_a: f64 = (0..m)
             .map(|i| (s[i] + alpha_pa * ds_a[i]) * (z[i] + alpha_da * dz_a[i]))
@@ -1725,7 +1733,7 @@ fn iterate_from(
             }
             d[r.start] += sigma * mu;
         }
-        let (dx, ds, dz) = newton(&d);
+        let (dx, ds, dz) = newton(&d, 3);
         let (alpha_p, alpha_d) = step(&ds, &dz, 0.99);
         let alpha = alpha_p.min(alpha_d);
         if settings.trace {
