@@ -40,11 +40,11 @@ struct Cluster {
     e: Vec<f64>,
     /// The first row of the cluster's distinct dense vectors in [`Clusters::v`].
     v0: usize,
-    /// The first of its rows of `R` (the columns of `Factored::new`'s `rmat`), which are
-    /// ordered by support (see [`Support`]).
-    r0: usize,
-    /// The dense columns its vectors touch, as one range (their hull).
-    hull: std::ops::Range<usize>,
+    /// Its rows of `R` (`R₂₂ V`, one per distinct vector): each one's column of
+    /// `Factored::new`'s `rmat` (ordered by support, see [`Support`]) and the dense columns it
+    /// touches (row `t` combines the vectors `t..d`: the hull of theirs). Lν's bound rows see
+    /// `Re l` (ξ_l) first and `ν` (ξ_ν) after, so only their first row spans both.
+    r_rows: Vec<(usize, std::ops::Range<usize>)>,
     /// `√P_ii` of the local columns (P diagonal among them).
     p_sqrt: Vec<f64>,
 }
@@ -105,8 +105,8 @@ fn by_support(hulls: &[std::ops::Range<usize>], nd: usize) -> (Vec<usize>, Suppo
 #[derive(Debug, Clone)]
 pub(super) struct Clusters {
     list: Vec<Cluster>,
-    /// The distinct dense vectors of all clusters as rows (`Σ_C d_C × nd`).
-    v: faer::Mat<f64>,
+    /// The distinct dense vectors of all clusters as rows (`Σ_C d_C × nd`, row-major).
+    v: Vec<f64>,
     /// The rows of `v` sorted by support (`v_sorted` row `k` is `v` row `v_order[k]`), for the
     /// products with `V` and `Vᵀ`.
     v_sorted: faer::Mat<f64>,
@@ -310,52 +310,49 @@ impl Clusters {
                 g_s,
                 e,
                 v0: dense_rows,
-                r0: 0,
-                hull: 0..0,
+                r_rows: Vec::new(),
             });
             dense_rows += d;
             all_vectors.extend(vectors);
         }
-        let v = faer::Mat::<f64>::from_fn(dense_rows, nd, |g, k| all_vectors[g * nd + k]);
         let v_hulls: Vec<std::ops::Range<usize>> = (0..dense_rows)
             .map(|g| hull(&all_vectors[g * nd..(g + 1) * nd]))
             .collect();
         let (v_order, v_support) = by_support(&v_hulls, nd);
-        let v_sorted = faer::Mat::<f64>::from_fn(dense_rows, nd, |k, c| v[(v_order[k], c)]);
-        // Each cluster's rows of R combine its vectors: their hull, clusters ordered by it.
-        for cl in &mut list {
+        let v_sorted =
+            faer::Mat::<f64>::from_fn(dense_rows, nd, |k, c| all_vectors[v_order[k] * nd + c]);
+        // Each row t of a cluster's R₂₂ V combines its vectors t..d: their hull. All rows of R
+        // are ordered by it.
+        let mut row_hulls: Vec<std::ops::Range<usize>> = Vec::with_capacity(dense_rows);
+        let mut row_of: Vec<(usize, usize)> = Vec::with_capacity(dense_rows);
+        for (c, cl) in list.iter().enumerate() {
             let d = cl.d();
-            let hs = &v_hulls[cl.v0..cl.v0 + d];
-            cl.hull = match (
-                hs.iter().map(|h| h.start).min(),
-                hs.iter().map(|h| h.end).max(),
-            ) {
-                (Some(a), Some(b)) if a < b => a..b,
-                _ => 0..0,
-            };
-        }
-        let cluster_hulls: Vec<std::ops::Range<usize>> =
-            list.iter().map(|cl| cl.hull.clone()).collect();
-        let (cluster_order, cluster_support) = by_support(&cluster_hulls, nd);
-        let mut r0 = 0;
-        let mut r_segments = Vec::new();
-        for (rows, cols) in &cluster_support.segments {
-            let start = r0;
-            for &c in &cluster_order[rows.clone()] {
-                list[c].r0 = r0;
-                r0 += list[c].d();
+            let (mut lo, mut hi) = (usize::MAX, 0);
+            let mut suffix = vec![0..0; d];
+            for t in (0..d).rev() {
+                let h = &v_hulls[cl.v0 + t];
+                if !h.is_empty() {
+                    (lo, hi) = (lo.min(h.start), hi.max(h.end));
+                }
+                suffix[t] = if lo < hi { lo..hi } else { 0..0 };
             }
-            r_segments.push((start..r0, cols.clone()));
+            for (t, h) in suffix.into_iter().enumerate() {
+                row_hulls.push(h);
+                row_of.push((c, t));
+            }
         }
-        if cluster_support.segments.len() == 1 && cluster_support.segments[0].1 == (0..nd) {
+        let (r_order, mut r_support) = by_support(&row_hulls, nd);
+        let single = r_support.segments.len() == 1 && r_support.segments[0].1 == (0..nd);
+        for cl in &mut list {
+            cl.r_rows = vec![(0, 0..0); cl.d()];
+        }
+        for (position, &k) in r_order.iter().enumerate() {
+            let (c, t) = row_of[k];
             // One segment over all columns: the hulls do not restrict the products.
-            for cl in &mut list {
-                cl.hull = 0..nd;
-            }
+            let h = if single { 0..nd } else { row_hulls[k].clone() };
+            list[c].r_rows[t] = (position, h);
         }
-        let r_support = Support {
-            segments: r_segments,
-        };
+        r_support.segments.retain(|(rows, _)| !rows.is_empty());
         let mut p_dense = faer::Mat::<f64>::zeros(nd, nd);
         for (i, j, val) in p_dd {
             p_dense[(i, j)] += val;
@@ -376,7 +373,7 @@ impl Clusters {
         Some(Self {
             row_owner,
             list,
-            v,
+            v: all_vectors,
             v_sorted,
             v_order,
             v_support,
@@ -489,16 +486,16 @@ impl<'a> Factored<'a> {
                 }
             }
             // The rows R₂₂ V of R (zero outside the cluster's hull).
-            for t in 0..d {
-                let mut col = rmat.col_mut(cl.r0 + t);
+            for (t, (position, hull)) in cl.r_rows.iter().enumerate() {
+                let col = &mut rmat.col_as_slice_mut(*position)[hull.clone()];
                 for g in t..d {
                     let f = r[(q + t) * cols + q + g];
                     if f == 0.0 {
                         continue;
                     }
-                    let v = clusters.v.row(cl.v0 + g);
-                    for pos in cl.hull.clone() {
-                        col[pos] += f * v[pos];
+                    let v = &clusters.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][hull.clone()];
+                    for (c, vi) in col.iter_mut().zip(v) {
+                        *c += f * vi;
                     }
                 }
             }

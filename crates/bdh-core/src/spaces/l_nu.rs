@@ -126,6 +126,10 @@ fn problem_on(
     let exp0 = soc_s + 3 * ns;
     let rows = exp0 + if centres.is_some() { 0 } else { 3 * nw };
     let mut g = Triplets::new(rows, lay.total);
+    let (ml, mn) = (lb.dim(), nb.dim());
+    g.entries.reserve(
+        4 * na * (ml + 1) + nw * (3 + ml + 2 * mn + (CHORDS + 1) * (ml + 1)) + ns * (1 + 2 * mn),
+    );
     let mut h = vec![0.0; rows];
     push_l1_fit(&mut g, &mut h, 0, (lay.l, lay.u, lay.v), lb, &ln_gz, theta);
     let ln_big = bounds.big_sigma.ln();
