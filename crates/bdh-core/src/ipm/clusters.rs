@@ -535,6 +535,76 @@ impl<'a> Factored<'a> {
         })
     }
 
+    /// The reduced Newton system `M dx = e1 + Gᵀu` (`u = W⁻² e2`), with `G dx`: the products
+    /// `Gᵀu`, `M⁻¹` and `G dx` share their passes over `V` (one `Vᵀ`, one `V`) where applied
+    /// one after the other they take four.
+    pub(super) fn reduced(&self, e1: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (st, cs) = (self.st, self.clusters);
+        let nd = st.dense.len();
+        let mut ys: Vec<Vec<f64>> = Vec::with_capacity(self.factors.len());
+        // Per cluster: b_S = e1_S + G_Sᵀu, y = R₁₁⁻ᵀ b_S, and the weights Eᵀu - R₁₂ᵀy of its
+        // vectors in `b_D - Vᵀ(R₁₂ᵀy)` with `b_D = e1_D + Vᵀ(Eᵀu)`.
+        let mut w = vec![0.0; cs.dense_rows];
+        for (cl, f) in cs.list.iter().zip(&self.factors) {
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            let mut y: Vec<f64> = (0..q)
+                .map(|l| {
+                    e1[cl.locals[l]]
+                        + cl.rows
+                            .iter()
+                            .enumerate()
+                            .map(|(k, &r)| cl.g_s[l * p + k] * u[r])
+                            .sum::<f64>()
+                })
+                .collect();
+            for i in 0..q {
+                let v = y[i] - (0..i).map(|k| f.r11[k * q + i] * y[k]).sum::<f64>();
+                y[i] = v / f.r11[i * q + i];
+            }
+            for g in 0..d {
+                let etu: f64 = cl
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &r)| cl.e[g * p + k] * u[r])
+                    .sum();
+                w[cl.v0 + g] = etu - (0..q).map(|i| f.r12[i * d + g] * y[i]).sum::<f64>();
+            }
+            ys.push(y);
+        }
+        let mut xd: Vec<f64> = st.dense.iter().map(|&c| e1[c]).collect();
+        for (x, vw) in xd.iter_mut().zip(cs.vt_times(&w, nd)) {
+            *x += vw;
+        }
+        self.schur.solve_in_place(&mut xd);
+        let vx = cs.v_times(&xd);
+        let mut dx = vec![0.0; st.n];
+        for (k, &c) in st.dense.iter().enumerate() {
+            dx[c] = xd[k];
+        }
+        let mut gdx = vec![0.0; st.m];
+        for ((cl, f), mut y) in cs.list.iter().zip(&self.factors).zip(ys) {
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi -= (0..d)
+                    .map(|g| f.r12[i * d + g] * vx[cl.v0 + g])
+                    .sum::<f64>();
+            }
+            for i in (0..q).rev() {
+                let v = y[i] - (i + 1..q).map(|k| f.r11[i * q + k] * y[k]).sum::<f64>();
+                y[i] = v / f.r11[i * q + i];
+            }
+            for (i, &c) in cl.locals.iter().enumerate() {
+                dx[c] = y[i];
+            }
+            for (k, &r) in cl.rows.iter().enumerate() {
+                gdx[r] = (0..q).map(|l| cl.g_s[l * p + k] * y[l]).sum::<f64>()
+                    + (0..d).map(|g| cl.e[g * p + k] * vx[cl.v0 + g]).sum::<f64>();
+            }
+        }
+        (dx, gdx)
+    }
+
     /// One solve of `M x = b` with the factors.
     pub(super) fn raw(&self, b: &[f64]) -> Vec<f64> {
         let (st, cs) = (self.st, self.clusters);

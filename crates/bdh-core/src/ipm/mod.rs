@@ -1191,6 +1191,22 @@ enum Factor<'a> {
     Clustered(clusters::Factored<'a>),
 }
 
+impl Factor<'_> {
+    /// `dx` with `M dx = e1 + Gᵀu`, and `G dx`.
+    fn reduced(&self, st: &Structure, e1: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        match self {
+            Factor::Clustered(c) => c.reduced(e1, u),
+            Factor::General(_) => {
+                let gtu = st.gtz(u);
+                let rhs: Vec<f64> = e1.iter().zip(&gtu).map(|(a, b)| a + b).collect();
+                let dx = self.raw(&rhs);
+                let gdx = st.gx(&dx);
+                (dx, gdx)
+            }
+        }
+    }
+}
+
 impl<'a> Factor<'a> {
     fn new(st: &'a Structure, scalings: Option<&[Scaling]>) -> Result<Self, String> {
         Ok(match &st.clusters {
@@ -1599,10 +1615,7 @@ fn iterate_from(
         let reduced = |e1: &[f64], e2: &[f64]| {
             let mut u = e2.to_vec();
             w_inv2(&mut u);
-            let gtu = st.gtz(&u);
-            let rhs: Vec<f64> = (0..n).map(|j| e1[j] + gtu[j]).collect();
-            let dx = normal.raw(&rhs);
-            let gdx = st.gx(&dx);
+            let (dx, gdx) = normal.reduced(st, e1, &u);
             let mut dz: Vec<f64> = (0..m).map(|i| gdx[i] - e2[i]).collect();
             w_inv2(&mut dz);
             (dx, dz, gdx)
@@ -2062,6 +2075,30 @@ mod tests {
                 k.stationarity < 1e-6 && k.primal < 1e-6 && k.complementarity < 1e-6,
                 "seed {seed}: {k:?}"
             );
+        }
+    }
+
+    #[test]
+    fn the_fused_reduced_solve_is_the_three_products_in_turn() {
+        for seed in 0..6 {
+            let problem = clustered_problem(seed, 8, 30, seed >= 3);
+            let st = Structure::new(&problem, true).expect("structure");
+            assert!(st.clusters.is_some(), "seed {seed}");
+            let normal = Factor::new(&st, None).expect("factors");
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let e1: Vec<f64> = (0..st.n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let u: Vec<f64> = (0..st.m).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let (dx, gdx) = normal.reduced(&st, &e1, &u);
+            let gtu = st.gtz(&u);
+            let rhs: Vec<f64> = e1.iter().zip(&gtu).map(|(a, b)| a + b).collect();
+            let dx_apart = normal.raw(&rhs);
+            let gdx_apart = st.gx(&dx_apart);
+            for (a, b) in dx.iter().zip(&dx_apart).chain(gdx.iter().zip(&gdx_apart)) {
+                assert!(
+                    (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                    "seed {seed}: {a} vs {b}"
+                );
+            }
         }
     }
 
