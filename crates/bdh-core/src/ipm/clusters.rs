@@ -40,9 +40,9 @@ struct Cluster {
     e: Vec<f64>,
     /// The first row of the cluster's distinct dense vectors in [`Clusters::v`].
     v0: usize,
-    /// Its rows of `R` (`R₂₂ V`, one per distinct vector): each one's column of
-    /// `Factored::new`'s `rmat` (ordered by support, see [`Support`]) and the dense columns it
-    /// touches (row `t` combines the vectors `t..d`: the hull of theirs). Lν's bound rows see
+    /// Its rows of `R` (`R₂₂ V`, one per distinct vector): each one's offset in
+    /// `Factored::new`'s buffer of `R` (rows ordered by support, see [`Support`], each stored on
+    /// its segment's columns only) and the dense columns it touches (row `t` combines the vectors `t..d`: the hull of theirs). Lν's bound rows see
     /// `Re l` (ξ_l) first and `ν` (ξ_ν) after, so only their first row spans both.
     r_rows: Vec<(usize, std::ops::Range<usize>)>,
     /// `√P_ii` of the local columns (P diagonal among them).
@@ -114,6 +114,12 @@ pub(super) struct Clusters {
     v_support: Support,
     /// The segments of the rows of `R` (ordered by their clusters' hulls).
     r_support: Support,
+    /// Where each segment of `R` starts in the buffer (its rows are columns of a
+    /// `|columns| × |rows|` column-major block), the buffer's length, and the buffer, kept
+    /// between iterations.
+    r_offsets: Vec<usize>,
+    r_len: usize,
+    r_buffer: std::cell::RefCell<Vec<f64>>,
     /// `P` among the dense columns, full (`nd × nd`), and its diagonal entries among the local
     /// columns (column, value).
     p_dense: faer::Mat<f64>,
@@ -343,6 +349,18 @@ impl Clusters {
         }
         let (r_order, mut r_support) = by_support(&row_hulls, nd);
         let single = r_support.segments.len() == 1 && r_support.segments[0].1 == (0..nd);
+        r_support.segments.retain(|(rows, _)| !rows.is_empty());
+        // Each row's offset: its segment's start plus its place in the segment.
+        let mut r_offsets = Vec::with_capacity(r_support.segments.len());
+        let mut offset_of = vec![0; r_order.len()];
+        let mut r_len = 0;
+        for (rows, cols) in &r_support.segments {
+            r_offsets.push(r_len);
+            for position in rows.clone() {
+                offset_of[position] = r_len + (position - rows.start) * cols.len();
+            }
+            r_len += rows.len() * cols.len();
+        }
         for cl in &mut list {
             cl.r_rows = vec![(0, 0..0); cl.d()];
         }
@@ -350,9 +368,8 @@ impl Clusters {
             let (c, t) = row_of[k];
             // One segment over all columns: the hulls do not restrict the products.
             let h = if single { 0..nd } else { row_hulls[k].clone() };
-            list[c].r_rows[t] = (position, h);
+            list[c].r_rows[t] = (offset_of[position], h);
         }
-        r_support.segments.retain(|(rows, _)| !rows.is_empty());
         let mut p_dense = faer::Mat::<f64>::zeros(nd, nd);
         for (i, j, val) in p_dd {
             p_dense[(i, j)] += val;
@@ -378,6 +395,9 @@ impl Clusters {
             v_order,
             v_support,
             r_support,
+            r_offsets,
+            r_len,
+            r_buffer: Default::default(),
             p_dense,
             p_local,
             dense_rows,
@@ -444,7 +464,9 @@ impl<'a> Factored<'a> {
         scalings: Option<&[Scaling]>,
     ) -> Result<Self, String> {
         let nd = st.dense.len();
-        let mut rmat = faer::Mat::<f64>::zeros(nd, clusters.dense_rows);
+        let mut rmat = clusters.r_buffer.borrow_mut();
+        rmat.clear();
+        rmat.resize(clusters.r_len, 0.0);
         let mut factors = Vec::with_capacity(clusters.list.len());
         let mut a = Vec::new();
         for cl in &clusters.list {
@@ -486,8 +508,8 @@ impl<'a> Factored<'a> {
                 }
             }
             // The rows R₂₂ V of R (zero outside the cluster's hull).
-            for (t, (position, hull)) in cl.r_rows.iter().enumerate() {
-                let col = &mut rmat.col_as_slice_mut(*position)[hull.clone()];
+            for (t, (offset, hull)) in cl.r_rows.iter().enumerate() {
+                let col = &mut rmat[*offset..*offset + hull.len()];
                 for g in t..d {
                     let f = r[(q + t) * cols + q + g];
                     if f == 0.0 {
@@ -503,13 +525,15 @@ impl<'a> Factored<'a> {
         }
         // RᵀR by segments of R's rows, each on the columns it touches.
         let mut gram = faer::Mat::<f64>::zeros(nd, nd);
-        for (rows, cols) in &clusters.r_support.segments {
+        for ((rows, cols), &offset) in clusters.r_support.segments.iter().zip(&clusters.r_offsets) {
             if rows.is_empty() || cols.is_empty() {
                 continue;
             }
-            let sub = rmat
-                .as_ref()
-                .submatrix(cols.start, rows.start, cols.len(), rows.len());
+            let sub = faer::MatRef::from_column_major_slice(
+                &rmat[offset..offset + rows.len() * cols.len()],
+                cols.len(),
+                rows.len(),
+            );
             let block = lower_gram(sub, sub.transpose());
             for j in 0..cols.len() {
                 for i in j..cols.len() {
