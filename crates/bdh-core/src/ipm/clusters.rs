@@ -120,6 +120,10 @@ pub(super) struct Clusters {
     r_offsets: Vec<usize>,
     r_len: usize,
     r_buffer: std::cell::RefCell<Vec<f64>>,
+    /// Per cluster, where its QR factor `R` (`(q + d)²`, row-major) starts in
+    /// `Factored::factors`, and where its local values start in the solves' flat vectors.
+    f_at: Vec<usize>,
+    y_at: Vec<usize>,
     /// `P` among the dense columns, full (`nd × nd`), and its diagonal entries among the local
     /// columns (column, value).
     p_dense: faer::Mat<f64>,
@@ -381,6 +385,16 @@ impl Clusters {
             .filter(|&c| p_diag[c] != 0.0)
             .map(|c| (c, p_diag[c]))
             .collect();
+        let (mut f_at, mut y_at) = (Vec::with_capacity(list.len() + 1), Vec::new());
+        let (mut f, mut y) = (0, 0);
+        for cl in &list {
+            f_at.push(f);
+            y_at.push(y);
+            f += (cl.q() + cl.d()).pow(2);
+            y += cl.q();
+        }
+        f_at.push(f);
+        y_at.push(y);
         let mut row_owner = vec![(u32::MAX, 0); st.m];
         for (c, cl) in list.iter().enumerate() {
             for (k, &r) in cl.rows.iter().enumerate() {
@@ -398,6 +412,8 @@ impl Clusters {
             r_offsets,
             r_len,
             r_buffer: Default::default(),
+            f_at,
+            y_at,
             p_dense,
             p_local,
             dense_rows,
@@ -406,9 +422,9 @@ impl Clusters {
 }
 
 /// The Householder QR factor `R` (`cols × cols`, upper, row-major) of the `rows × cols`
-/// column-major `a` (overwritten). Rows of `R` past `rows` are zero.
-fn householder_r(a: &mut [f64], rows: usize, cols: usize) -> Vec<f64> {
-    let mut r = vec![0.0; cols * cols];
+/// column-major `a` (overwritten), written into `r` (zero on entry). Rows of `R` past `rows`
+/// are zero.
+fn householder_r(a: &mut [f64], rows: usize, cols: usize, r: &mut [f64]) {
     for j in 0..cols.min(rows) {
         let norm = a[j * rows + j..(j + 1) * rows]
             .iter()
@@ -438,21 +454,31 @@ fn householder_r(a: &mut [f64], rows: usize, cols: usize) -> Vec<f64> {
             r[j * cols + c] = a[c * rows + j];
         }
     }
-    r
 }
 
-/// One cluster's factors in one iteration.
-struct Factor {
-    /// `R₁₁` (`q × q`, upper, row-major) and `R₁₂` (`q × d`, row-major).
-    r11: Vec<f64>,
-    r12: Vec<f64>,
+/// One cluster's factor in one iteration: `R` of its QR (`(q + d)²`, upper, row-major), whose
+/// first `q` rows are `[R₁₁ R₁₂]`.
+struct Factor<'f> {
+    r: &'f [f64],
+    q: usize,
+    d: usize,
+}
+
+impl Factor<'_> {
+    fn r11(&self, i: usize, j: usize) -> f64 {
+        self.r[i * (self.q + self.d) + j]
+    }
+    fn r12(&self, i: usize, g: usize) -> f64 {
+        self.r[i * (self.q + self.d) + self.q + g]
+    }
 }
 
 /// The factored normal matrix of one iteration.
 pub(super) struct Factored<'a> {
     st: &'a Structure,
     clusters: &'a Clusters,
-    factors: Vec<Factor>,
+    /// The clusters' factors `R`, flat (see [`Clusters`]' `f_at`).
+    factors: Vec<f64>,
     schur: super::DenseCholesky,
 }
 
@@ -467,9 +493,9 @@ impl<'a> Factored<'a> {
         let mut rmat = clusters.r_buffer.borrow_mut();
         rmat.clear();
         rmat.resize(clusters.r_len, 0.0);
-        let mut factors = Vec::with_capacity(clusters.list.len());
+        let mut factors = vec![0.0; clusters.f_at[clusters.list.len()]];
         let mut a = Vec::new();
-        for cl in &clusters.list {
+        for (ci, cl) in clusters.list.iter().enumerate() {
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
             let rows = p + q;
             let cols = q + d;
@@ -493,19 +519,10 @@ impl<'a> Factored<'a> {
                     }
                 }
             }
-            let r = householder_r(&mut a, rows, cols);
-            let mut r11 = vec![0.0; q * q];
-            let mut r12 = vec![0.0; q * d];
-            for i in 0..q {
-                if r[i * cols + i].abs() <= 1e-150 {
-                    return Err("a local variable is not determined".into());
-                }
-                for j in i..q {
-                    r11[i * q + j] = r[i * cols + j];
-                }
-                for g in 0..d {
-                    r12[i * d + g] = r[i * cols + q + g];
-                }
+            let r = &mut factors[clusters.f_at[ci]..clusters.f_at[ci + 1]];
+            householder_r(&mut a, rows, cols, r);
+            if (0..q).any(|i| r[i * cols + i].abs() <= 1e-150) {
+                return Err("a local variable is not determined".into());
             }
             // The rows R₂₂ V of R (zero outside the cluster's hull).
             for (t, (offset, hull)) in cl.r_rows.iter().enumerate() {
@@ -521,7 +538,6 @@ impl<'a> Factored<'a> {
                     }
                 }
             }
-            factors.push(Factor { r11, r12 });
         }
         // RᵀR by segments of R's rows, each on the columns it touches.
         let mut gram = faer::Mat::<f64>::zeros(nd, nd);
@@ -559,70 +575,54 @@ impl<'a> Factored<'a> {
         })
     }
 
+    /// Cluster `c`'s factor.
+    fn factor(&self, c: usize) -> Factor<'_> {
+        let cl = &self.clusters.list[c];
+        let at = &self.clusters.f_at;
+        Factor {
+            r: &self.factors[at[c]..at[c + 1]],
+            q: cl.q(),
+            d: cl.d(),
+        }
+    }
+
     /// The reduced Newton system `M dx = e1 + Gᵀu` (`u = W⁻² e2`), with `G dx`: the products
     /// `Gᵀu`, `M⁻¹` and `G dx` share their passes over `V` (one `Vᵀ`, one `V`) where applied
     /// one after the other they take four.
     pub(super) fn reduced(&self, e1: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let (st, cs) = (self.st, self.clusters);
-        let nd = st.dense.len();
-        let mut ys: Vec<Vec<f64>> = Vec::with_capacity(self.factors.len());
-        // Per cluster: b_S = e1_S + G_Sᵀu, y = R₁₁⁻ᵀ b_S, and the weights Eᵀu - R₁₂ᵀy of its
-        // vectors in `b_D - Vᵀ(R₁₂ᵀy)` with `b_D = e1_D + Vᵀ(Eᵀu)`.
-        let mut w = vec![0.0; cs.dense_rows];
-        for (cl, f) in cs.list.iter().zip(&self.factors) {
+        // Per cluster: b_S = e1_S + G_Sᵀu; the weights Eᵀu of its vectors, so that
+        // b_D = e1_D + Vᵀ(Eᵀu).
+        let mut b_s = vec![0.0; cs.y_at[cs.list.len()]];
+        let mut etu = vec![0.0; cs.dense_rows];
+        for (c, cl) in cs.list.iter().enumerate() {
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
-            let mut y: Vec<f64> = (0..q)
-                .map(|l| {
-                    e1[cl.locals[l]]
-                        + cl.rows
-                            .iter()
-                            .enumerate()
-                            .map(|(k, &r)| cl.g_s[l * p + k] * u[r])
-                            .sum::<f64>()
-                })
-                .collect();
-            for i in 0..q {
-                let v = y[i] - (0..i).map(|k| f.r11[k * q + i] * y[k]).sum::<f64>();
-                y[i] = v / f.r11[i * q + i];
+            for l in 0..q {
+                b_s[cs.y_at[c] + l] = e1[cl.locals[l]]
+                    + cl.rows
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &r)| cl.g_s[l * p + k] * u[r])
+                        .sum::<f64>();
             }
             for g in 0..d {
-                let etu: f64 = cl
+                etu[cl.v0 + g] = cl
                     .rows
                     .iter()
                     .enumerate()
                     .map(|(k, &r)| cl.e[g * p + k] * u[r])
                     .sum();
-                w[cl.v0 + g] = etu - (0..q).map(|i| f.r12[i * d + g] * y[i]).sum::<f64>();
             }
-            ys.push(y);
         }
-        let mut xd: Vec<f64> = st.dense.iter().map(|&c| e1[c]).collect();
-        for (x, vw) in xd.iter_mut().zip(cs.vt_times(&w, nd)) {
-            *x += vw;
-        }
-        self.schur.solve_in_place(&mut xd);
-        let vx = cs.v_times(&xd);
-        let mut dx = vec![0.0; st.n];
-        for (k, &c) in st.dense.iter().enumerate() {
-            dx[c] = xd[k];
-        }
+        let b_d: Vec<f64> = st.dense.iter().map(|&c| e1[c]).collect();
+        let (dx, vx) = self.solve_parts(b_s, b_d, Some(etu));
         let mut gdx = vec![0.0; st.m];
-        for ((cl, f), mut y) in cs.list.iter().zip(&self.factors).zip(ys) {
+        for cl in &cs.list {
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
-            for (i, yi) in y.iter_mut().enumerate() {
-                *yi -= (0..d)
-                    .map(|g| f.r12[i * d + g] * vx[cl.v0 + g])
-                    .sum::<f64>();
-            }
-            for i in (0..q).rev() {
-                let v = y[i] - (i + 1..q).map(|k| f.r11[i * q + k] * y[k]).sum::<f64>();
-                y[i] = v / f.r11[i * q + i];
-            }
-            for (i, &c) in cl.locals.iter().enumerate() {
-                dx[c] = y[i];
-            }
             for (k, &r) in cl.rows.iter().enumerate() {
-                gdx[r] = (0..q).map(|l| cl.g_s[l * p + k] * y[l]).sum::<f64>()
+                gdx[r] = (0..q)
+                    .map(|l| cl.g_s[l * p + k] * dx[cl.locals[l]])
+                    .sum::<f64>()
                     + (0..d).map(|g| cl.e[g * p + k] * vx[cl.v0 + g]).sum::<f64>();
             }
         }
@@ -632,26 +632,43 @@ impl<'a> Factored<'a> {
     /// One solve of `M x = b` with the factors.
     pub(super) fn raw(&self, b: &[f64]) -> Vec<f64> {
         let (st, cs) = (self.st, self.clusters);
+        let mut b_s = vec![0.0; cs.y_at[cs.list.len()]];
+        for (c, cl) in cs.list.iter().enumerate() {
+            for (l, &col) in cl.locals.iter().enumerate() {
+                b_s[cs.y_at[c] + l] = b[col];
+            }
+        }
+        let b_d: Vec<f64> = st.dense.iter().map(|&c| b[c]).collect();
+        self.solve_parts(b_s, b_d, None).0
+    }
+
+    /// `M x = b` from `b`'s local parts (flat, by cluster) and dense part, with `Vᵀ extra` added
+    /// to the dense part (`extra` one weight per distinct vector); `x` and `V x_D`.
+    fn solve_parts(
+        &self,
+        mut y: Vec<f64>,
+        b_d: Vec<f64>,
+        extra: Option<Vec<f64>>,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (st, cs) = (self.st, self.clusters);
         let nd = st.dense.len();
-        let mut ys: Vec<Vec<f64>> = Vec::with_capacity(self.factors.len());
-        // w = R₁₂ᵀ y per cluster, stacked, so that b_D -= Vᵀ w.
-        let mut w = vec![0.0; cs.dense_rows];
-        for (cl, f) in cs.list.iter().zip(&self.factors) {
-            let (q, d) = (cl.q(), cl.d());
-            // y = R₁₁⁻ᵀ b_S (forward substitution with the lower R₁₁ᵀ).
-            let mut y: Vec<f64> = cl.locals.iter().map(|&c| b[c]).collect();
+        // y = R₁₁⁻ᵀ b_S per cluster; b_D - Vᵀ(R₁₂ᵀ y) (+ Vᵀ extra) for the Schur complement.
+        let mut w = extra.unwrap_or_else(|| vec![0.0; cs.dense_rows]);
+        for (c, cl) in cs.list.iter().enumerate() {
+            let f = self.factor(c);
+            let (q, d) = (f.q, f.d);
+            let y = &mut y[cs.y_at[c]..cs.y_at[c] + q];
             for i in 0..q {
-                let v = y[i] - (0..i).map(|k| f.r11[k * q + i] * y[k]).sum::<f64>();
-                y[i] = v / f.r11[i * q + i];
+                let v = y[i] - (0..i).map(|k| f.r11(k, i) * y[k]).sum::<f64>();
+                y[i] = v / f.r11(i, i);
             }
             for g in 0..d {
-                w[cl.v0 + g] = (0..q).map(|i| f.r12[i * d + g] * y[i]).sum();
+                w[cl.v0 + g] -= (0..q).map(|i| f.r12(i, g) * y[i]).sum::<f64>();
             }
-            ys.push(y);
         }
-        let mut xd: Vec<f64> = st.dense.iter().map(|&c| b[c]).collect();
+        let mut xd = b_d;
         for (x, vw) in xd.iter_mut().zip(cs.vt_times(&w, nd)) {
-            *x -= vw;
+            *x += vw;
         }
         self.schur.solve_in_place(&mut xd);
         let vx = cs.v_times(&xd);
@@ -659,23 +676,23 @@ impl<'a> Factored<'a> {
         for (k, &c) in st.dense.iter().enumerate() {
             out[c] = xd[k];
         }
-        for ((cl, f), mut y) in cs.list.iter().zip(&self.factors).zip(ys) {
-            let (q, d) = (cl.q(), cl.d());
+        for (c, cl) in cs.list.iter().enumerate() {
+            let f = self.factor(c);
+            let (q, d) = (f.q, f.d);
+            let y = &mut y[cs.y_at[c]..cs.y_at[c] + q];
             for (i, yi) in y.iter_mut().enumerate() {
-                *yi -= (0..d)
-                    .map(|g| f.r12[i * d + g] * vx[cl.v0 + g])
-                    .sum::<f64>();
+                *yi -= (0..d).map(|g| f.r12(i, g) * vx[cl.v0 + g]).sum::<f64>();
             }
             // x_S = R₁₁⁻¹ y (back substitution).
             for i in (0..q).rev() {
-                let v = y[i] - (i + 1..q).map(|k| f.r11[i * q + k] * y[k]).sum::<f64>();
-                y[i] = v / f.r11[i * q + i];
+                let v = y[i] - (i + 1..q).map(|k| f.r11(i, k) * y[k]).sum::<f64>();
+                y[i] = v / f.r11(i, i);
             }
-            for (i, &c) in cl.locals.iter().enumerate() {
-                out[c] = y[i];
+            for (i, &col) in cl.locals.iter().enumerate() {
+                out[col] = y[i];
             }
         }
-        out
+        (out, vx)
     }
 }
 
