@@ -411,6 +411,8 @@ struct Structure {
     /// For each entry of the problem's `G` (in its order) its position in `vals`, when no two
     /// entries share a position ([`Structure::refresh`]).
     origin: Option<Vec<u32>>,
+    /// The entries of the problem's `G` as given (kept only with `origin`).
+    g_entries: Vec<(usize, usize, f64)>,
     /// The `local_elimination` it was built with.
     local_elimination: bool,
 }
@@ -463,28 +465,30 @@ impl Structure {
         };
         if problem.num_vars() != self.n
             || problem.h.len() != self.m
-            || problem.g.entries.len() != origin.len()
+            || problem.g.entries.len() != self.g_entries.len()
             || problem.p.entries != self.p_entries
             || blocks_of(&problem.cones).ok().as_ref() != Some(&self.blocks)
         {
             return false;
         }
+        // Entry by entry against the last problem's (one sequential pass).
         let mut changed = Vec::new();
-        for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
-            let e = origin[k] as usize;
-            if e < self.row_ptr[i] || e >= self.row_ptr[i + 1] || self.col_idx[e] as usize != j {
-                return false;
-            }
-            if self.vals[e] != v {
-                if self.is_dense[j] || self.clusters.is_none() {
+        for (k, (new, old)) in problem.g.entries.iter().zip(&self.g_entries).enumerate() {
+            if new.2.to_bits() != old.2.to_bits() || new.0 != old.0 || new.1 != old.1 {
+                if new.0 != old.0 || new.1 != old.1 || self.is_dense[new.1] {
                     return false;
                 }
-                changed.push((e, i, j, v));
+                changed.push(k);
             }
         }
-        if let Some(c) = self.clusters.as_mut() {
-            for &(e, i, j, v) in &changed {
-                self.vals[e] = v;
+        if !changed.is_empty() {
+            let Some(c) = self.clusters.as_mut() else {
+                return false;
+            };
+            for k in changed {
+                let (i, j, v) = problem.g.entries[k];
+                self.vals[origin[k] as usize] = v;
+                self.g_entries[k].2 = v;
                 c.set_local(i, j, v);
             }
         }
@@ -597,6 +601,11 @@ impl Structure {
                 units: Vec::new(),
                 unit_rows: 0,
                 clusters: None,
+                g_entries: if origin.is_some() {
+                    problem.g.entries.clone()
+                } else {
+                    Vec::new()
+                },
                 origin,
                 local_elimination,
             };
@@ -712,6 +721,11 @@ impl Structure {
             units,
             unit_rows,
             clusters: None,
+            g_entries: if origin.is_some() {
+                problem.g.entries.clone()
+            } else {
+                Vec::new()
+            },
             origin,
             local_elimination,
         })
