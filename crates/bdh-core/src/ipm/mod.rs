@@ -1439,8 +1439,10 @@ fn iterate(
 /// took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves
 /// took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
-/// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this.
-const RESTART_MIN_STEP: f64 = 0.05;
+/// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this
+/// (the crawl it guards against, a ψ step in the editor, took steps of 1e-7; at 0.05 a second
+/// Lν drag gave up a restart at a step of 0.045 for a cold solve of 28 iterations instead of 11).
+const RESTART_MIN_STEP: f64 = 0.01;
 const RESTART_TRIAL: u32 = 3;
 
 /// The default initial point of [`iterate_from`]; `Err(0)` when its factorisation fails.
