@@ -4,8 +4,9 @@
 //! discretization, and *drag updates*: a projection on the discretization the previous one left
 //! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
 //! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
-//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν drags are sampled at the small
-//! size and printed once at both. The scaling of each stage of an H drag with |A|
+//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν's first drag after a
+//! projection is sampled at the small size and printed once at both; its drag after a drag
+//! (330° -> 331° -> 330°) is sampled at both. The scaling of each stage of an H drag with |A|
 //! (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
@@ -174,6 +175,26 @@ fn ipm(c: &mut Criterion) {
                 )
             });
         }
+        // A drag after a drag (the editor's steady state: every update of a drag starts from
+        // the last one's discretization): 330° -> 331° -> 330°, the last one sampled. The first
+        // drag after a projection solves Lν's chord problem from the default start (no restart
+        // point exists for it yet); later ones restart.
+        let mut steady = warm.clone();
+        project("lnu", &mut steady, &moved);
+        let back = bent(&g, 330.0);
+        let start = std::time::Instant::now();
+        let p = project("lnu", &mut steady.clone(), &back);
+        eprintln!(
+            "lnu drag after a drag cage {cage} |A| {samples}: {}",
+            describe(&p, start.elapsed().as_secs_f64() * 1e3)
+        );
+        group.bench_function(format!("lnu_drag_after_drag_cage{cage}_a{samples}"), |b| {
+            b.iter_batched(
+                || steady.clone(),
+                |mut d| project("lnu", &mut d, &back),
+                BatchSize::LargeInput,
+            )
+        });
     }
     group.finish();
     // Scaling of the stages of an H drag (one run each, after a warming projection).

@@ -208,6 +208,10 @@ pub struct ConicSolution {
     /// problem of the same shape (a drag) with [`ConicSolver::solve_from`]; `None` where the
     /// back end cannot use one.
     pub restart: Option<StartPoint>,
+    /// Whether the solve started from the given start point (then `restart` lies closer to
+    /// this problem's optimum than a default start's would, and a caller that keeps restart
+    /// points across many solves should keep its old one).
+    pub restarted: bool,
 }
 
 /// An interior point `(x, s, z)`: `s` in the cones' interior, `z` in their duals'.
@@ -315,6 +319,7 @@ impl ConicSolver for Clarabel {
             seconds: 0.0,
             backend: "clarabel",
             restart: None,
+            restarted: false,
         };
         let cones: Vec<SupportedConeT<f64>> = problem
             .cones
@@ -375,6 +380,7 @@ impl ConicSolver for Clarabel {
             seconds: sol.solve_time,
             backend: "clarabel",
             restart: None,
+            restarted: false,
         }
     }
 }

@@ -1360,6 +1360,7 @@ impl ConicSolver for Ipm {
             seconds: clock.elapsed().as_secs_f64(),
             backend: "ipm",
             restart: None,
+            restarted: false,
         };
         // The last solve's structure where it applies (a drag), else a new one.
         let kept = prepared
@@ -1388,6 +1389,7 @@ impl ConicSolver for Ipm {
                 seconds: clock.elapsed().as_secs_f64(),
                 backend: "ipm",
                 restart,
+                restarted: start.is_some(),
             },
             Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
         };
@@ -1433,9 +1435,9 @@ fn iterate(
     Ok((result, restart))
 }
 
-/// The relative gap at which an iterate of a solve from the default start is kept as the
-/// restart point of later solves (restarted solves keep none: their points would creep towards
-/// the optimum, drag after drag). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
+/// The relative gap at which an iterate is kept as the restart point of later solves (a
+/// restarted solve's is marked [`ConicSolution::restarted`]: kept drag after drag, such points
+/// would creep towards the optimum). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
 /// took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves
 /// took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
@@ -1534,12 +1536,7 @@ fn iterate_from(
         let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
         let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
-        if restart.is_none()
-            && !restarted
-            && iteration > 0
-            && rel_gap <= RESTART_GAP
-            && !exponential
-        {
+        if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
             *restart = Some(StartPoint {
                 x: x.clone(),
                 s: s.clone(),
@@ -1897,6 +1894,7 @@ mod tests {
             let cold = Ipm::default().solve(&moved);
             let warm = Ipm::default().solve_from(&moved, Some(&restart));
             assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
+            assert!(!cold.restarted && warm.restarted, "seed {seed}");
             let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
             assert!(rel < 1e-7, "seed {seed}: {rel:e}");
             fewer += usize::from(warm.iterations < cold.iterations);
@@ -1904,6 +1902,7 @@ mod tests {
             let other = random_problem(seed, 12, 9, 8);
             let ignored = Ipm::default().solve_from(&other, Some(&restart));
             assert_eq!(ignored.iterations, Ipm::default().solve(&other).iterations);
+            assert!(!ignored.restarted, "seed {seed}");
         }
         assert!(fewer >= 8, "fewer iterations in {fewer} of 10");
     }

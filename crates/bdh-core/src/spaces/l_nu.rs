@@ -19,7 +19,11 @@
 //! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
 //! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with
 //! the cones). Where a chord binds more than `1e-7` below the curve, the chords are centred
-//! again at the new values and the problem solved again; after three tries the cones are used.
+//! again at the new values and the problem solved again, from the last round's iterate near
+//! relative gap 1e-4; after three tries the cones are used. A drag takes the working set of the
+//! restart point where that covers its initial set (so that it restarts: at cage 150 the set
+//! shrank by one sample and every drag began from the default start), else the samples with a
+//! centre.
 //! The objective stays within 5e-8 of the cones' optimum on a 1° drag of the test bend
 //! (tested).
 //!
@@ -335,7 +339,12 @@ fn solve_problem(
     let with_centre: Vec<usize> = (0..hint.centres.len().min(na))
         .filter(|&i| hint.centres[i].is_finite())
         .collect();
-    if !with_centre.is_empty() {
+    // The set of the restart point first (where it covers the start, the drag restarts), else
+    // the samples with a centre (the chords apply).
+    let before = start.clone();
+    let restart_set = hint.restart.as_ref().map(|(set, _)| set.as_slice());
+    super::working_set::adopt_set(&mut start, restart_set);
+    if start == before && !with_centre.is_empty() {
         super::working_set::adopt_set(&mut start, Some(&with_centre));
     }
     let (restart, centres, prepared) = (&mut hint.restart, &mut hint.centres, &hint.prepared);
@@ -354,18 +363,32 @@ fn solve_problem(
             // this projection or the last): chords instead of exponential cones, re-centred
             // until no binding chord lies far below the curve.
             let mut current = known_centres(centres, set);
+            // A re-centred round starts from the last round's iterate near relative gap 1e-4
+            // (its problem differs only in the chords' offsets and slopes).
+            let mut round_start: Option<crate::conic::StartPoint> = None;
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
                 let prob = problem_on(disc, refs, theta, bounds, set, Some(&c));
-                let sol = super::working_set::solve_restarted(
-                    "lnu_chords",
-                    solver,
-                    &prob,
-                    set,
-                    restart,
-                    prepared,
-                    records,
-                );
+                let sol = match round_start.take() {
+                    Some(p) => super::timed_solve_from(
+                        "lnu_chords",
+                        solver,
+                        &prob,
+                        Some(&p),
+                        Some(prepared),
+                        records,
+                    ),
+                    None => super::working_set::solve_restarted(
+                        "lnu_chords",
+                        solver,
+                        &prob,
+                        set,
+                        restart,
+                        prepared,
+                        records,
+                    ),
+                };
+                round_start = sol.restart.clone();
                 if !sol.status.is_usable() {
                     break;
                 }

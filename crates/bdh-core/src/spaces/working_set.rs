@@ -127,7 +127,7 @@ pub(crate) fn solve_restarted(
         .map(|(_, p)| p);
     let sol = super::timed_solve_from(name, solver, problem, start, Some(prepared), records);
     // A solve from the default start leaves a new point; a restarted one keeps the old.
-    if let Some(p) = &sol.restart {
+    if let Some(p) = sol.restart.as_ref().filter(|_| !sol.restarted) {
         *carried = Some((set.to_vec(), p.clone()));
     }
     sol
