@@ -280,8 +280,9 @@ fn measure_frames_and_latency() {
             latencies.push(t0.elapsed().as_secs_f64() * 1e3);
             let s = h.state().solution.as_ref().unwrap();
             eprintln!(
-                "{space:?} cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; {}",
-                latencies[step], s.timings, s.certificate
+                "{space:?} cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; \
+                 {} solver iterations; {}",
+                latencies[step], s.timings, s.iterations, s.certificate
             );
         }
         let mut sorted = latencies[1..].to_vec();
