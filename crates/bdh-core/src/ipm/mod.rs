@@ -579,6 +579,11 @@ impl Structure {
             .collect();
         let col_idx: Vec<u32> = rows.iter().flatten().map(|e| e.0 as u32).collect();
         let vals: Vec<f64> = rows.iter().flatten().map(|e| e.1).collect();
+        let g_entries = if origin.is_some() {
+            problem.g.entries.clone()
+        } else {
+            Vec::new()
+        };
         if local_elimination {
             // The sample clusters need none of the general path's pattern.
             let mut st = Self {
@@ -601,11 +606,7 @@ impl Structure {
                 units: Vec::new(),
                 unit_rows: 0,
                 clusters: None,
-                g_entries: if origin.is_some() {
-                    problem.g.entries.clone()
-                } else {
-                    Vec::new()
-                },
+                g_entries,
                 origin,
                 local_elimination,
             };
@@ -721,11 +722,7 @@ impl Structure {
             units,
             unit_rows,
             clusters: None,
-            g_entries: if origin.is_some() {
-                problem.g.entries.clone()
-            } else {
-                Vec::new()
-            },
+            g_entries,
             origin,
             local_elimination,
         })
