@@ -225,7 +225,8 @@ pub struct StartPoint {
 /// What a back end keeps from one solve for the next solve of a problem of the same family (a
 /// drag's): opaque to callers, shared by clones. The interior-point back end keeps its analysis
 /// of `G` there (row layout, sample clusters, distinct dense vectors), which it reuses when the
-/// next problem has the same pattern and the same values on its dense columns.
+/// next problem has the same pattern and the same values on its dense columns (and, without
+/// sample clusters, the same values everywhere).
 #[derive(Clone, Default)]
 pub struct Prepared(std::sync::Arc<std::sync::Mutex<Option<Box<dyn std::any::Any + Send>>>>);
 

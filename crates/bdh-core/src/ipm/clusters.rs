@@ -710,6 +710,15 @@ impl Clusters {
         cl.g_s[l * p + k as usize] = value;
     }
 
+    /// Every cluster's local coefficients `G_S`, concatenated.
+    #[cfg(test)]
+    pub(super) fn local_coefficients(&self) -> Vec<f64> {
+        self.list
+            .iter()
+            .flat_map(|cl| cl.g_s.iter().copied())
+            .collect()
+    }
+
     /// Number of clusters.
     #[cfg(test)]
     pub(super) fn len(&self) -> usize {

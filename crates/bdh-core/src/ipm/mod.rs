@@ -33,8 +33,9 @@
 //! Between solves: the analysis of `G` (rows, clusters, distinct dense vectors), some 20 ms on
 //! Lν's problem at |A| 300, is kept in a [`Prepared`] and reused when the next problem has the
 //! same sizes, cones, `P`, pattern of `G` in the same entry order and the same values on the
-//! dense columns (`Structure::refresh`); new values on local columns are written in. A solve
-//! from a restart point skips the default initial point.
+//! dense columns (`Structure::refresh`); new values on local columns are written in where the
+//! problem has sample clusters (on the general path any changed value means a new analysis).
+//! A solve from a restart point skips the default initial point.
 //!
 //! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
 //! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`
@@ -1419,8 +1420,8 @@ type Point = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
-/// for a solve from the default start, the first iterate whose relative gap fell below
-/// [`RESTART_GAP`], to start later solves of problems of the same shape.
+/// the first iterate after the start whose relative gap fell below [`RESTART_GAP`], to start
+/// later solves of problems of the same shape.
 fn iterate(
     settings: &Ipm,
     problem: &ConicProblem,
@@ -1645,8 +1646,9 @@ fn iterate_from(
                 }
             }
             // The 2×2 system [P Gᵀ; G -W²] [dx; dz] = [b_x; b_z - W c], by the normal
-            // equations with refinement on the whole system (the reduced solve alone loses the
-            // dual residual once W⁻² spans many orders of magnitude).
+            // equations, with `rounds` steps of refinement on the whole system (the reduced
+            // solve alone loses the dual residual once W⁻² spans many orders of magnitude; the
+            // predictor takes one).
             let r2: Vec<f64> = (0..m).map(|i| bz[i] - wc[i]).collect();
             let (mut dx, mut dz) = (vec![0.0; n], vec![0.0; m]);
             let (mut e1, mut e2) = (bx.clone(), r2.clone());
@@ -2148,6 +2150,9 @@ mod tests {
             // cluster, and a solve through it reaches the fresh solve's optimum.
             let fresh = Structure::new(&moved, true).expect("structure");
             assert_eq!(st.vals, fresh.vals, "seed {seed}");
+            let local = |s: &Structure| s.clusters.as_ref().map(|c| c.local_coefficients());
+            assert_eq!(local(&st), local(&fresh), "seed {seed}");
+            assert!(local(&st).is_some(), "seed {seed}");
             let prepared = Prepared::default();
             let first = Ipm::default().solve_prepared(&problem, None, &prepared);
             let reused = Ipm::default().solve_prepared(&moved, None, &prepared);

@@ -341,10 +341,8 @@ fn solve_problem(
         .collect();
     // The set of the restart point first (where it covers the start, the drag restarts), else
     // the samples with a centre (the chords apply).
-    let before = start.clone();
     let restart_set = hint.restart.as_ref().map(|(set, _)| set.as_slice());
-    super::working_set::adopt_set(&mut start, restart_set);
-    if start == before && !with_centre.is_empty() {
+    if !super::working_set::adopt_set(&mut start, restart_set) && !with_centre.is_empty() {
         super::working_set::adopt_set(&mut start, Some(&with_centre));
     }
     let (restart, centres, prepared) = (&mut hint.restart, &mut hint.centres, &hint.prepared);
@@ -388,7 +386,9 @@ fn solve_problem(
                         records,
                     ),
                 };
-                round_start = sol.restart.clone();
+                // (Not a restarted solve's point: chained over rounds it would creep towards
+                // the optimum; then the next round restarts from the carried point.)
+                round_start = sol.restart.clone().filter(|_| !sol.restarted);
                 if !sol.status.is_usable() {
                     break;
                 }

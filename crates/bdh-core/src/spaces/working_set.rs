@@ -94,20 +94,23 @@ pub(crate) struct Carried {
 /// The initial working set `start`, replaced by `carried` (the set of a carried restart point or
 /// of Lν's chord centres) when that contains `start` and is not much larger (a quarter and 8
 /// samples more at most, so that sets still shrink over a drag): a superset is as good a
-/// working set, and on it what was carried applies.
-pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) {
-    let Some(set) = carried else { return };
+/// working set, and on it what was carried applies. Whether `carried` was taken (also when it
+/// equals `start`).
+pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
+    let Some(set) = carried else { return false };
     let count = start.iter().filter(|&&s| s).count();
     if set.iter().any(|&i| i >= start.len()) || set.len() > count + count / 4 + 8 {
-        return;
+        return false;
     }
     let mut marks = vec![false; start.len()];
     for &i in set {
         marks[i] = true;
     }
-    if start.iter().zip(&marks).all(|(&s, &m)| !s || m) {
+    let covers = start.iter().zip(&marks).all(|(&s, &m)| !s || m);
+    if covers {
         start.copy_from_slice(&marks);
     }
+    covers
 }
 
 /// A solve of `problem` on working set `set` from the restart point `carried` holds for that
