@@ -14,7 +14,13 @@
 //!   subtracting `M_DS M_SS⁻¹ M_SD`, and without a sparse factorisation.
 //!
 //! A solve `M x = b`: `y_C = R₁₁⁻ᵀ b_{S,C}`; `(P_DD + RᵀR) x_D = b_D - Σ_C V_Cᵀ R₁₂ᵀ y_C`;
-//! `x_{S,C} = R₁₁⁻¹ (y_C - R₁₂ V_C x_D)`.
+//! `x_{S,C} = R₁₁⁻¹ (y_C - R₁₂ V_C x_D)`. A Newton step's reduced solve `M dx = e1 + Gᵀu` with
+//! `G dx` (`Factored::reduced`) folds `Gᵀu`'s dense part into the same `Vᵀ` product and takes
+//! `G dx`'s from the back substitution's `V x_D`.
+//!
+//! Each row `t` of a cluster's `R₂₂ V` combines its vectors `t..d`, so it is zero outside their
+//! hull; rows of equal hull form a segment of `R`, stored only on the segment's columns, and
+//! `RᵀR` is one product per segment.
 //!
 //! Problems without this structure (local columns coupled through P to other clusters or to
 //! dense columns, clusters larger than [`MAX_ROWS`]) use the general path of the parent module.
@@ -112,7 +118,7 @@ pub(super) struct Clusters {
     v_sorted: faer::Mat<f64>,
     v_order: Vec<usize>,
     v_support: Support,
-    /// The segments of the rows of `R` (ordered by their clusters' hulls).
+    /// The segments of the rows of `R` (ordered by their hulls).
     r_support: Support,
     /// Where each segment of `R` starts in the buffer (its rows are columns of a
     /// `|columns| × |rows|` column-major block), the buffer's length, and the buffer, kept
