@@ -97,9 +97,14 @@ pub(crate) struct Carried {
 /// working set, and on it what was carried applies. Whether `carried` was taken (also when it
 /// equals `start`).
 pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
-    let Some(set) = carried else { return false };
     let count = start.iter().filter(|&&s| s).count();
-    if set.iter().any(|&i| i >= start.len()) || set.len() > count + count / 4 + 8 {
+    adopt_superset(start, carried, count + count / 4 + 8)
+}
+
+/// [`adopt_set`] with at most `limit` samples in the carried set.
+pub(crate) fn adopt_superset(start: &mut [bool], carried: Option<&[usize]>, limit: usize) -> bool {
+    let Some(set) = carried else { return false };
+    if set.iter().any(|&i| i >= start.len()) || set.len() > limit {
         return false;
     }
     let mut marks = vec![false; start.len()];
@@ -235,6 +240,34 @@ pub(crate) fn active(abs_psi: &[f64], radius: &[f64], set: &[usize]) -> Vec<usiz
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_carried_set_is_taken_when_it_covers_the_start_and_fits_the_limit() {
+        let start = |marks: &[usize]| {
+            let mut s = vec![false; 40];
+            for &i in marks {
+                s[i] = true;
+            }
+            s
+        };
+        let small: Vec<usize> = (0..4).collect();
+        let large: Vec<usize> = (0..30).collect();
+        // Equal sets count as taken.
+        let mut s = start(&small);
+        assert!(adopt_set(&mut s, Some(&small)));
+        assert_eq!(s, start(&small));
+        // A much larger cover exceeds adopt_set's limit (a quarter and 8 more), not a limit of 40.
+        let mut s = start(&small);
+        assert!(!adopt_set(&mut s, Some(&large)));
+        assert_eq!(s, start(&small));
+        assert!(adopt_superset(&mut s, Some(&large), 40));
+        assert_eq!(s, start(&large));
+        // A set that misses a sample of the start is never taken.
+        let mut s = start(&[1, 35]);
+        assert!(!adopt_superset(&mut s, Some(&large), 40));
+        assert_eq!(s, start(&[1, 35]));
+        assert!(!adopt_set(&mut s, None));
+    }
 
     #[test]
     fn the_loop_adds_violated_samples_until_none_are_left() {
