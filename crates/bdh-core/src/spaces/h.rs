@@ -129,7 +129,7 @@ fn solve_socp(
         .collect();
     let free = super::unconstrained_minimiser(&pm, &q);
     let mut start = working_set::initial_set(&basis.abs_at_a(&free), &outside_radius, &hint.active);
-    working_set::adopt_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
+    working_set::adopt_restart_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
     let (restart, prepared) = (&mut hint.restart, &hint.prepared);
     let solved = working_set::solve_on_working_set(
         disc.a.len(),

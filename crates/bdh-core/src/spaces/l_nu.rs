@@ -21,11 +21,9 @@
 //! the cones). Where a chord binds more than `1e-7` below the curve, the chords are centred
 //! again at the new values and the problem solved again, from the last round's iterate near
 //! relative gap 1e-4; after three tries the cones are used. A drag takes the working set of the
-//! restart point where that covers its initial set, whatever its size, so that it restarts: in
-//! the editor's tight-bounds drag the initial set of 180 samples grew to 355 in every drag, and
-//! each drag solved twice from the default start (20 + 30 iterations) where now it restarts on
-//! the 355 (7 iterations); at cage 150 the set had shrunk by one sample. Else it takes the
-//! samples with a centre when those cover the initial set and are not much larger.
+//! restart point where that covers its initial set (`working_set::adopt_restart_set`), so that
+//! it restarts (at cage 150 the set had shrunk by one sample, and every drag began from the
+//! default start), else the samples with a centre if not much larger (`adopt_set`).
 //! The objective stays within 5e-8 of the cones' optimum on a 1° drag of the test bend
 //! (tested).
 //!
@@ -344,7 +342,7 @@ fn solve_problem(
     // The set of the restart point first (where it covers the start, the drag restarts), else
     // the samples with a centre (the chords apply).
     let restart_set = hint.restart.as_ref().map(|(set, _)| set.as_slice());
-    if !super::working_set::adopt_superset(&mut start, restart_set, na) && !with_centre.is_empty() {
+    if !super::working_set::adopt_restart_set(&mut start, restart_set) && !with_centre.is_empty() {
         super::working_set::adopt_set(&mut start, Some(&with_centre));
     }
     let (restart, centres, prepared) = (&mut hint.restart, &mut hint.centres, &hint.prepared);

@@ -1189,7 +1189,7 @@ pub(crate) fn solve_psi_given_r(
         .collect();
     let free = unconstrained_minimiser(&pm, &q);
     let mut start = working_set::initial_set(&basis.abs_at_a(&free), &radius, &hint.active);
-    working_set::adopt_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
+    working_set::adopt_restart_set(&mut start, hint.restart.as_ref().map(|(s, _)| s.as_slice()));
     let (restart, prepared) = (&mut hint.restart, &hint.prepared);
     let solved = working_set::solve_on_working_set(
         na,

@@ -91,18 +91,27 @@ pub(crate) struct Carried {
     pub prepared: Prepared,
 }
 
-/// The initial working set `start`, replaced by `carried` (the set of a carried restart point or
-/// of Lν's chord centres) when that contains `start` and is not much larger (a quarter and 8
-/// samples more at most, so that sets still shrink over a drag): a superset is as good a
-/// working set, and on it what was carried applies. Whether `carried` was taken (also when it
+/// The initial working set `start`, replaced by the set of the carried restart point when that
+/// contains `start`, whatever its size: a superset is as good a working set, and on it the
+/// restart applies, which saves most iterations. In the editor's tight-bounds drag Lν's initial
+/// set of 180 samples grew to 355 in every drag; with a limit of a quarter more, each drag
+/// solved twice from the default start (20 + 30 iterations) where it now restarts on the 355
+/// (7); at cage 150 the median drag-to-screen went from 3.3 s (a limit of twice the start) to
+/// 1.4-1.6 s. Sets shrink when a solve from the default start (a start the set does not cover, or
+/// an abandoned restart) leaves a new restart point. Whether the set was taken (also when it
 /// equals `start`).
-pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
-    let count = start.iter().filter(|&&s| s).count();
-    adopt_superset(start, carried, count + count / 4 + 8)
+pub(crate) fn adopt_restart_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
+    adopt_within(start, carried, usize::MAX)
 }
 
-/// [`adopt_set`] with at most `limit` samples in the carried set.
-pub(crate) fn adopt_superset(start: &mut [bool], carried: Option<&[usize]>, limit: usize) -> bool {
+/// [`adopt_restart_set`] for a set without a restart point (Lν's chord centres), taken only when
+/// it is at most twice as large as `start` and 16 samples more.
+pub(crate) fn adopt_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
+    let count = start.iter().filter(|&&s| s).count();
+    adopt_within(start, carried, 2 * count + 16)
+}
+
+fn adopt_within(start: &mut [bool], carried: Option<&[usize]>, limit: usize) -> bool {
     let Some(set) = carried else { return false };
     if set.iter().any(|&i| i >= start.len()) || set.len() > limit {
         return false;
@@ -244,27 +253,32 @@ mod tests {
     #[test]
     fn a_carried_set_is_taken_when_it_covers_the_start_and_fits_the_limit() {
         let start = |marks: &[usize]| {
-            let mut s = vec![false; 40];
+            let mut s = vec![false; 60];
             for &i in marks {
                 s[i] = true;
             }
             s
         };
         let small: Vec<usize> = (0..4).collect();
-        let large: Vec<usize> = (0..30).collect();
+        let cover: Vec<usize> = (0..24).collect();
+        let large: Vec<usize> = (0..25).collect();
         // Equal sets count as taken.
         let mut s = start(&small);
         assert!(adopt_set(&mut s, Some(&small)));
         assert_eq!(s, start(&small));
-        // A much larger cover exceeds adopt_set's limit (a quarter and 8 more), not a limit of 40.
-        let mut s = start(&small);
+        // Up to twice the start and 16 more (24 here), not 25.
         assert!(!adopt_set(&mut s, Some(&large)));
         assert_eq!(s, start(&small));
-        assert!(adopt_superset(&mut s, Some(&large), 40));
+        assert!(adopt_set(&mut s, Some(&cover)));
+        assert_eq!(s, start(&cover));
+        // A restart's set is taken whatever its size.
+        let mut s = start(&small);
+        assert!(adopt_restart_set(&mut s, Some(&large)));
         assert_eq!(s, start(&large));
         // A set that misses a sample of the start is never taken.
         let mut s = start(&[1, 35]);
-        assert!(!adopt_superset(&mut s, Some(&large), 40));
+        assert!(!adopt_set(&mut s, Some(&large)));
+        assert!(!adopt_restart_set(&mut s, Some(&large)));
         assert_eq!(s, start(&[1, 35]));
         assert!(!adopt_set(&mut s, None));
     }
