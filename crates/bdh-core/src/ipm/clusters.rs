@@ -464,13 +464,13 @@ fn householder_r(a: &mut [f64], rows: usize, cols: usize, r: &mut [f64]) {
 
 /// One cluster's factor in one iteration: `R` of its QR (`(q + d)²`, upper, row-major), whose
 /// first `q` rows are `[R₁₁ R₁₂]`.
-struct Factor<'f> {
+struct ClusterFactor<'f> {
     r: &'f [f64],
     q: usize,
     d: usize,
 }
 
-impl Factor<'_> {
+impl ClusterFactor<'_> {
     fn r11(&self, i: usize, j: usize) -> f64 {
         self.r[i * (self.q + self.d) + j]
     }
@@ -582,10 +582,10 @@ impl<'a> Factored<'a> {
     }
 
     /// Cluster `c`'s factor.
-    fn factor(&self, c: usize) -> Factor<'_> {
+    fn factor(&self, c: usize) -> ClusterFactor<'_> {
         let cl = &self.clusters.list[c];
         let at = &self.clusters.f_at;
-        Factor {
+        ClusterFactor {
             r: &self.factors[at[c]..at[c + 1]],
             q: cl.q(),
             d: cl.d(),
@@ -599,39 +599,16 @@ impl<'a> Factored<'a> {
         let (st, cs) = (self.st, self.clusters);
         // Per cluster: b_S = e1_S + G_Sᵀu; the weights Eᵀu of its vectors, so that
         // b_D = e1_D + Vᵀ(Eᵀu).
+        let (gtu_local, etu) = cs.gt_local(st, u);
         let mut b_s = vec![0.0; cs.y_at[cs.list.len()]];
-        let mut etu = vec![0.0; cs.dense_rows];
         for (c, cl) in cs.list.iter().enumerate() {
-            let (p, q, d) = (cl.p(), cl.q(), cl.d());
-            for l in 0..q {
-                b_s[cs.y_at[c] + l] = e1[cl.locals[l]]
-                    + cl.rows
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &r)| cl.g_s[l * p + k] * u[r])
-                        .sum::<f64>();
-            }
-            for g in 0..d {
-                etu[cl.v0 + g] = cl
-                    .rows
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &r)| cl.e[g * p + k] * u[r])
-                    .sum();
+            for (l, &col) in cl.locals.iter().enumerate() {
+                b_s[cs.y_at[c] + l] = e1[col] + gtu_local[col];
             }
         }
         let b_d: Vec<f64> = st.dense.iter().map(|&c| e1[c]).collect();
         let (dx, vx) = self.solve_parts(b_s, b_d, Some(etu));
-        let mut gdx = vec![0.0; st.m];
-        for cl in &cs.list {
-            let (p, q, d) = (cl.p(), cl.q(), cl.d());
-            for (k, &r) in cl.rows.iter().enumerate() {
-                gdx[r] = (0..q)
-                    .map(|l| cl.g_s[l * p + k] * dx[cl.locals[l]])
-                    .sum::<f64>()
-                    + (0..d).map(|g| cl.e[g * p + k] * vx[cl.v0 + g]).sum::<f64>();
-            }
-        }
+        let gdx = cs.g_from(st, &dx, &vx);
         (dx, gdx)
     }
 
@@ -825,19 +802,19 @@ impl Clusters {
     /// `G x`, the dense columns through `V x_D` (one product) and `E`.
     pub(super) fn gx(&self, st: &Structure, x: &[f64]) -> Vec<f64> {
         let xd: Vec<f64> = st.dense.iter().map(|&c| x[c]).collect();
-        let vx = self.v_times(&xd);
+        self.g_from(st, x, &self.v_times(&xd))
+    }
+
+    /// `G x` from `x`'s local values and `vx = V x_D`.
+    fn g_from(&self, st: &Structure, x: &[f64], vx: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; st.m];
         for cl in &self.list {
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
             for (k, &r) in cl.rows.iter().enumerate() {
-                let mut v = 0.0;
-                for l in 0..q {
-                    v += cl.g_s[l * p + k] * x[cl.locals[l]];
-                }
-                for g in 0..d {
-                    v += cl.e[g * p + k] * vx[cl.v0 + g];
-                }
-                out[r] = v;
+                out[r] = (0..q)
+                    .map(|l| cl.g_s[l * p + k] * x[cl.locals[l]])
+                    .sum::<f64>()
+                    + (0..d).map(|g| cl.e[g * p + k] * vx[cl.v0 + g]).sum::<f64>();
             }
         }
         out
@@ -845,16 +822,27 @@ impl Clusters {
 
     /// `Gᵀ z`, the dense columns through `Vᵀ (Eᵀ z)` (one product).
     pub(super) fn gtz(&self, st: &Structure, z: &[f64]) -> Vec<f64> {
+        let (mut out, w) = self.gt_local(st, z);
+        for (k, vw) in self.vt_times(&w, st.dense.len()).into_iter().enumerate() {
+            out[st.dense[k]] += vw;
+        }
+        out
+    }
+
+    /// `Gᵀ z` on the local columns (zero on the dense ones), and the weights `Eᵀ z` of the
+    /// distinct vectors (`Vᵀ` of them is `Gᵀ z` on the dense columns).
+    fn gt_local(&self, st: &Structure, z: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let mut out = vec![0.0; st.n];
         let mut w = vec![0.0; self.dense_rows];
         for cl in &self.list {
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
             for l in 0..q {
-                let mut v = 0.0;
-                for (k, &r) in cl.rows.iter().enumerate() {
-                    v += cl.g_s[l * p + k] * z[r];
-                }
-                out[cl.locals[l]] += v;
+                out[cl.locals[l]] += cl
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &r)| cl.g_s[l * p + k] * z[r])
+                    .sum::<f64>();
             }
             for g in 0..d {
                 w[cl.v0 + g] = cl
@@ -865,10 +853,7 @@ impl Clusters {
                     .sum();
             }
         }
-        for (k, vw) in self.vt_times(&w, st.dense.len()).into_iter().enumerate() {
-            out[st.dense[k]] += vw;
-        }
-        out
+        (out, w)
     }
 }
 
