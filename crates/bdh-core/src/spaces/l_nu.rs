@@ -18,8 +18,9 @@
 //! `c_i ∓ 4w`, `c_i ∓ w`, `c_i`, `ln Σ` (`w = 1e-3`): `t_i <=` each chord. The chords lie below
 //! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
 //! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with
-//! the cones). Where a chord binds more than `1e-7` below the curve, the chords are centred
-//! again at the new values and the problem solved again, from the last round's iterate near
+//! the cones). Where the chords cost more than `1e-7` of the objective to first order (the
+//! binding chords' duals times their distances below the curve, [`chord_loss`]), the chords
+//! are centred again at the new values and the problem solved again, from the last round's iterate near
 //! relative gap 1e-4; after three tries the cones are used. A drag takes the working set of the
 //! restart point where that covers its initial set (`working_set::adopt_restart_set`), so that
 //! it restarts (at cage 150 the set had shrunk by one sample, and every drag began from the
@@ -217,10 +218,12 @@ fn problem_on(
 /// Chords per sample in place of the exponential cone, and the half-width of the window around
 /// the centre inside which the chords are within `CHORD_HALF_WIDTH²/2 · σe^{-Re l}` of the curve.
 const CHORDS: usize = 6;
-/// Chord problems tried before the exponential cones, and the largest distance of a binding
-/// chord below the curve `1 - σe^{-Re l}` that a solution keeps (in units of `|ν|`).
+/// Chord problems tried before the exponential cones, and the largest first-order cost of the
+/// chords relative to the objective that a solution keeps (see [`chord_loss`]). 1e-7 is ten
+/// times the interior-point method's own relative gap: a second round below it re-solves for
+/// less than the first round's rounding.
 const CHORD_ROUNDS: usize = 3;
-const CHORD_SAG: f64 = 1e-7;
+const CHORD_LOSS: f64 = 1e-7;
 const CHORD_HALF_WIDTH: f64 = 1e-3;
 
 /// `1 - σ e^{-x}`: how much room the σ bound leaves `|ν|` at `Re l = x`.
@@ -249,12 +252,34 @@ fn chords(c: f64, bounds: &Bounds) -> [(f64, f64, f64); CHORDS] {
     })
 }
 
-/// The chords' bound on `t` at `Re l = x` (their minimum: the interpolant is concave).
-fn chords_at(x: f64, c: f64, bounds: &Bounds) -> f64 {
-    chords(c, bounds)
-        .iter()
-        .map(|&(a, room, slope)| room + slope * (x - a))
-        .fold(f64::INFINITY, f64::min)
+/// The first-order cost of the chords against the exact σ bound at a solution of a chord
+/// problem: `Σ_r z_r (ρ(x_k) - ℓ_r(x_k)) / slope_r` over the chord rows `r` that bind
+/// (`t_k` within 1e-7 of the chord), with `ρ(x) = 1 - σe^{-x}` the curve, `ℓ_r` the chord,
+/// `x_k = Re l(p_k)` and `z_r` the row's dual. Row `r` reads `(t_k - ℓ_r(x_k)) / slope_r <= 0`,
+/// (`t0` the column of `t_1`), so raising the chord to the curve at `x_k` loosens it by `(ρ - ℓ_r) / slope_r` and lowers the
+/// optimum by about `z_r` times that: what the cones would gain over the chords.
+fn chord_loss(
+    sol: &crate::conic::ConicSolution,
+    centres: &[f64],
+    re_l: &[f64],
+    t0: usize,
+    na: usize,
+    bounds: &Bounds,
+) -> f64 {
+    let nw = re_l.len();
+    let first_row = 4 * na + 2 * nw;
+    let mut loss = 0.0;
+    for k in 0..nw {
+        let (x, t) = (re_l[k], sol.x[t0 + k]);
+        for (n, (a, room, slope)) in chords(centres[k], bounds).into_iter().enumerate() {
+            let chord = room + slope * (x - a);
+            if t >= chord - 1e-7 {
+                let z = sol.z[first_row + CHORDS * k + n].max(0.0);
+                loss += z * (sigma_room(x, bounds) - chord).max(0.0) / slope;
+            }
+        }
+    }
+    loss
 }
 
 /// The centres (`known`: per sample of A, NaN where none) of the samples of `set`, if every one
@@ -359,7 +384,7 @@ fn solve_problem(
         |set| {
             // With a centre for every sample of the set (the last value of Re l there, from
             // this projection or the last): chords instead of exponential cones, re-centred
-            // until no binding chord lies far below the curve.
+            // until what they cost against the curve is negligible.
             let mut current = known_centres(centres, set);
             // A re-centred round starts from the last round's iterate near relative gap 1e-4
             // (its problem differs only in the chords' offsets and slopes).
@@ -394,14 +419,10 @@ fn solve_problem(
                 }
                 let lay = layout(ml, disc.nu_basis().0.dim(), na, set.len(), 0);
                 let x_now = re_l_at(&sol.x, set);
-                // Where a chord binds, how far it lies below the curve.
-                let outside = (0..set.len()).any(|k| {
-                    let chord = chords_at(x_now[k], c[k], bounds);
-                    let binds = sol.x[lay.t + k] >= chord - 1e-7;
-                    binds && sigma_room(x_now[k], bounds) - chord > CHORD_SAG
-                });
+                // What the chords cost against the curve, to first order (`CHORD_LOSS`).
+                let loss = chord_loss(&sol, &c, &x_now, lay.t, na, bounds);
                 remember_centres(centres, set, &x_now, na);
-                if !outside {
+                if loss <= CHORD_LOSS * sol.objective.abs().max(1.0) {
                     return Ok(sol.x);
                 }
                 current = Some(x_now);
@@ -584,6 +605,49 @@ mod tests {
                     assert!(rel < 1e-6, "{degrees}° pass {pass}: {rel:e} ({records:?})");
                 }
             }
+        }
+    }
+
+    /// The chords' first-order cost (`chord_loss`) against a second method: the difference of
+    /// the chord problem's and the cone problem's optima, with the chords centred off the
+    /// solution so that they sag by about 1e-6 where they bind.
+    #[test]
+    fn the_chord_loss_predicts_what_the_cones_gain() {
+        let bounds = Bounds {
+            sigma: 0.2,
+            big_sigma: 5.0,
+            k: 0.7,
+        };
+        let (mut disc, g) = bent(330.0);
+        disc.set_interior_subsample(100);
+        let refs = ReferenceSamples::new(&disc, &g);
+        let theta = branch(&refs);
+        let na = disc.a.len();
+        let all: Vec<usize> = (0..na).collect();
+        let cones =
+            Clarabel::default().solve(&problem_on(&disc, &refs, &theta, &bounds, &all, None));
+        assert!(cones.status.is_usable());
+        let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
+        let lb = disc.l_basis();
+        let re_l = |x: &[f64]| -> Vec<f64> {
+            (0..na)
+                .map(|i| (0..ml).map(|j| lb.re[(i, j)] * x[j]).sum())
+                .collect()
+        };
+        let t0 = layout(ml, mn, na, na, 0).t;
+        for shift in [1.5e-3, 2.5e-3, -2.5e-3] {
+            let centres: Vec<f64> = re_l(&cones.x).iter().map(|c| c + shift).collect();
+            let prob = problem_on(&disc, &refs, &theta, &bounds, &all, Some(&centres));
+            let chords = Clarabel::default().solve(&prob);
+            assert!(chords.status.is_usable());
+            let gained = chords.objective - cones.objective;
+            let predicted = chord_loss(&chords, &centres, &re_l(&chords.x), t0, na, &bounds);
+            eprintln!("shift {shift:e}: gained {gained:.3e}, predicted {predicted:.3e}");
+            assert!(gained > 1e-7 * cones.objective.abs(), "{gained:e}");
+            assert!(
+                predicted > 0.8 * gained && predicted < 1.25 * gained,
+                "shift {shift:e}: gained {gained:e}, predicted {predicted:e}"
+            );
         }
     }
 }
