@@ -5,8 +5,8 @@
 //! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
 //! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
 //! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν's first drag after a
-//! projection is sampled at the small size and printed once at both; its drag after a drag
-//! (330° -> 331° -> 330°) is sampled at both. The scaling of each stage of an H drag with |A|
+//! projection is sampled at the small size and printed once at both; its drag after drags
+//! (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled at both. The scaling of each stage of an H drag with |A|
 //! (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
@@ -175,23 +175,26 @@ fn ipm(c: &mut Criterion) {
                 )
             });
         }
-        // A drag after a drag (the editor's steady state: every update of a drag starts from
-        // the last one's discretization): 330° -> 331° -> 330°, the last one sampled. The first
-        // drag after a projection solves Lν's chord problem from the default start (no restart
-        // point exists for it yet); later ones restart.
+        // A drag after drags (the editor's steady state: every update of a drag starts from
+        // the last one's discretization): 330° -> 331° -> 332° -> 333°, and 333° -> 334°
+        // sampled. The first drag after a projection solves Lν's chord problem from the
+        // default start (no restart point exists for it yet); later ones restart from the last
+        // one's point.
         let mut steady = warm.clone();
-        project("lnu", &mut steady, &moved);
-        let back = bent(&g, 330.0);
+        for degrees in [331.0, 332.0, 333.0] {
+            project("lnu", &mut steady, &bent(&g, degrees));
+        }
+        let next = bent(&g, 334.0);
         let start = std::time::Instant::now();
-        let p = project("lnu", &mut steady.clone(), &back);
+        let p = project("lnu", &mut steady.clone(), &next);
         eprintln!(
-            "lnu drag after a drag cage {cage} |A| {samples}: {}",
+            "lnu drag after drags cage {cage} |A| {samples}: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
         group.bench_function(format!("lnu_drag_after_drag_cage{cage}_a{samples}"), |b| {
             b.iter_batched(
                 || steady.clone(),
-                |mut d| project("lnu", &mut d, &back),
+                |mut d| project("lnu", &mut d, &next),
                 BatchSize::LargeInput,
             )
         });

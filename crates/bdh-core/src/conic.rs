@@ -206,11 +206,10 @@ pub struct ConicSolution {
     pub backend: &'static str,
     /// A well-centred iterate from part-way through the solve, to start the next solve of a
     /// problem of the same shape (a drag) with [`ConicSolver::solve_from`]; `None` where the
-    /// back end cannot use one.
+    /// back end cannot use one. A caller keeps the newest: it is of the newest problem.
     pub restart: Option<StartPoint>,
-    /// Whether the solve started from the given start point (then `restart` lies closer to
-    /// this problem's optimum than a default start's would, and a caller that keeps restart
-    /// points across many solves should keep its old one).
+    /// Whether the solve started from the given start point (then `restart` is the iterate
+    /// after one centring step from it, at its μ).
     pub restarted: bool,
 }
 
@@ -220,6 +219,62 @@ pub struct StartPoint {
     pub x: Vec<f64>,
     pub s: Vec<f64>,
     pub z: Vec<f64>,
+}
+
+/// A problem kept between solves of one family (a drag's) that changes only in `h`, `q` and the
+/// values of a fixed list of entries of `G` (its *editable* entries); the pattern of `G`, its
+/// other values, `P` and the cones stay as built. A back end that keeps an analysis of `G` in a
+/// [`Prepared`] can then rewrite the editable entries instead of comparing the whole of `G`
+/// with the last problem's: every problem of one *lineage* (a construction, and its clones and
+/// edits) has the same fixed part, which the type guarantees by giving no other access.
+#[derive(Debug, Clone)]
+pub struct EditableProblem {
+    problem: ConicProblem,
+    lineage: u64,
+    editable: Vec<usize>,
+}
+
+impl EditableProblem {
+    /// `problem` with the entries `editable` (indices into `problem.g.entries`) open to
+    /// [`Self::set_entry`]. Indices past the entries are dropped.
+    pub fn new(problem: ConicProblem, mut editable: Vec<usize>) -> Self {
+        static LINEAGES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        editable.retain(|&k| k < problem.g.entries.len());
+        Self {
+            problem,
+            lineage: LINEAGES.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            editable,
+        }
+    }
+
+    pub fn problem(&self) -> &ConicProblem {
+        &self.problem
+    }
+
+    /// Which construction this problem descends from (by clones and edits).
+    pub fn lineage(&self) -> u64 {
+        self.lineage
+    }
+
+    /// The editable entries, as indices into `problem().g.entries`.
+    pub fn editable(&self) -> &[usize] {
+        &self.editable
+    }
+
+    /// Sets the value of the `which`-th editable entry (ignored past the last).
+    pub fn set_entry(&mut self, which: usize, value: f64) {
+        if let Some(&k) = self.editable.get(which) {
+            self.problem.g.entries[k].2 = value;
+        }
+    }
+
+    pub fn h_mut(&mut self) -> &mut [f64] {
+        &mut self.problem.h
+    }
+
+    pub fn q_mut(&mut self) -> &mut [f64] {
+        &mut self.problem.q
+    }
 }
 
 /// What a back end keeps from one solve for the next solve of a problem of the same family (a
@@ -271,6 +326,18 @@ pub trait ConicSolver {
     ) -> ConicSolution {
         let _ = prepared;
         self.solve_from(problem, start)
+    }
+
+    /// [`Self::solve_prepared`] for a problem kept between solves: a back end may rely on
+    /// everything but its editable entries, `h` and `q` being as in the last solve of its
+    /// lineage with `prepared`.
+    fn solve_editable(
+        &self,
+        problem: &EditableProblem,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
+        self.solve_prepared(problem.problem(), start, prepared)
     }
 
     /// Whether the Lψ LP (28) may be solved as a piecewise-linear minimisation by

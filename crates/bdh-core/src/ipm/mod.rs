@@ -53,7 +53,8 @@ use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use nalgebra::DMatrix;
 
 use crate::conic::{
-    Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, Prepared, SolveStatus, StartPoint,
+    Clarabel, Cone, ConicProblem, ConicSolution, ConicSolver, EditableProblem, Prepared,
+    SolveStatus, StartPoint,
 };
 
 mod clusters;
@@ -416,6 +417,10 @@ struct Structure {
     g_entries: Vec<(usize, usize, f64)>,
     /// The `local_elimination` it was built with.
     local_elimination: bool,
+    /// The [`EditableProblem`] lineage whose fixed part this structure is of, where it was last
+    /// made for one whose editable entries all lie on local columns of its clusters
+    /// ([`Structure::rewrite`]).
+    lineage: Option<u64>,
 }
 
 /// Rows of `R` with `RᵀR = Σ_b G_{b,D}ᵀ W_b⁻² G_{b,D}` (the dense block of the normal matrix).
@@ -461,6 +466,7 @@ impl Structure {
     /// sample clusters (Lν's chords move only the coefficients of `t_i`); they are written into
     /// the rows and the clusters. `false` leaves the structure unusable for `problem`.
     fn refresh(&mut self, problem: &ConicProblem) -> bool {
+        self.lineage = None;
         let Some(origin) = &self.origin else {
             return false;
         };
@@ -494,6 +500,37 @@ impl Structure {
             }
         }
         true
+    }
+
+    /// Makes this structure that of `problem`, which descends from the problem it was last made
+    /// for ([`Self::adopt`]): only the editable entries are read, and those that changed are
+    /// written into the rows and the clusters.
+    fn rewrite(&mut self, problem: &EditableProblem) {
+        let (Some(origin), Some(c)) = (&self.origin, self.clusters.as_mut()) else {
+            return;
+        };
+        let entries = &problem.problem().g.entries;
+        for &k in problem.editable() {
+            let (i, j, v) = entries[k];
+            if v.to_bits() != self.g_entries[k].2.to_bits() {
+                self.vals[origin[k] as usize] = v;
+                self.g_entries[k].2 = v;
+                c.set_local(i, j, v);
+            }
+        }
+    }
+
+    /// Marks this structure, just made for `problem`, as that of its lineage when
+    /// [`Self::rewrite`] can follow its edits: every editable entry has a position of its own
+    /// and lies on a local column, and there are clusters to write it into (or nothing to edit).
+    fn adopt(&mut self, problem: &EditableProblem) {
+        let entries = &problem.problem().g.entries;
+        let local = problem
+            .editable()
+            .iter()
+            .all(|&k| k < entries.len() && !self.is_dense[entries[k].1]);
+        let editable = problem.editable().is_empty() || self.clusters.is_some();
+        self.lineage = (self.origin.is_some() && local && editable).then_some(problem.lineage());
     }
 
     /// The layout of `problem`; with `local_elimination`, by sample clusters where the problem
@@ -610,6 +647,7 @@ impl Structure {
                 g_entries,
                 origin,
                 local_elimination,
+                lineage: None,
             };
             if let Some(c) = clusters::Clusters::new(&st) {
                 st.clusters = Some(c);
@@ -726,6 +764,7 @@ impl Structure {
             g_entries,
             origin,
             local_elimination,
+            lineage: None,
         })
     }
 
@@ -1342,6 +1381,33 @@ impl ConicSolver for Ipm {
         start: Option<&StartPoint>,
         prepared: &Prepared,
     ) -> ConicSolution {
+        self.solve_kept(problem, None, start, prepared)
+    }
+
+    /// A kept problem of the lineage the kept structure was last made for is read only at its
+    /// editable entries: at |A| 300 that skips a 2.8 ms pass over G per Lν drag, at cage 150
+    /// 16 ms.
+    fn solve_editable(
+        &self,
+        problem: &EditableProblem,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
+        self.solve_kept(problem.problem(), Some(problem), start, prepared)
+    }
+}
+
+impl Ipm {
+    /// A solve with the structure kept in `prepared` where it applies: rewritten at the
+    /// editable entries for a problem of its lineage (`editable`), else refreshed against the
+    /// whole of `G`, else built anew.
+    fn solve_kept(
+        &self,
+        problem: &ConicProblem,
+        editable: Option<&EditableProblem>,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
@@ -1365,14 +1431,27 @@ impl ConicSolver for Ipm {
             .take()
             .and_then(|b| b.downcast::<Structure>().ok())
             .filter(|st| st.local_elimination == self.local_elimination)
-            .and_then(|mut st| st.refresh(problem).then_some(st));
-        let st = match kept {
+            .and_then(|mut st| {
+                let same = editable.is_some_and(|e| st.lineage == Some(e.lineage()));
+                match editable {
+                    Some(e) if same => st.rewrite(e),
+                    _ if !st.refresh(problem) => return None,
+                    _ => {}
+                }
+                Some(st)
+            });
+        let mut st = match kept {
             Some(st) => *st,
             None => match Structure::new(problem, self.local_elimination) {
                 Ok(s) => s,
                 Err(_) => return fail(SolveStatus::NumericalError, 0),
             },
         };
+        if let Some(e) = editable
+            && st.lineage != Some(e.lineage())
+        {
+            st.adopt(e);
+        }
         let start = start.filter(|p| fits(&st, p));
         // Iterations are counted from `first` (a failed restart's).
         let run = |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start)
@@ -1433,9 +1512,12 @@ fn iterate(
     Ok((result, restart))
 }
 
-/// The relative gap at which an iterate is kept as the restart point of later solves (a
-/// restarted solve's is marked [`ConicSolution::restarted`]: kept drag after drag, such points
-/// would creep towards the optimum). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
+/// The relative gap at which an iterate of a solve from the default start is kept as the
+/// restart point of later solves. A restarted solve keeps its iterate after its first step,
+/// which only centres (σ = 1): a point of its own problem at the start's μ, so that restart
+/// points follow a drag instead of ageing, and do not creep towards the optimum as iterates
+/// at a smaller gap would (on Lν's progressive 1° drags the restarts had taken 10, 12, 14, 17
+/// iterations and then been abandoned, 26, as the first point aged; now 10-13). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
 /// took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves
 /// took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
@@ -1735,7 +1817,13 @@ fn iterate_from(
         let gap_a: f64 = (0..m)
             .map(|i| (s[i] + alpha_pa * ds_a[i]) * (z[i] + alpha_da * dz_a[i]))
             .sum();
-        let sigma = (gap_a / gap).clamp(0.0, 1.0).powi(3);
+        // A restart's first step only centres (σ = 1): towards this problem's central path at
+        // the start's μ, where the restart point of the next solve is taken.
+        let sigma = if restarted && iteration == 0 {
+            1.0
+        } else {
+            (gap_a / gap).clamp(0.0, 1.0).powi(3)
+        };
         // Corrector: d = -λ∘λ - (W⁻¹ds_a)∘(W dz_a) + σμe.
         let mut d = vec![0.0; m];
         for (k, b) in st.blocks.iter().enumerate() {
@@ -1904,6 +1992,50 @@ mod tests {
             assert!(!ignored.restarted, "seed {seed}");
         }
         assert!(fewer >= 8, "fewer iterations in {fewer} of 10");
+    }
+
+    /// A drag of 20 steps, each solve restarted from the last one's restart point: the points
+    /// do not creep towards the optimum (μ stays above a tenth of the first point's, and at
+    /// most at the restart gap: a restart's first step only centres), every solve reaches the
+    /// cold solve's optimum, and the chain takes no more iterations than restarting every step
+    /// from the first point.
+    #[test]
+    fn restart_points_follow_a_drag_without_creeping_towards_the_optimum() {
+        for seed in 0..6 {
+            let mut problem = random_problem(seed, 12, 10, 8);
+            let first = Ipm::default()
+                .solve(&problem)
+                .restart
+                .expect("a restart point");
+            let mu0 = dot(&first.s, &first.z);
+            let mut rng = rand::rngs::StdRng::seed_from_u64(200 + seed);
+            let (mut point, mut chained, mut from_first) = (first.clone(), 0, 0);
+            for step in 0..20 {
+                for v in problem.q.iter_mut().chain(problem.h.iter_mut()) {
+                    *v += 0.005 * rng.random_range(-1.0..1.0);
+                }
+                let cold = Ipm::default().solve(&problem);
+                let warm = Ipm::default().solve_from(&problem, Some(&point));
+                assert!(warm.status.is_usable(), "seed {seed} step {step}");
+                assert!(cold.status.is_usable(), "seed {seed} step {step}");
+                assert!(warm.restarted, "seed {seed} step {step}");
+                let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+                assert!(rel < 1e-7, "seed {seed} step {step}: {rel:e}");
+                point = warm.restart.clone().expect("a restart point");
+                let mu = dot(&point.s, &point.z);
+                let at_most = RESTART_GAP * problem.objective(&point.x).abs().max(1.0);
+                assert!(
+                    mu > 0.1 * mu0 && mu <= 1.5 * at_most,
+                    "seed {seed} step {step}: μ {mu:e} from {mu0:e}, at most {at_most:e}"
+                );
+                chained += warm.iterations;
+                from_first += Ipm::default().solve_from(&problem, Some(&first)).iterations;
+            }
+            assert!(
+                chained <= from_first,
+                "seed {seed}: {chained} > {from_first}"
+            );
+        }
     }
 
     #[test]
@@ -2199,6 +2331,78 @@ mod tests {
             let mut q = moved.clone();
             q.p.entries[0].2 += 1.0;
             assert!(!st.refresh(&q), "seed {seed}: another P");
+        }
+    }
+
+    /// An [`EditableProblem`] whose editable entries are the local coefficients of the orthant
+    /// rows: the second solve rewrites only those (the kept structure is of its lineage) and
+    /// matches a solve from nothing; another lineage, or a plain problem, is compared whole;
+    /// editable entries on a dense column keep the structure from following the lineage.
+    #[test]
+    fn an_editable_problem_is_followed_at_its_editable_entries() {
+        let lineage_of = |prepared: &Prepared| {
+            let st = prepared
+                .take()
+                .and_then(|b| b.downcast::<Structure>().ok())
+                .expect("a kept structure");
+            let lineage = st.lineage;
+            prepared.put(st);
+            lineage
+        };
+        for seed in 0..6 {
+            let problem = clustered_problem(seed, 8, 30, seed >= 3);
+            let orthant = match problem.cones[0] {
+                Cone::Nonnegative(d) => d,
+                _ => unreachable!(),
+            };
+            let editable: Vec<usize> = (0..problem.g.entries.len())
+                .filter(|&k| problem.g.entries[k].1 >= 8 && problem.g.entries[k].0 < orthant)
+                .collect();
+            assert!(!editable.is_empty(), "seed {seed}");
+            let mut kept = EditableProblem::new(problem.clone(), editable.clone());
+            let prepared = Prepared::default();
+            let first = Ipm::default().solve_editable(&kept, None, &prepared);
+            assert_eq!(first.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(lineage_of(&prepared), Some(kept.lineage()), "seed {seed}");
+            // Edits: the local coefficients by 1.5 and h by 1%.
+            let moved = with_local_coefficients_scaled(&problem, 8, 1.5);
+            for (w, &k) in editable.iter().enumerate() {
+                kept.set_entry(w, moved.g.entries[k].2);
+            }
+            for v in kept.h_mut() {
+                *v *= 1.01;
+            }
+            assert_eq!(kept.problem().g, moved.g, "seed {seed}");
+            let edited = Ipm::default().solve_editable(&kept, None, &prepared);
+            let cold = Ipm::default().solve(kept.problem());
+            assert_eq!(edited.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(edited.iterations, cold.iterations, "seed {seed}");
+            let rel = (edited.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            assert!(rel < 1e-12, "seed {seed}: {rel:e}");
+            // The rewritten structure is the one built afresh.
+            let st = prepared
+                .take()
+                .and_then(|b| b.downcast::<Structure>().ok())
+                .expect("a kept structure");
+            let fresh = Structure::new(kept.problem(), true).expect("structure");
+            assert_eq!(st.vals, fresh.vals, "seed {seed}");
+            let local = |s: &Structure| s.clusters.as_ref().map(|c| c.local_coefficients());
+            assert_eq!(local(&st), local(&fresh), "seed {seed}");
+            prepared.put(st);
+            // A plain problem is compared whole and ends the lineage; another lineage too.
+            let plain = Ipm::default().solve_prepared(&problem, None, &prepared);
+            assert_eq!(plain.status, SolveStatus::Solved, "seed {seed}");
+            assert_eq!(lineage_of(&prepared), None, "seed {seed}");
+            let other = EditableProblem::new(problem.clone(), editable.clone());
+            Ipm::default().solve_editable(&other, None, &prepared);
+            assert_eq!(lineage_of(&prepared), Some(other.lineage()), "seed {seed}");
+            // An editable entry on a dense column: the lineage is not followed.
+            let dense = (0..problem.g.entries.len())
+                .find(|&k| problem.g.entries[k].1 < 8)
+                .expect("a dense entry");
+            let wide = EditableProblem::new(problem.clone(), vec![dense]);
+            Ipm::default().solve_editable(&wide, None, &prepared);
+            assert_eq!(lineage_of(&prepared), None, "seed {seed}");
         }
     }
 

@@ -19,7 +19,7 @@
 //! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
 //! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with
 //! the cones). Where the chords cost more than `1e-7` of the objective to first order (the
-//! binding chords' duals times their distances below the curve, [`chord_loss`]), the chords
+//! binding chords' duals times their distances below the curve, `chord_loss`), the chords
 //! are centred again at the new values and the problem solved again, from the last round's iterate near
 //! relative gap 1e-4; after three tries the cones are used. A drag takes the working set of the
 //! restart point where that covers its initial set (`working_set::adopt_restart_set`), so that
@@ -37,15 +37,16 @@
 
 use super::{
     Discretization, Projection, ReferenceSamples, ReferenceZeros, SolveRecord, Solved, Space,
-    project_with_resampling, push_l1_fit,
+    project_with_resampling,
 };
 use crate::argument::ArgumentExtraction;
-use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
+use crate::conic::{Cone, ConicProblem, ConicSolver, EditableProblem, SolveStatus, Triplets};
 use crate::distortion::Bounds;
 use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
 use crate::reference::ReferenceMap;
 use crate::spaces::l_psi::log_modulus;
 use crate::spaces::working_set::WarmStart;
+use std::sync::Arc;
 
 /// λ_ν of Eq. (22).
 pub const LAMBDA_NU: f64 = 1.0;
@@ -84,6 +85,16 @@ fn layout(ml: usize, mn: usize, na: usize, nw: usize, ns: usize) -> Layout {
     }
 }
 
+/// What the problem (22) is posed on: the discretization, the reference at its samples, the
+/// extracted argument θ at A and the bounds.
+#[derive(Clone, Copy)]
+struct Data<'a> {
+    disc: &'a Discretization,
+    refs: &'a ReferenceSamples,
+    theta: &'a [f64],
+    bounds: &'a Bounds,
+}
+
 /// The problem (22) on the current samples.
 pub fn problem(
     disc: &Discretization,
@@ -92,93 +103,123 @@ pub fn problem(
     bounds: &Bounds,
 ) -> ConicProblem {
     let all: Vec<usize> = (0..disc.a.len()).collect();
-    problem_on(disc, refs, theta, bounds, &all, None)
+    problem_on(
+        Data {
+            disc,
+            refs,
+            theta,
+            bounds,
+        },
+        &all,
+        None,
+    )
+}
+
+/// The rows of (22) on `nw` bound samples: `4|A| + 2|W|` nonnegative (+ `CHORDS |W|` with
+/// chords), `3|W|` SOC (t, ν), `3|S|` SOC (w, ν - ν_g), `3|W|` exponential (none with chords).
+struct Rows {
+    orthant: usize,
+    soc_a: usize,
+    soc_s: usize,
+    exp0: usize,
+    total: usize,
+}
+
+fn rows(na: usize, nw: usize, ns: usize, chords: bool) -> Rows {
+    let chord_rows = if chords { CHORDS * nw } else { 0 };
+    let orthant = 4 * na + 2 * nw + chord_rows;
+    let (soc_a, soc_s) = (orthant, orthant + 3 * nw);
+    let exp0 = soc_s + 3 * ns;
+    Rows {
+        orthant,
+        soc_a,
+        soc_s,
+        exp0,
+        total: exp0 + if chords { 0 } else { 3 * nw },
+    }
+}
+
+/// The first row of sample `k`'s chords, with `nw` bound samples.
+fn chord_row(na: usize, nw: usize, k: usize) -> usize {
+    4 * na + 2 * nw + CHORDS * k
 }
 
 /// The problem (22) with the bounds (20) imposed at the samples `set` of A (sorted); the L1 fit
 /// `E_l` covers all of A.
-fn problem_on(
-    disc: &Discretization,
-    refs: &ReferenceSamples,
-    theta: &[f64],
-    bounds: &Bounds,
-    set: &[usize],
-    centres: Option<&[f64]>,
-) -> ConicProblem {
-    let lb = disc.l_basis();
-    let (nb, s_re, s_im) = disc.nu_basis();
-    let s_idx = &disc.interior_subsample;
-    let (na, nw, ns) = (disc.a.len(), set.len(), s_idx.len());
-    let lay = layout(lb.dim(), nb.dim(), na, nw, ns);
-    let ln_gz = log_modulus(&refs.gz_a);
-    let weight = LAMBDA_NU * disc.b.len() as f64 / ns.max(1) as f64;
+fn problem_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> ConicProblem {
+    build_on(d, set, centres).0
+}
 
-    let mut q = vec![0.0; lay.total];
-    for v in &mut q[lay.u..lay.u + 2 * na] {
-        *v = 1.0;
+/// [`problem_on`] with chords, kept for the drags that follow: its editable entries are the
+/// chords' coefficients of `t_i` (see [`edit_chords`]).
+fn chord_problem_on(d: Data, set: &[usize], centres: &[f64]) -> EditableProblem {
+    let (problem, editable) = build_on(d, set, Some(centres));
+    EditableProblem::new(problem, editable)
+}
+
+/// `kept` (a [`chord_problem_on`] on `set`) made the chord problem of new data: only `h` and the
+/// chords' coefficients depend on the reference, the bounds and the centres.
+fn edit_chords(kept: &mut EditableProblem, d: Data, set: &[usize], centres: &[f64]) {
+    let (h, coefficients) = rhs_on(d, set, Some(centres));
+    kept.h_mut().copy_from_slice(&h);
+    for (w, v) in coefficients.into_iter().enumerate() {
+        kept.set_entry(w, v);
     }
-    for v in &mut q[lay.w..] {
-        *v = weight;
+}
+
+/// The chord problem on `set` for the centres `c`: the kept one edited where it is of the same
+/// set and sizes (the carried state is dropped when A or the interior subsample change), else
+/// a new one. Editing takes it from clones that share it.
+#[allow(clippy::type_complexity)]
+fn chord_problem(
+    kept: &mut Option<(Vec<usize>, Arc<EditableProblem>)>,
+    d: Data,
+    set: &[usize],
+    c: &[f64],
+) -> Arc<EditableProblem> {
+    let disc = d.disc;
+    let at = rows(disc.a.len(), set.len(), disc.interior_subsample.len(), true);
+    match kept.take() {
+        Some((s, mut p)) if s == set && p.problem().h.len() == at.total => {
+            edit_chords(Arc::make_mut(&mut p), d, set, c);
+            p
+        }
+        _ => Arc::new(chord_problem_on(d, set, c)),
     }
-    for v in &mut q[lay.t..lay.w] {
-        *v = T_WEIGHT;
-    }
-    // Rows: 4|A| + 2|W| nonnegative (+ CHORDS |W| with chords), 3|W| SOC (t, ν), 3|S| SOC
-    // (w, ν - ν_g), 3|W| exponential (none with chords).
-    let chord_rows = if centres.is_some() { CHORDS * nw } else { 0 };
-    let orthant = 4 * na + 2 * nw + chord_rows;
-    let (soc_a, soc_s) = (orthant, orthant + 3 * nw);
-    let exp0 = soc_s + 3 * ns;
-    let rows = exp0 + if centres.is_some() { 0 } else { 3 * nw };
-    let mut g = Triplets::new(rows, lay.total);
-    let (ml, mn) = (lb.dim(), nb.dim());
-    g.entries.reserve(
-        4 * na * (ml + 1) + nw * (3 + ml + 2 * mn + (CHORDS + 1) * (ml + 1)) + ns * (1 + 2 * mn),
-    );
-    let mut h = vec![0.0; rows];
-    push_l1_fit(&mut g, &mut h, 0, (lay.l, lay.u, lay.v), lb, &ln_gz, theta);
+}
+
+/// `h` of [`problem_on`], and with chords the coefficient of `t_i` in each chord row (`CHORDS`
+/// per sample of `set`, in order): the chord through `(a, ρ(a))` with slope `s` reads
+/// `t_i / s - Re l_i <= ρ(a) / s - a`.
+fn rhs_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (Vec<f64>, Vec<f64>) {
+    let Data {
+        disc,
+        refs,
+        theta,
+        bounds,
+    } = d;
+    let s_idx = &disc.interior_subsample;
+    let (na, nw) = (disc.a.len(), set.len());
+    let at = rows(na, nw, s_idx.len(), centres.is_some());
+    let mut h = vec![0.0; at.total];
+    super::l1_fit_rhs(&mut h, 0, &log_modulus(&refs.gz_a), theta);
     let ln_big = bounds.big_sigma.ln();
-    for (k, &i) in set.iter().enumerate() {
+    let mut coefficients = Vec::with_capacity(if centres.is_some() { CHORDS * nw } else { 0 });
+    for k in 0..nw {
         let r = 4 * na + 2 * k;
-        // t_i <= k
-        g.push(r, lay.t + k, 1.0);
         h[r] = bounds.k;
-        // t_i + Re l_i <= ln Σ
-        g.push(r + 1, lay.t + k, 1.0);
-        for j in 0..lb.dim() {
-            g.push(r + 1, lay.l + j, lb.re[(i, j)]);
-        }
         h[r + 1] = ln_big;
-        // (t_i, Re ν_i, Im ν_i) ∈ Q³
-        let s = soc_a + 3 * k;
-        g.push(s, lay.t + k, -1.0);
-        for j in 0..nb.dim() {
-            g.push(s + 1, lay.nu + j, -nb.re[(i, j)]);
-            g.push(s + 2, lay.nu + j, -nb.im[(i, j)]);
-        }
         if let Some(c) = centres {
-            // t_i <= the chords of 1 - σ e^{-Re l_i} around c_k: below the curve, so the σ
-            // bound holds wherever they do. Each as t_i / slope - Re l_i <= ..., so that its
-            // dense part is exactly -Re l_i's and joins the sample's other rows in one vector.
             for (n, (a, room, slope)) in chords(c[k], bounds).into_iter().enumerate() {
-                let r = 4 * na + 2 * nw + CHORDS * k + n;
-                g.push(r, lay.t + k, 1.0 / slope);
-                for j in 0..lb.dim() {
-                    g.push(r, lay.l + j, -lb.re[(i, j)]);
-                }
-                h[r] = room / slope - a;
+                h[chord_row(na, nw, k) + n] = room / slope - a;
+                coefficients.push(1.0 / slope);
             }
-            continue;
+        } else {
+            let x = at.exp0 + 3 * k;
+            h[x] = bounds.sigma.ln();
+            h[x + 1] = 1.0;
+            h[x + 2] = 1.0;
         }
-        // (ln σ - Re l_i, 1, 1 - t_i) ∈ K_exp: σ e^{-Re l_i} <= 1 - t_i
-        let x = exp0 + 3 * k;
-        for j in 0..lb.dim() {
-            g.push(x, lay.l + j, lb.re[(i, j)]);
-        }
-        h[x] = bounds.sigma.ln();
-        h[x + 1] = 1.0;
-        g.push(x + 2, lay.t + k, 1.0);
-        h[x + 2] = 1.0;
     }
     for (k, &b) in s_idx.iter().enumerate() {
         let gz = refs.gz_b[b];
@@ -192,27 +233,100 @@ fn problem_on(
         } else {
             nu_g
         };
-        let s = soc_s + 3 * k;
+        let s = at.soc_s + 3 * k;
+        h[s + 1] = -nu_g.re;
+        h[s + 2] = -nu_g.im;
+    }
+    (h, coefficients)
+}
+
+/// [`problem_on`] and the indices (into `G`'s entries) of the chords' coefficients of `t_i`.
+fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, Vec<usize>) {
+    let disc = d.disc;
+    let lb = disc.l_basis();
+    let (nb, s_re, s_im) = disc.nu_basis();
+    let s_idx = &disc.interior_subsample;
+    let (na, nw, ns) = (disc.a.len(), set.len(), s_idx.len());
+    let lay = layout(lb.dim(), nb.dim(), na, nw, ns);
+    let weight = LAMBDA_NU * disc.b.len() as f64 / ns.max(1) as f64;
+
+    let mut q = vec![0.0; lay.total];
+    for v in &mut q[lay.u..lay.u + 2 * na] {
+        *v = 1.0;
+    }
+    for v in &mut q[lay.w..] {
+        *v = weight;
+    }
+    for v in &mut q[lay.t..lay.w] {
+        *v = T_WEIGHT;
+    }
+    let at = rows(na, nw, ns, centres.is_some());
+    let (h, coefficients) = rhs_on(d, set, centres);
+    let mut g = Triplets::new(at.total, lay.total);
+    let (ml, mn) = (lb.dim(), nb.dim());
+    g.entries.reserve(
+        4 * na * (ml + 1) + nw * (3 + ml + 2 * mn + (CHORDS + 1) * (ml + 1)) + ns * (1 + 2 * mn),
+    );
+    let mut editable = Vec::with_capacity(coefficients.len());
+    super::push_l1_fit_rows(&mut g, 0, (lay.l, lay.u, lay.v), lb, na);
+    for (k, &i) in set.iter().enumerate() {
+        let r = 4 * na + 2 * k;
+        // t_i <= k
+        g.push(r, lay.t + k, 1.0);
+        // t_i + Re l_i <= ln Σ
+        g.push(r + 1, lay.t + k, 1.0);
+        for j in 0..lb.dim() {
+            g.push(r + 1, lay.l + j, lb.re[(i, j)]);
+        }
+        // (t_i, Re ν_i, Im ν_i) ∈ Q³
+        let s = at.soc_a + 3 * k;
+        g.push(s, lay.t + k, -1.0);
+        for j in 0..nb.dim() {
+            g.push(s + 1, lay.nu + j, -nb.re[(i, j)]);
+            g.push(s + 2, lay.nu + j, -nb.im[(i, j)]);
+        }
+        if centres.is_some() {
+            // t_i <= the chords of 1 - σ e^{-Re l_i} around c_k: below the curve, so the σ
+            // bound holds wherever they do. Each as t_i / slope - Re l_i <= ..., so that its
+            // dense part is exactly -Re l_i's and joins the sample's other rows in one vector.
+            for n in 0..CHORDS {
+                let r = chord_row(na, nw, k) + n;
+                editable.push(g.entries.len());
+                g.push(r, lay.t + k, coefficients[CHORDS * k + n]);
+                for j in 0..lb.dim() {
+                    g.push(r, lay.l + j, -lb.re[(i, j)]);
+                }
+            }
+            continue;
+        }
+        // (ln σ - Re l_i, 1, 1 - t_i) ∈ K_exp: σ e^{-Re l_i} <= 1 - t_i
+        let x = at.exp0 + 3 * k;
+        for j in 0..lb.dim() {
+            g.push(x, lay.l + j, lb.re[(i, j)]);
+        }
+        g.push(x + 2, lay.t + k, 1.0);
+    }
+    for k in 0..ns {
+        let s = at.soc_s + 3 * k;
         g.push(s, lay.w + k, -1.0);
         for j in 0..nb.dim() {
             g.push(s + 1, lay.nu + j, -s_re[(k, j)]);
             g.push(s + 2, lay.nu + j, -s_im[(k, j)]);
         }
-        h[s + 1] = -nu_g.re;
-        h[s + 2] = -nu_g.im;
     }
-    let mut cones = vec![Cone::Nonnegative(orthant)];
+    let mut cones = vec![Cone::Nonnegative(at.orthant)];
     cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), nw + ns));
     if centres.is_none() {
         cones.extend(std::iter::repeat_n(Cone::Exponential, nw));
     }
-    ConicProblem {
+    let problem = ConicProblem {
         p: Triplets::new(lay.total, lay.total),
         q,
         g,
         h,
         cones,
-    }
+    };
+    (problem, editable)
 }
 
 /// Chords per sample in place of the exponential cone, and the half-width of the window around
@@ -350,6 +464,12 @@ fn solve_problem(
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Vec<f64>, SolveStatus> {
+    let data = Data {
+        disc,
+        refs,
+        theta,
+        bounds,
+    };
     let na = disc.a.len();
     let mut start = vec![false; na];
     for (i, gz) in refs.gz_a.iter().enumerate() {
@@ -370,7 +490,12 @@ fn solve_problem(
     if !super::working_set::adopt_restart_set(&mut start, restart_set) && !with_centre.is_empty() {
         super::working_set::adopt_set(&mut start, Some(&with_centre));
     }
-    let (restart, centres, prepared) = (&mut hint.restart, &mut hint.centres, &hint.prepared);
+    let (restart, centres, prepared, kept) = (
+        &mut hint.restart,
+        &mut hint.centres,
+        &hint.prepared,
+        &mut hint.kept,
+    );
     let lb = disc.l_basis();
     let ml = lb.dim();
     let re_l_at = |x: &[f64], set: &[usize]| -> Vec<f64> {
@@ -391,12 +516,12 @@ fn solve_problem(
             let mut round_start: Option<crate::conic::StartPoint> = None;
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
-                let prob = problem_on(disc, refs, theta, bounds, set, Some(&c));
+                let prob = chord_problem(kept, data, set, &c);
                 let sol = match round_start.take() {
                     Some(p) => super::timed_solve_from(
                         "lnu_chords",
                         solver,
-                        &prob,
+                        &*prob,
                         Some(&p),
                         Some(prepared),
                         records,
@@ -404,16 +529,15 @@ fn solve_problem(
                     None => super::working_set::solve_restarted(
                         "lnu_chords",
                         solver,
-                        &prob,
+                        &*prob,
                         set,
                         restart,
                         prepared,
                         records,
                     ),
                 };
-                // (Not a restarted solve's point: chained over rounds it would creep towards
-                // the optimum; then the next round restarts from the carried point.)
-                round_start = sol.restart.clone().filter(|_| !sol.restarted);
+                *kept = Some((set.to_vec(), prob));
+                round_start = sol.restart.clone();
                 if !sol.status.is_usable() {
                     break;
                 }
@@ -421,13 +545,14 @@ fn solve_problem(
                 let x_now = re_l_at(&sol.x, set);
                 // What the chords cost against the curve, to first order (`CHORD_LOSS`).
                 let loss = chord_loss(&sol, &c, &x_now, lay.t, na, bounds);
-                remember_centres(centres, set, &x_now, na);
                 if loss <= CHORD_LOSS * sol.objective.abs().max(1.0) {
+                    remember_centres(centres, set, &x_now, na);
                     return Ok(sol.x);
                 }
+                remember_centres(centres, set, &x_now, na);
                 current = Some(x_now);
             }
-            let prob = problem_on(disc, refs, theta, bounds, set, None);
+            let prob = problem_on(data, set, None);
             let sol = super::working_set::solve_restarted(
                 "lnu_socp", solver, &prob, set, restart, prepared, records,
             );
@@ -535,6 +660,27 @@ mod tests {
     use crate::ipm::Ipm;
     use crate::spaces::test_bend::bent;
 
+    fn data<'a>(
+        disc: &'a Discretization,
+        refs: &'a ReferenceSamples,
+        theta: &'a [f64],
+        bounds: &'a Bounds,
+    ) -> Data<'a> {
+        Data {
+            disc,
+            refs,
+            theta,
+            bounds,
+        }
+    }
+
+    /// The bounds of these tests: the 330° bend meets σ, and k at its ends.
+    const BOUNDS: Bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+
     /// The continuous branch of `arg g_z` along A (the bends have no zeros of `g_z`).
     fn branch(refs: &ReferenceSamples) -> Vec<f64> {
         let mut theta = vec![refs.gz_a[0].arg()];
@@ -546,11 +692,7 @@ mod tests {
 
     #[test]
     fn the_working_set_solution_is_the_optimum_of_the_whole_problem() {
-        let bounds = Bounds {
-            sigma: 0.2,
-            big_sigma: 5.0,
-            k: 0.7,
-        };
+        let bounds = BOUNDS;
         for first in [90.0, 330.0] {
             let solvers: [&dyn ConicSolver; 2] = [&Clarabel::default(), &Ipm::default()];
             for solver in solvers {
@@ -608,16 +750,43 @@ mod tests {
         }
     }
 
+    /// The chord problem kept from one drag and edited for the next (`edit_chords`) is the one
+    /// built afresh for the new reference, centres and bounds, entry for entry.
+    #[test]
+    fn an_edited_chord_problem_is_the_one_built_afresh() {
+        let bounds = BOUNDS;
+        let (mut disc, g) = bent(330.0);
+        disc.set_interior_subsample(100);
+        let (_, moved) = bent(331.0);
+        let set: Vec<usize> = (0..disc.a.len()).step_by(3).collect();
+        let refs = ReferenceSamples::new(&disc, &g);
+        let centres: Vec<f64> = set.iter().map(|&i| 0.1 + 1e-3 * i as f64).collect();
+        let mut kept =
+            chord_problem_on(data(&disc, &refs, &branch(&refs), &BOUNDS), &set, &centres);
+        assert_eq!(kept.editable().len(), CHORDS * set.len());
+        let refs = ReferenceSamples::new(&disc, &moved);
+        let centres: Vec<f64> = centres.iter().map(|c| c - 0.02).collect();
+        let other = Bounds {
+            sigma: 0.3,
+            ..bounds
+        };
+        let theta = branch(&refs);
+        edit_chords(
+            &mut kept,
+            data(&disc, &refs, &theta, &other),
+            &set,
+            &centres,
+        );
+        let fresh = problem_on(data(&disc, &refs, &theta, &other), &set, Some(&centres));
+        assert!(*kept.problem() == fresh);
+    }
+
     /// The chords' first-order cost (`chord_loss`) against a second method: the difference of
     /// the chord problem's and the cone problem's optima, with the chords centred off the
     /// solution so that they sag by about 1e-6 where they bind.
     #[test]
     fn the_chord_loss_predicts_what_the_cones_gain() {
-        let bounds = Bounds {
-            sigma: 0.2,
-            big_sigma: 5.0,
-            k: 0.7,
-        };
+        let bounds = BOUNDS;
         let (mut disc, g) = bent(330.0);
         disc.set_interior_subsample(100);
         let refs = ReferenceSamples::new(&disc, &g);
@@ -625,7 +794,7 @@ mod tests {
         let na = disc.a.len();
         let all: Vec<usize> = (0..na).collect();
         let cones =
-            Clarabel::default().solve(&problem_on(&disc, &refs, &theta, &bounds, &all, None));
+            Clarabel::default().solve(&problem_on(data(&disc, &refs, &theta, &bounds), &all, None));
         assert!(cones.status.is_usable());
         let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
         let lb = disc.l_basis();
@@ -637,7 +806,7 @@ mod tests {
         let t0 = layout(ml, mn, na, na, 0).t;
         for shift in [1.5e-3, 2.5e-3, -2.5e-3] {
             let centres: Vec<f64> = re_l(&cones.x).iter().map(|c| c + shift).collect();
-            let prob = problem_on(&disc, &refs, &theta, &bounds, &all, Some(&centres));
+            let prob = problem_on(data(&disc, &refs, &theta, &bounds), &all, Some(&centres));
             let chords = Clarabel::default().solve(&prob);
             assert!(chords.status.is_usable());
             let gained = chords.objective - cones.objective;

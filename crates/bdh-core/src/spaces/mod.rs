@@ -619,6 +619,8 @@ impl Discretization {
             farthest_points(&self.b, count)
         };
         self.log_bases = LogSpaceBases::default();
+        // Lν's carried problem and restart point are of the old subsample.
+        self.warm.samples_changed();
     }
 
     /// The basis for `l` of Lν and Lψ: values at A.
@@ -1063,19 +1065,41 @@ pub(crate) fn timed_solve(
     timed_solve_from(name, solver, problem, None, None, records)
 }
 
+/// A problem as a space hands it to a solve: built for it, or kept between solves (Lν's chord
+/// problem, edited per drag).
+#[derive(Clone, Copy)]
+pub(crate) enum Posed<'a> {
+    Built(&'a ConicProblem),
+    Kept(&'a crate::conic::EditableProblem),
+}
+
+impl<'a> From<&'a ConicProblem> for Posed<'a> {
+    fn from(p: &'a ConicProblem) -> Self {
+        Posed::Built(p)
+    }
+}
+
+impl<'a> From<&'a crate::conic::EditableProblem> for Posed<'a> {
+    fn from(p: &'a crate::conic::EditableProblem) -> Self {
+        Posed::Kept(p)
+    }
+}
+
 /// [`timed_solve`] from a restart point.
-pub(crate) fn timed_solve_from(
+pub(crate) fn timed_solve_from<'a>(
     name: &'static str,
     solver: &dyn ConicSolver,
-    problem: &ConicProblem,
+    problem: impl Into<Posed<'a>>,
     start: Option<&crate::conic::StartPoint>,
     prepared: Option<&crate::conic::Prepared>,
     records: &mut Vec<SolveRecord>,
 ) -> crate::conic::ConicSolution {
     let start_time = Instant::now();
-    let sol = match prepared {
-        Some(p) => solver.solve_prepared(problem, start, p),
-        None => solver.solve_from(problem, start),
+    let sol = match (problem.into(), prepared) {
+        (Posed::Built(b), Some(p)) => solver.solve_prepared(b, start, p),
+        (Posed::Built(b), None) => solver.solve_from(b, start),
+        (Posed::Kept(e), Some(p)) => solver.solve_editable(e, start, p),
+        (Posed::Kept(e), None) => solver.solve_from(e.problem(), start),
     };
     records.push(SolveRecord {
         name,
@@ -1254,13 +1278,25 @@ pub(crate) fn push_l1_fit(
     g: &mut Triplets,
     h: &mut [f64],
     row0: usize,
-    (xi0, u0, v0): (usize, usize, usize),
+    columns: (usize, usize, usize),
     basis: &ValueBasis,
     a: &[f64],
     theta: &[f64],
 ) {
+    push_l1_fit_rows(g, row0, columns, basis, a.len());
+    l1_fit_rhs(h, row0, a, theta);
+}
+
+/// The entries of `G` of [`push_l1_fit`] for `na` samples.
+pub(crate) fn push_l1_fit_rows(
+    g: &mut Triplets,
+    row0: usize,
+    (xi0, u0, v0): (usize, usize, usize),
+    basis: &ValueBasis,
+    na: usize,
+) {
     let m = basis.dim();
-    for i in 0..a.len() {
+    for i in 0..na {
         let r = row0 + 4 * i;
         for j in 0..m {
             let (re, im) = (basis.re[(i, j)], basis.im[(i, j)]);
@@ -1273,6 +1309,13 @@ pub(crate) fn push_l1_fit(
         g.push(r + 1, u0 + i, -1.0);
         g.push(r + 2, v0 + i, -1.0);
         g.push(r + 3, v0 + i, -1.0);
+    }
+}
+
+/// The right-hand side of [`push_l1_fit`].
+pub(crate) fn l1_fit_rhs(h: &mut [f64], row0: usize, a: &[f64], theta: &[f64]) {
+    for i in 0..a.len() {
+        let r = row0 + 4 * i;
         h[r] = a[i];
         h[r + 1] = -a[i];
         h[r + 2] = theta[i];

@@ -16,7 +16,9 @@
 //! one projection to the next.
 
 use super::{SolveRecord, Space};
-use crate::conic::{ConicProblem, ConicSolution, ConicSolver, Prepared, SolveStatus, StartPoint};
+use crate::conic::{
+    ConicSolution, ConicSolver, EditableProblem, Prepared, SolveStatus, StartPoint,
+};
 use crate::distortion::Bounds;
 
 /// A sample outside `W` with `|Ψ'| > NEAR · radius` joins `W`.
@@ -89,6 +91,10 @@ pub(crate) struct Carried {
     pub centres: Vec<f64>,
     /// What the back end keeps between solves of this problem ([`Prepared`]).
     pub prepared: Prepared,
+    /// Lν's chord problem as last solved, with its working set: a drag on the same set edits
+    /// it (right-hand side and chord slopes) instead of building it again. Shared by clones
+    /// until one edits it.
+    pub kept: Option<(Vec<usize>, std::sync::Arc<EditableProblem>)>,
 }
 
 /// The initial working set `start`, replaced by the set of the carried restart point when that
@@ -129,10 +135,10 @@ fn adopt_within(start: &mut [bool], carried: Option<&[usize]>, limit: usize) -> 
 
 /// A solve of `problem` on working set `set` from the restart point `carried` holds for that
 /// set (if any), which then holds the new solve's.
-pub(crate) fn solve_restarted(
+pub(crate) fn solve_restarted<'a>(
     name: &'static str,
     solver: &dyn ConicSolver,
-    problem: &ConicProblem,
+    problem: impl Into<super::Posed<'a>>,
     set: &[usize],
     carried: &mut Option<(Vec<usize>, StartPoint)>,
     prepared: &Prepared,
@@ -143,8 +149,8 @@ pub(crate) fn solve_restarted(
         .filter(|(s, _)| s.as_slice() == set)
         .map(|(_, p)| p);
     let sol = super::timed_solve_from(name, solver, problem, start, Some(prepared), records);
-    // A solve from the default start leaves a new point; a restarted one keeps the old.
-    if let Some(p) = sol.restart.as_ref().filter(|_| !sol.restarted) {
+    // Every solve leaves a point of its own problem (a restarted one after a centring step).
+    if let Some(p) = sol.restart.as_ref() {
         *carried = Some((set.to_vec(), p.clone()));
     }
     sol
