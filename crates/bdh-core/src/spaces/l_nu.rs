@@ -40,13 +40,14 @@ use super::{
     project_with_resampling,
 };
 use crate::argument::ArgumentExtraction;
-use crate::conic::{Cone, ConicProblem, ConicSolver, EditableProblem, SolveStatus, Triplets};
+use crate::conic::{
+    Cone, ConicProblem, ConicSolver, EditableProblem, Prepared, SolveStatus, Triplets,
+};
 use crate::distortion::Bounds;
 use crate::harmonic_map::{Antiholomorphic, LogHarmonicMap};
 use crate::reference::ReferenceMap;
 use crate::spaces::l_psi::log_modulus;
 use crate::spaces::working_set::WarmStart;
-use std::sync::Arc;
 
 /// λ_ν of Eq. (22).
 pub const LAMBDA_NU: f64 = 1.0;
@@ -167,24 +168,23 @@ fn edit_chords(kept: &mut EditableProblem, d: Data, set: &[usize], centres: &[f6
     }
 }
 
-/// The chord problem on `set` for the centres `c`: the kept one edited where it is of the same
+/// Lν's chord problem as kept between drags, with its working set.
+type KeptChords = (Vec<usize>, EditableProblem);
+
+/// The chord problem on `set` for the centres `c`: the kept one (taken from `kept`, which
+/// clones of the discretization share, so that none copies it) edited where it is of the same
 /// set and sizes (the carried state is dropped when A or the interior subsample change), else
-/// a new one. Editing takes it from clones that share it.
-#[allow(clippy::type_complexity)]
-fn chord_problem(
-    kept: &mut Option<(Vec<usize>, Arc<EditableProblem>)>,
-    d: Data,
-    set: &[usize],
-    c: &[f64],
-) -> Arc<EditableProblem> {
+/// a new one. Editing rewrites all that depends on the data, so whichever clone left it, the
+/// result is this problem ([`edit_chords`]). Put it back with [`Prepared::put`] after the solve.
+fn chord_problem(kept: &Prepared, d: Data, set: &[usize], c: &[f64]) -> Box<KeptChords> {
     let disc = d.disc;
     let at = rows(disc.a.len(), set.len(), disc.interior_subsample.len(), true);
-    match kept.take() {
-        Some((s, mut p)) if s == set && p.problem().h.len() == at.total => {
-            edit_chords(Arc::make_mut(&mut p), d, set, c);
-            p
+    match kept.take().and_then(|b| b.downcast::<KeptChords>().ok()) {
+        Some(mut k) if k.0 == set && k.1.problem().h.len() == at.total => {
+            edit_chords(&mut k.1, d, set, c);
+            k
         }
-        _ => Arc::new(chord_problem_on(d, set, c)),
+        _ => Box::new((set.to_vec(), chord_problem_on(d, set, c))),
     }
 }
 
@@ -494,7 +494,7 @@ fn solve_problem(
         &mut hint.restart,
         &mut hint.centres,
         &hint.prepared,
-        &mut hint.kept,
+        &hint.kept,
     );
     let lb = disc.l_basis();
     let ml = lb.dim();
@@ -521,7 +521,7 @@ fn solve_problem(
                     Some(p) => super::timed_solve_from(
                         "lnu_chords",
                         solver,
-                        &*prob,
+                        &prob.1,
                         Some(&p),
                         Some(prepared),
                         records,
@@ -529,14 +529,14 @@ fn solve_problem(
                     None => super::working_set::solve_restarted(
                         "lnu_chords",
                         solver,
-                        &*prob,
+                        &prob.1,
                         set,
                         restart,
                         prepared,
                         records,
                     ),
                 };
-                *kept = Some((set.to_vec(), prob));
+                kept.put(prob);
                 round_start = sol.restart.clone();
                 if !sol.status.is_usable() {
                     break;

@@ -16,9 +16,7 @@
 //! one projection to the next.
 
 use super::{SolveRecord, Space};
-use crate::conic::{
-    ConicSolution, ConicSolver, EditableProblem, Prepared, SolveStatus, StartPoint,
-};
+use crate::conic::{ConicSolution, ConicSolver, Prepared, SolveStatus, StartPoint};
 use crate::distortion::Bounds;
 
 /// A sample outside `W` with `|Ψ'| > NEAR · radius` joins `W`.
@@ -92,9 +90,9 @@ pub(crate) struct Carried {
     /// What the back end keeps between solves of this problem ([`Prepared`]).
     pub prepared: Prepared,
     /// Lν's chord problem as last solved, with its working set: a drag on the same set edits
-    /// it (right-hand side and chord slopes) instead of building it again. Shared by clones
-    /// until one edits it.
-    pub kept: Option<(Vec<usize>, std::sync::Arc<EditableProblem>)>,
+    /// it (right-hand side and chord slopes) instead of building it again. Shared by clones,
+    /// like `prepared`: a solve takes it and puts it back.
+    pub kept: Prepared,
 }
 
 /// The initial working set `start`, replaced by the set of the carried restart point when that
