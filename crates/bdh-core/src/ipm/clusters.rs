@@ -25,7 +25,7 @@
 //! Problems without this structure (local columns coupled through P to other clusters or to
 //! dense columns, clusters larger than [`MAX_ROWS`]) use the general path of the parent module.
 
-use super::{Block, Scaling, Structure, dot, lower_gram};
+use super::{Block, Scaling, Structure, dot};
 
 /// Clusters with more rows than this go to the general path.
 const MAX_ROWS: usize = 24;
@@ -496,9 +496,13 @@ impl<'a> Factored<'a> {
         scalings: Option<&[Scaling]>,
     ) -> Result<Self, String> {
         let nd = st.dense.len();
+        // Only each row's hull is written (every time, in full): the rest stays zero from the
+        // buffer's allocation.
         let mut rmat = clusters.r_buffer.borrow_mut();
-        rmat.clear();
-        rmat.resize(clusters.r_len, 0.0);
+        if rmat.len() != clusters.r_len {
+            rmat.clear();
+            rmat.resize(clusters.r_len, 0.0);
+        }
         let mut factors = vec![0.0; clusters.f_at[clusters.list.len()]];
         let mut a = Vec::new();
         for (ci, cl) in clusters.list.iter().enumerate() {
@@ -533,20 +537,31 @@ impl<'a> Factored<'a> {
             // The rows R₂₂ V of R (zero outside the cluster's hull).
             for (t, (offset, hull)) in cl.r_rows.iter().enumerate() {
                 let col = &mut rmat[*offset..*offset + hull.len()];
+                let mut written = false;
                 for g in t..d {
                     let f = r[(q + t) * cols + q + g];
                     if f == 0.0 {
                         continue;
                     }
                     let v = &clusters.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][hull.clone()];
-                    for (c, vi) in col.iter_mut().zip(v) {
-                        *c += f * vi;
+                    if written {
+                        for (c, vi) in col.iter_mut().zip(v) {
+                            *c += f * vi;
+                        }
+                    } else {
+                        for (c, vi) in col.iter_mut().zip(v) {
+                            *c = f * vi;
+                        }
+                        written = true;
                     }
+                }
+                if !written {
+                    col.fill(0.0);
                 }
             }
         }
-        // RᵀR by segments of R's rows, each on the columns it touches.
-        let mut gram = faer::Mat::<f64>::zeros(nd, nd);
+        // RᵀR by segments of R's rows, each added on the columns it touches (lower triangles).
+        let mut m = faer::Mat::<f64>::zeros(nd, nd);
         for ((rows, cols), &offset) in clusters.r_support.segments.iter().zip(&clusters.r_offsets) {
             if rows.is_empty() || cols.is_empty() {
                 continue;
@@ -556,23 +571,21 @@ impl<'a> Factored<'a> {
                 cols.len(),
                 rows.len(),
             );
-            let block = lower_gram(sub, sub.transpose());
-            for j in 0..cols.len() {
-                for i in j..cols.len() {
-                    gram[(cols.start + i, cols.start + j)] += block[(i, j)];
-                }
+            super::add_lower_gram(
+                m.as_mut()
+                    .submatrix_mut(cols.start, cols.start, cols.len(), cols.len()),
+                sub,
+                sub.transpose(),
+            );
+        }
+        for j in 0..nd {
+            for i in j..nd {
+                m[(i, j)] += clusters.p_dense[(i, j)];
             }
+            let dj = m[(j, j)];
+            m[(j, j)] += dj.abs() * 1e-12 + 1e-14;
         }
-        let mut m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| {
-            let (i, j) = (i.max(j), i.min(j));
-            gram[(i, j)]
-        });
-        m += &clusters.p_dense;
-        for k in 0..nd {
-            let dk = m[(k, k)];
-            m[(k, k)] += dk.abs() * 1e-12 + 1e-14;
-        }
-        let schur = super::DenseCholesky::new(m.as_ref())?;
+        let schur = super::DenseCholesky::new(m)?;
         Ok(Self {
             st,
             clusters,

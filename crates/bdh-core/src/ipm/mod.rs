@@ -1086,7 +1086,7 @@ impl<'a> Normal<'a> {
         }
         let schur = if nd > 0 {
             let m = faer::Mat::<f64>::from_fn(nd, nd, |i, j| schur_m[(i, j)]);
-            Some(DenseCholesky::new(m.as_ref())?)
+            Some(DenseCholesky::new(m)?)
         } else {
             None
         };
@@ -1303,50 +1303,58 @@ impl<'a> Factor<'a> {
 /// substitution: a right-hand side at a time, faer's blocked triangular solve spends more in
 /// its kernels' setup than the `n²` flops.
 struct DenseCholesky {
-    n: usize,
-    /// `L`, row-major.
-    l: Vec<f64>,
+    /// `L` in the lower triangle (column-major; the upper triangle is not read).
+    l: faer::Mat<f64>,
 }
 
 impl DenseCholesky {
-    fn new(m: faer::MatRef<'_, f64>) -> Result<Self, String> {
-        let llt = faer::linalg::solvers::Llt::new(m, Side::Lower)
-            .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+    /// Factors `M` (its lower triangle) in place.
+    fn new(mut m: faer::Mat<f64>) -> Result<Self, String> {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::cholesky::llt::factor;
         let n = m.nrows();
-        let lf = llt.L();
-        let mut l = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..=i {
-                l[i * n + j] = lf[(i, j)];
-            }
-        }
-        Ok(Self { n, l })
+        let mut buffer = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+            n,
+            faer::Par::Seq,
+            Default::default(),
+        ));
+        factor::cholesky_in_place(
+            m.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            MemStack::new(&mut buffer),
+            Default::default(),
+        )
+        .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+        Ok(Self { l: m })
     }
 
-    /// `x ← M⁻¹ x`.
+    /// `x ← M⁻¹ x`: `L y = x` column by column, then `Lᵀ x = y` by dot products with the
+    /// columns (both contiguous).
     fn solve_in_place(&self, x: &mut [f64]) {
-        let (n, l) = (self.n, &self.l);
-        for i in 0..n {
-            let v = x[i] - dot(&l[i * n..i * n + i], &x[..i]);
-            x[i] = v / l[i * n + i];
+        let n = self.l.nrows();
+        for j in 0..n {
+            let col = self.l.col_as_slice(j);
+            x[j] /= col[j];
+            let xj = x[j];
+            for (xi, lij) in x[j + 1..].iter_mut().zip(&col[j + 1..]) {
+                *xi -= lij * xj;
+            }
         }
         for i in (0..n).rev() {
-            let mut v = x[i];
-            for k in i + 1..n {
-                v -= l[k * n + i] * x[k];
-            }
-            x[i] = v / l[i * n + i];
+            let col = self.l.col_as_slice(i);
+            let v = x[i] - dot(&col[i + 1..], &x[i + 1..]);
+            x[i] = v / col[i];
         }
     }
 }
 
-/// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
-fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
-    let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
+/// `out += A B` on the lower triangle (which the callers know to be symmetric), by faer.
+fn add_lower_gram(out: faer::MatMut<'_, f64>, a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) {
     faer::linalg::matmul::triangular::matmul(
-        out.as_mut(),
+        out,
         faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
-        faer::Accum::Replace,
+        faer::Accum::Add,
         a,
         faer::linalg::matmul::triangular::BlockStructure::Rectangular,
         b,
@@ -1354,6 +1362,12 @@ fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f
         1.0,
         faer::Par::Seq,
     );
+}
+
+/// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
+fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
+    let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
+    add_lower_gram(out.as_mut(), a, b);
     out
 }
 
