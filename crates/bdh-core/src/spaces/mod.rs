@@ -716,9 +716,14 @@ impl Discretization {
             .into_iter()
             .map(|l| l.exp())
             .collect();
+        self.integrate_fz(&fz, vertex, value)
+    }
+
+    /// `Φ = ∫ f_z` from `f_z` at the tree-quadrature nodes, with `Φ(vertex) = value`.
+    fn integrate_fz(&self, fz: &[Complex64], vertex: u32, value: Complex64) -> Vec<Complex64> {
         let mut phi =
             self.quadrature
-                .integrate(&self.mesh, &self.tree, &fz, Complex64::new(0.0, 0.0));
+                .integrate(&self.mesh, &self.tree, fz, Complex64::new(0.0, 0.0));
         let shift = value - phi[vertex as usize];
         for p in &mut phi {
             *p += shift;
@@ -727,27 +732,33 @@ impl Discretization {
     }
 
     /// The deformed mesh `f = Φ + conj(Ψ)` with `Φ(vertex) = value`. `Ψ` is evaluated in
-    /// closed form from ψ, or for the ν form integrated as `∫ ν e^{l}` with `Ψ(z0) = 0`.
+    /// closed form from ψ, or for the ν form integrated as `∫ ν e^{l}` with `Ψ(z0) = 0` (`e^l`
+    /// at the nodes serving both integrals).
     pub(crate) fn integrate(
         &self,
         map: &LogHarmonicMap,
         vertex: u32,
         value: Complex64,
     ) -> Vec<Complex64> {
-        let phi = self.integrate_phi(map, vertex, value);
-        let psi = match &map.anti {
-            Antiholomorphic::Psi(psi) => matvec(&self.c_vertices, psi),
+        let (phi, psi) = match &map.anti {
+            Antiholomorphic::Psi(psi) => (
+                self.integrate_phi(map, vertex, value),
+                matvec(&self.c_vertices, psi),
+            ),
             Antiholomorphic::Nu(nu) => {
-                let l = matvec(&self.c_quadrature, &map.l);
+                let fz: Vec<Complex64> = matvec(&self.c_quadrature, &map.l)
+                    .into_iter()
+                    .map(|l| l.exp())
+                    .collect();
                 let n = matvec(&self.c_quadrature, nu);
-                let integrand: Vec<Complex64> =
-                    l.iter().zip(&n).map(|(l, n)| n * l.exp()).collect();
-                self.quadrature.integrate(
+                let integrand: Vec<Complex64> = n.iter().zip(&fz).map(|(n, f)| n * f).collect();
+                let psi = self.quadrature.integrate(
                     &self.mesh,
                     &self.tree,
                     &integrand,
                     Complex64::new(0.0, 0.0),
-                )
+                );
+                (self.integrate_fz(&fz, vertex, value), psi)
             }
         };
         phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
