@@ -27,6 +27,9 @@ pub struct CertificateInput<'a> {
     pub source: &'a [Complex64],
     pub deformed: &'a [Complex64],
     pub triangles: &'a [[u32; 3]],
+    /// The boundary vertices where the caller knows them (a mesh's boundary loop), else
+    /// found from the triangles' edges.
+    pub boundary: Option<&'a [u32]>,
 }
 
 /// The worst violation of a bound.
@@ -69,7 +72,23 @@ impl Certificate {
         let boundary = DistortionSummary::of(input.dense_derivatives);
         let interior = DistortionSummary::of(input.interior_derivatives);
         let vertices = DistortionSummary::of(input.vertex_derivatives);
-        let pl = PlDistortion::new(input.source, input.deformed, input.triangles);
+        let pl = match input.boundary {
+            Some(loop_) => {
+                let mut boundary = vec![false; input.source.len()];
+                for &v in loop_ {
+                    if let Some(b) = boundary.get_mut(v as usize) {
+                        *b = true;
+                    }
+                }
+                PlDistortion::with_boundary(
+                    input.source,
+                    input.deformed,
+                    input.triangles,
+                    &boundary,
+                )
+            }
+            None => PlDistortion::new(input.source, input.deformed, input.triangles),
+        };
         let sets = [
             ("boundary", &boundary),
             ("interior", &interior),
@@ -215,6 +234,7 @@ mod tests {
             source: &pts,
             deformed: &pts,
             triangles: &tri,
+            boundary: None,
         };
         let cert = Certificate::new(input, &bounds, 1e-6);
         assert!(cert.bounds_hold, "{}", cert.describe());

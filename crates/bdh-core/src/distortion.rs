@@ -146,6 +146,25 @@ pub fn affine_wirtinger(src: [Complex64; 3], dst: [Complex64; 3]) -> Wirtinger {
     }
 }
 
+/// The vertices (of `n`) on an edge that only one of `triangles` has.
+pub fn boundary_vertices(triangles: &[[u32; 3]], n: usize) -> Vec<bool> {
+    let mut edge_balance: std::collections::HashMap<(u32, u32), i32> = Default::default();
+    for tri in triangles {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            *edge_balance.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut boundary = vec![false; n];
+    for (&(a, b), &count) in &edge_balance {
+        if count == 1 {
+            boundary[a as usize] = true;
+            boundary[b as usize] = true;
+        }
+    }
+    boundary
+}
+
 /// The distortion of a piecewise-linear map between two meshes with the same triangles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlDistortion {
@@ -161,10 +180,25 @@ pub struct PlDistortion {
 impl PlDistortion {
     /// Compares `target` (the deformed positions) with `source` over `triangles`.
     pub fn new(source: &[Complex64], target: &[Complex64], triangles: &[[u32; 3]]) -> Self {
+        Self::with_boundary(
+            source,
+            target,
+            triangles,
+            &boundary_vertices(triangles, source.len()),
+        )
+    }
+
+    /// [`Self::new`] with the boundary vertices given (`boundary[v]`), as a mesh knows them:
+    /// finding them from the edges takes a hash map of every edge, 1 ms at 10k triangles.
+    pub fn with_boundary(
+        source: &[Complex64],
+        target: &[Complex64],
+        triangles: &[[u32; 3]],
+        boundary: &[bool],
+    ) -> Self {
         let mut per = Vec::with_capacity(triangles.len());
         let mut flipped = Vec::new();
         let mut sums = vec![0.0f64; source.len()];
-        let mut edge_balance: std::collections::HashMap<(u32, u32), i32> = Default::default();
         for (t, tri) in triangles.iter().enumerate() {
             let src = tri.map(|i| source[i as usize]);
             let dst = tri.map(|i| target[i as usize]);
@@ -177,15 +211,6 @@ impl PlDistortion {
                 let (v, nx, pv) = (dst[k], dst[(k + 1) % 3], dst[(k + 2) % 3]);
                 sums[tri[k] as usize] +=
                     crate::cross(nx - v, pv - v).atan2(crate::dot(nx - v, pv - v));
-                let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                *edge_balance.entry((a.min(b), a.max(b))).or_default() += 1;
-            }
-        }
-        let mut boundary = vec![false; source.len()];
-        for (&(a, b), &count) in &edge_balance {
-            if count == 1 {
-                boundary[a as usize] = true;
-                boundary[b as usize] = true;
             }
         }
         Self {
@@ -193,8 +218,8 @@ impl PlDistortion {
             flipped,
             angle_sums: sums
                 .iter()
-                .zip(&boundary)
-                .map(|(&s, &b)| if b { None } else { Some(s) })
+                .enumerate()
+                .map(|(v, &s)| (!boundary.get(v).copied().unwrap_or(false)).then_some(s))
                 .collect(),
         }
     }
@@ -345,5 +370,24 @@ mod tests {
         assert!(d.angle_sums[0].unwrap().abs() < 1e-9);
         assert_eq!(d.bad_vertices(1e-6), vec![0]);
         let _ = PI;
+    }
+
+    /// The boundary a mesh knows (its boundary loop) is the one the edges give: the fast path
+    /// of the certificate equals the general one on a bent bar.
+    #[test]
+    fn a_mesh_boundary_gives_the_same_pl_distortion() {
+        use crate::reference::ReferenceMap;
+        let (disc, g) = crate::spaces::test_bend::bent(200.0);
+        let (src, tris) = (disc.mesh.vertices(), disc.mesh.triangles());
+        let dst = g.eval_many(src);
+        let mut flags = vec![false; src.len()];
+        for &v in disc.mesh.boundary() {
+            flags[v as usize] = true;
+        }
+        assert_eq!(flags, boundary_vertices(tris, src.len()));
+        assert_eq!(
+            PlDistortion::with_boundary(src, &dst, tris, &flags),
+            PlDistortion::new(src, &dst, tris)
+        );
     }
 }
