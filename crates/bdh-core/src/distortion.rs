@@ -376,7 +376,6 @@ mod tests {
     /// of the certificate equals the general one on a bent bar.
     #[test]
     fn a_mesh_boundary_gives_the_same_pl_distortion() {
-        use crate::reference::ReferenceMap;
         let (disc, g) = crate::spaces::test_bend::bent(200.0);
         let (src, tris) = (disc.mesh.vertices(), disc.mesh.triangles());
         let dst = g.eval_many(src);
