@@ -1491,7 +1491,11 @@ impl Ipm {
             )
         };
         let mut own = run(start, 0);
-        // A restart that fails is retried from the default start before the fallback.
+        // A restart that fails is retried from its point moved into the cones' interior
+        // (`shifted`), then from the default start, before the fallback.
+        if let Some(p) = start.filter(|_| failed(&own)) {
+            own = run(Some(&shifted(&st, p)), own.iterations);
+        }
         if start.is_some() && failed(&own) {
             own = run(None, own.iterations);
         }
@@ -1540,6 +1544,33 @@ const RESTART_GAP: f64 = 1e-4;
 /// Lν drag gave up a restart at a step of 0.045 for a cold solve of 28 iterations instead of 11).
 const RESTART_MIN_STEP: f64 = 0.01;
 const RESTART_TRIAL: u32 = 3;
+
+/// How far [`shifted`] moves an abandoned restart point, in units of `√μ`.
+const RESTART_SHIFT: f64 = 10.0;
+
+/// An abandoned restart point with `s` and `z` moved by `RESTART_SHIFT √μ` along each cone's
+/// identity (`e` of the orthant, `(1, 0, …)` of a second-order cone), `x` kept: far enough
+/// from the boundary that the first steps are long, near enough to keep what `x` knows. In
+/// the editor's nudges of a cage vertex (Lν, tight bounds) restarts were abandoned at steps of
+/// 9e-3 for cold solves of 25-29 iterations; from the shifted point they take 17-19 (10√μ;
+/// √μ: no better than cold, 100√μ: 20-22).
+fn shifted(st: &Structure, p: &StartPoint) -> StartPoint {
+    let mu = dot(&p.s, &p.z) / p.s.len().max(1) as f64;
+    let delta = RESTART_SHIFT * mu.max(0.0).sqrt();
+    let mut out = p.clone();
+    for b in &st.blocks {
+        let rows = match b {
+            Block::Orthant(_) => b.range(),
+            Block::Soc { .. } => b.range().start..b.range().start + 1,
+            Block::Exp { .. } => continue,
+        };
+        for i in rows {
+            out.s[i] += delta;
+            out.z[i] += delta;
+        }
+    }
+    out
+}
 
 /// The default initial point of [`iterate_from`]; `Err(0)` when its factorisation fails.
 fn initial_point(problem: &ConicProblem, st: &Structure) -> Result<Point, u32> {
@@ -2052,6 +2083,38 @@ mod tests {
         }
     }
 
+    /// The shifted restart point stays in the cones' interior, further from their boundary:
+    /// every orthant slack and dual grows by `RESTART_SHIFT √μ`, and so does each second-order
+    /// block's margin `s_0 - |s_1..|`.
+    #[test]
+    fn a_shifted_restart_point_is_interior_and_further_from_the_boundary() {
+        for seed in 0..10 {
+            let problem = random_problem(seed, 12, 10, 8);
+            let point = Ipm::default()
+                .solve(&problem)
+                .restart
+                .expect("a restart point");
+            let st = Structure::new(&problem, true).expect("structure");
+            let moved = shifted(&st, &point);
+            assert!(fits(&st, &moved), "seed {seed}");
+            let mu = dot(&point.s, &point.z) / point.s.len() as f64;
+            let delta = RESTART_SHIFT * mu.sqrt();
+            for b in &st.blocks {
+                let r = b.range();
+                let margin = |u: &[f64]| match b {
+                    Block::Soc { .. } => u[0] - u[1..].iter().map(|v| v * v).sum::<f64>().sqrt(),
+                    _ => u.iter().copied().fold(f64::INFINITY, f64::min),
+                };
+                for (a, c) in [(&point.s, &moved.s), (&point.z, &moved.z)] {
+                    let gain = margin(&c[r.clone()]) - margin(&a[r.clone()]);
+                    assert!((gain - delta).abs() <= 1e-12 * (1.0 + delta), "seed {seed}");
+                }
+            }
+        }
+    }
+
+    /// A restart far from its problem is abandoned, retried from its shifted point and, that
+    /// abandoned too, solved cold: at most twice [`RESTART_TRIAL`] iterations more than cold.
     #[test]
     fn a_restart_far_from_the_new_problem_costs_at_most_a_few_iterations() {
         for seed in 0..10 {
@@ -2078,7 +2141,7 @@ mod tests {
             let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
             assert!(rel < 1e-7, "seed {seed}: {rel:e}");
             assert!(
-                warm.iterations <= cold.iterations + RESTART_TRIAL,
+                warm.iterations <= cold.iterations + 2 * RESTART_TRIAL,
                 "seed {seed}: {} iterations from the restart, {} cold",
                 warm.iterations,
                 cold.iterations
