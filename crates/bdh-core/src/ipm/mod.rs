@@ -35,7 +35,14 @@
 //! same sizes, cones, `P`, pattern of `G` in the same entry order and the same values on the
 //! dense columns (`Structure::refresh`); new values on local columns are written in where the
 //! problem has sample clusters (on the general path any changed value means a new analysis).
-//! A solve from a restart point skips the default initial point.
+//! For an [`EditableProblem`] of the lineage the kept analysis was made for, only its editable
+//! entries are read (`Structure::rewrite`).
+//!
+//! Restarts: a solve from a restart point skips the default initial point, takes a first step
+//! that only centres (σ = 1) and leaves the iterate after it as the next restart point, so that
+//! a drag's restart points follow the drag at the carried μ. A restart whose first steps are
+//! shorter than 0.01 is abandoned, retried from its point shifted into the cones' interior,
+//! and then solved from the default start.
 //!
 //! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
 //! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`

@@ -19,14 +19,22 @@
 //! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
 //! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with
 //! the cones). Where the chords cost more than `1e-7` of the objective to first order (the
-//! binding chords' duals times their distances below the curve, `chord_loss`), the chords
-//! are centred again at the new values and the problem solved again, from the last round's iterate near
-//! relative gap 1e-4; after three tries the cones are used. A drag takes the working set of the
-//! restart point where that covers its initial set (`working_set::adopt_restart_set`), so that
-//! it restarts (at cage 150 the set had shrunk by one sample, and every drag began from the
-//! default start), else the samples with a centre if not much larger (`adopt_set`).
-//! The objective stays within 5e-8 of the cones' optimum on a 1° drag of the test bend
-//! (tested).
+//! binding chords' duals times their distances below the curve, `chord_loss`, tested against
+//! the chord and cone optima), the chords are centred again at the new values and the problem
+//! solved again, from the last round's iterate near relative gap 1e-4; after three tries the
+//! cones are used. (Re-centring whenever a binding chord lay more than 1e-7 below the curve
+//! took two rounds in most cage-150 drags, for a gain of 3e-8 of the objective.) A drag takes
+//! the working set of the restart point where that covers its initial set
+//! (`working_set::adopt_restart_set`), so that it restarts (at cage 150 the set had shrunk by
+//! one sample, and every drag began from the default start), else the samples with a centre if
+//! not much larger (`adopt_set`). The objective stays within 1e-6 of the cones' optimum on a
+//! 1° drag of the test bend (tested).
+//!
+//! The chord problem is kept between drags (`working_set::Carried::kept`, a slot shared by
+//! clones of the discretization) as a [`crate::conic::EditableProblem`]: a drag on the same
+//! set rewrites its right-hand side and the chords' coefficients of `t_i` (`edit_chords`,
+//! tested equal to a fresh build), and the interior-point back end, which follows the
+//! problem's lineage, reads only those entries.
 //!
 //! `E_ν` over all |B| ≈ 10k interior samples makes the problem huge; it is taken over a
 //! farthest-point subsample S of at most 500 interior samples, each weighted |B|/|S| so the
