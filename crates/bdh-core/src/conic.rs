@@ -208,8 +208,9 @@ pub struct ConicSolution {
     /// problem of the same shape (a drag) with [`ConicSolver::solve_from`]; `None` where the
     /// back end cannot use one. A caller keeps the newest: it is of the newest problem.
     pub restart: Option<StartPoint>,
-    /// Whether the solve started from the given start point (then `restart` is the iterate
-    /// after one centring step from it, at its μ).
+    /// Whether the solve started from the given start point (then `restart` is its first
+    /// iterate after the opening centring step at relative gap 1e-4 or below, normally the
+    /// one right after that step, at the start's μ).
     pub restarted: bool,
 }
 

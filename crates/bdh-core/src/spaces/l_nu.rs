@@ -176,23 +176,53 @@ fn edit_chords(kept: &mut EditableProblem, d: Data, set: &[usize], centres: &[f6
     }
 }
 
-/// Lν's chord problem as kept between drags, with its working set.
-type KeptChords = (Vec<usize>, EditableProblem);
+/// Lν's chord problem as kept between drags, with what it was built on: the working set and
+/// the [`basis_key`] of the discretization.
+struct KeptChords {
+    set: Vec<usize>,
+    key: [u64; 6],
+    problem: EditableProblem,
+}
+
+/// What the fixed part of a chord problem depends on besides the working set: |A|, |S|, |B|,
+/// the bases' dimensions and a checksum of their values (the carried state is dropped when A
+/// or the interior subsample change; the key also refuses a `WarmStart` moved to another
+/// discretization).
+fn basis_key(disc: &Discretization) -> [u64; 6] {
+    let (lb, (nb, s_re, _)) = (disc.l_basis(), disc.nu_basis());
+    let sum = lb
+        .re
+        .iter()
+        .chain(nb.re.iter())
+        .chain(s_re.iter())
+        .sum::<f64>();
+    [
+        disc.a.len() as u64,
+        disc.interior_subsample.len() as u64,
+        disc.b.len() as u64,
+        lb.dim() as u64,
+        nb.dim() as u64,
+        sum.to_bits(),
+    ]
+}
 
 /// The chord problem on `set` for the centres `c`: the kept one (taken from `kept`, which
 /// clones of the discretization share, so that none copies it) edited where it is of the same
-/// set and sizes (the carried state is dropped when A or the interior subsample change), else
-/// a new one. Editing rewrites all that depends on the data, so whichever clone left it, the
-/// result is this problem ([`edit_chords`]). Put it back with [`Prepared::put`] after the solve.
+/// set and [`basis_key`], else a new one. Editing rewrites all that depends on the data, so
+/// whichever clone left it, the result is this problem ([`edit_chords`]). Put it back with
+/// [`Prepared::put`] after the solve.
 fn chord_problem(kept: &Prepared, d: Data, set: &[usize], c: &[f64]) -> Box<KeptChords> {
-    let disc = d.disc;
-    let at = rows(disc.a.len(), set.len(), disc.interior_subsample.len(), true);
+    let key = basis_key(d.disc);
     match kept.take().and_then(|b| b.downcast::<KeptChords>().ok()) {
-        Some(mut k) if k.0 == set && k.1.problem().h.len() == at.total => {
-            edit_chords(&mut k.1, d, set, c);
+        Some(mut k) if k.set == set && k.key == key => {
+            edit_chords(&mut k.problem, d, set, c);
             k
         }
-        _ => Box::new((set.to_vec(), chord_problem_on(d, set, c))),
+        _ => Box::new(KeptChords {
+            set: set.to_vec(),
+            key,
+            problem: chord_problem_on(d, set, c),
+        }),
     }
 }
 
@@ -529,7 +559,7 @@ fn solve_problem(
                     Some(p) => super::timed_solve_from(
                         "lnu_chords",
                         solver,
-                        &prob.1,
+                        &prob.problem,
                         Some(&p),
                         Some(prepared),
                         records,
@@ -537,7 +567,7 @@ fn solve_problem(
                     None => super::working_set::solve_restarted(
                         "lnu_chords",
                         solver,
-                        &prob.1,
+                        &prob.problem,
                         set,
                         restart,
                         prepared,
@@ -787,6 +817,40 @@ mod tests {
         );
         let fresh = problem_on(data(&disc, &refs, &theta, &other), &set, Some(&centres));
         assert!(*kept.problem() == fresh);
+    }
+
+    /// A kept chord problem is edited for the next drag on the same discretization and set
+    /// (its lineage goes on) and built anew for another set or another discretization.
+    #[test]
+    fn a_kept_chord_problem_is_reused_only_where_it_was_built() {
+        let (mut disc, g) = bent(330.0);
+        disc.set_interior_subsample(100);
+        let refs = ReferenceSamples::new(&disc, &g);
+        let theta = branch(&refs);
+        let set: Vec<usize> = (0..disc.a.len()).step_by(4).collect();
+        let centres = vec![0.1; set.len()];
+        let kept = Prepared::default();
+        let d = data(&disc, &refs, &theta, &BOUNDS);
+        let lineage = |k: &KeptChords| k.problem.lineage();
+        let first = chord_problem(&kept, d, &set, &centres);
+        let first_lineage = lineage(&first);
+        kept.put(first);
+        let again = chord_problem(&kept, d, &set, &centres);
+        assert_eq!(lineage(&again), first_lineage);
+        kept.put(again);
+        let other: Vec<usize> = set.iter().map(|i| i + 1).collect();
+        let moved = chord_problem(&kept, d, &other, &centres);
+        assert_ne!(lineage(&moved), first_lineage);
+        kept.put(moved);
+        let mut elsewhere = disc.clone();
+        elsewhere.set_interior_subsample(80);
+        let refs2 = ReferenceSamples::new(&elsewhere, &g);
+        let d2 = data(&elsewhere, &refs2, &theta, &BOUNDS);
+        let rebuilt = chord_problem(&kept, d2, &other, &centres);
+        assert_eq!(
+            *rebuilt.problem.problem(),
+            problem_on(d2, &other, Some(&centres))
+        );
     }
 
     /// The chords' first-order cost (`chord_loss`) against a second method: the difference of

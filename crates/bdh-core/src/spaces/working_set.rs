@@ -147,7 +147,8 @@ pub(crate) fn solve_restarted<'a>(
         .filter(|(s, _)| s.as_slice() == set)
         .map(|(_, p)| p);
     let sol = super::timed_solve_from(name, solver, problem, start, Some(prepared), records);
-    // Every solve leaves a point of its own problem (a restarted one after a centring step).
+    // Every solve leaves a point of its own problem (a restarted one normally right after its
+    // centring step).
     if let Some(p) = sol.restart.as_ref() {
         *carried = Some((set.to_vec(), p.clone()));
     }
