@@ -6,8 +6,9 @@
 //! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
 //! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν's first drag after a
 //! projection is sampled at the small size and printed once at both; its drag after drags
-//! (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled at both. The scaling of each stage of an H drag with |A|
-//! (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles) is printed once, not sampled.
+//! (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled at both. The scaling of each
+//! stage of an H drag with |A| (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles)
+//! is printed once, not sampled.
 
 use std::hint::black_box;
 

@@ -1537,14 +1537,15 @@ fn iterate(
     Ok((result, restart))
 }
 
-/// The relative gap at which an iterate of a solve from the default start is kept as the
-/// restart point of later solves. A restarted solve keeps its iterate after its first step,
-/// which only centres (σ = 1): a point of its own problem at the start's μ, so that restart
-/// points follow a drag instead of ageing, and do not creep towards the optimum as iterates
-/// at a smaller gap would (on Lν's progressive 1° drags the restarts had taken 10, 12, 14, 17
-/// iterations and then been abandoned, 26, as the first point aged; now 10-13). On the bench bend's drags (1° and 10° steps) a restart at 1e-4
-/// took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to 5-8; at 1e-6 some solves
-/// took more than from cold.
+/// The relative gap at which an iterate is kept as the restart point of later solves: the
+/// first iterate after the first step at this gap or below. A restarted solve's first step only
+/// centres (σ = 1), so its point is normally the iterate right after that step: a point of its
+/// own problem at the start's μ. Restart points then follow a drag instead of ageing, and do
+/// not creep towards the optimum (on Lν's progressive 1° drags at |A| 300 the restarts had
+/// taken 10, 12, 14, 17 iterations and then been abandoned, 26, as the first point aged; now
+/// 10-13, with one restart in eight still abandoned). On the bench bend's drags (1° and 10°
+/// steps) a restart at 1e-4 took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to
+/// 5-8; at 1e-6 some solves took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
 /// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this
 /// (the crawl it guards against, a ψ step in the editor, took steps of 1e-7; at 0.05 a second
@@ -1558,9 +1559,10 @@ const RESTART_SHIFT: f64 = 10.0;
 /// An abandoned restart point with `s` and `z` moved by `RESTART_SHIFT √μ` along each cone's
 /// identity (`e` of the orthant, `(1, 0, …)` of a second-order cone), `x` kept: far enough
 /// from the boundary that the first steps are long, near enough to keep what `x` knows. In
-/// the editor's nudges of a cage vertex (Lν, tight bounds) restarts were abandoned at steps of
-/// 9e-3 for cold solves of 25-29 iterations; from the shifted point they take 17-19 (10√μ;
-/// √μ: no better than cold, 100√μ: 20-22).
+/// nudges of a cage vertex of the bench bend (Lν, bounds 0.7/1.3/0.2, the `drag_timing`
+/// example) restarts were abandoned at steps of 9e-3 for cold solves of 25-29 iterations; from
+/// the shifted point they take 17-19 (10√μ; √μ: no better than cold, 100√μ: 20-22). In the
+/// editor's own nudge test the shifted point is abandoned too.
 fn shifted(st: &Structure, p: &StartPoint) -> StartPoint {
     let mu = dot(&p.s, &p.z) / p.s.len().max(1) as f64;
     let delta = RESTART_SHIFT * mu.max(0.0).sqrt();

@@ -148,6 +148,11 @@ fn rows(na: usize, nw: usize, ns: usize, chords: bool) -> Rows {
     }
 }
 
+/// The first of sample `k`'s two bound rows (`t_k <= k`, `t_k + Re l_k <= ln Σ`).
+fn bound_row(na: usize, k: usize) -> usize {
+    4 * na + 2 * k
+}
+
 /// The first row of sample `k`'s chords, with `nw` bound samples.
 fn chord_row(na: usize, nw: usize, k: usize) -> usize {
     4 * na + 2 * nw + CHORDS * k
@@ -177,50 +182,29 @@ fn edit_chords(kept: &mut EditableProblem, d: Data, set: &[usize], centres: &[f6
 }
 
 /// Lν's chord problem as kept between drags, with what it was built on: the working set and
-/// the [`basis_key`] of the discretization.
+/// the discretization's log-space bases (`LogSpaceBases::id`; besides the set, the problem's
+/// fixed part depends only on them, |A|, |S| and |B|, which change only with them).
 struct KeptChords {
     set: Vec<usize>,
-    key: [u64; 6],
+    bases: u64,
     problem: EditableProblem,
-}
-
-/// What the fixed part of a chord problem depends on besides the working set: |A|, |S|, |B|,
-/// the bases' dimensions and a checksum of their values (the carried state is dropped when A
-/// or the interior subsample change; the key also refuses a `WarmStart` moved to another
-/// discretization).
-fn basis_key(disc: &Discretization) -> [u64; 6] {
-    let (lb, (nb, s_re, _)) = (disc.l_basis(), disc.nu_basis());
-    let sum = lb
-        .re
-        .iter()
-        .chain(nb.re.iter())
-        .chain(s_re.iter())
-        .sum::<f64>();
-    [
-        disc.a.len() as u64,
-        disc.interior_subsample.len() as u64,
-        disc.b.len() as u64,
-        lb.dim() as u64,
-        nb.dim() as u64,
-        sum.to_bits(),
-    ]
 }
 
 /// The chord problem on `set` for the centres `c`: the kept one (taken from `kept`, which
 /// clones of the discretization share, so that none copies it) edited where it is of the same
-/// set and [`basis_key`], else a new one. Editing rewrites all that depends on the data, so
+/// set and bases, else a new one. Editing rewrites all that depends on the data, so
 /// whichever clone left it, the result is this problem ([`edit_chords`]). Put it back with
 /// [`Prepared::put`] after the solve.
 fn chord_problem(kept: &Prepared, d: Data, set: &[usize], c: &[f64]) -> Box<KeptChords> {
-    let key = basis_key(d.disc);
+    let bases = d.disc.log_bases.id;
     match kept.take().and_then(|b| b.downcast::<KeptChords>().ok()) {
-        Some(mut k) if k.set == set && k.key == key => {
+        Some(mut k) if k.set == set && k.bases == bases => {
             edit_chords(&mut k.problem, d, set, c);
             k
         }
         _ => Box::new(KeptChords {
             set: set.to_vec(),
-            key,
+            bases,
             problem: chord_problem_on(d, set, c),
         }),
     }
@@ -244,7 +228,7 @@ fn rhs_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (Vec<f64>, Vec<f64
     let ln_big = bounds.big_sigma.ln();
     let mut coefficients = Vec::with_capacity(if centres.is_some() { CHORDS * nw } else { 0 });
     for k in 0..nw {
-        let r = 4 * na + 2 * k;
+        let r = bound_row(na, k);
         h[r] = bounds.k;
         h[r + 1] = ln_big;
         if let Some(c) = centres {
@@ -308,7 +292,7 @@ fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, V
     let mut editable = Vec::with_capacity(coefficients.len());
     super::push_l1_fit_rows(&mut g, 0, (lay.l, lay.u, lay.v), lb, na);
     for (k, &i) in set.iter().enumerate() {
-        let r = 4 * na + 2 * k;
+        let r = bound_row(na, k);
         // t_i <= k
         g.push(r, lay.t + k, 1.0);
         // t_i + Re l_i <= ln Σ
@@ -407,9 +391,10 @@ fn chords(c: f64, bounds: &Bounds) -> [(f64, f64, f64); CHORDS] {
 /// The first-order cost of the chords against the exact σ bound at a solution of a chord
 /// problem: `Σ_r z_r (ρ(x_k) - ℓ_r(x_k)) / slope_r` over the chord rows `r` that bind
 /// (`t_k` within 1e-7 of the chord), with `ρ(x) = 1 - σe^{-x}` the curve, `ℓ_r` the chord,
-/// `x_k = Re l(p_k)` and `z_r` the row's dual. Row `r` reads `(t_k - ℓ_r(x_k)) / slope_r <= 0`,
-/// (`t0` the column of `t_1`), so raising the chord to the curve at `x_k` loosens it by `(ρ - ℓ_r) / slope_r` and lowers the
-/// optimum by about `z_r` times that: what the cones would gain over the chords.
+/// `x_k = Re l(p_k)` and `z_r` the row's dual; `t0` is the column of `t_1`. Row `r` reads
+/// `(t_k - ℓ_r(x_k)) / slope_r <= 0`, so raising the chord to the curve at `x_k` loosens it by
+/// `(ρ - ℓ_r) / slope_r` and lowers the optimum by about `z_r` times that: what the cones would
+/// gain over the chords.
 fn chord_loss(
     sol: &crate::conic::ConicSolution,
     centres: &[f64],
@@ -419,14 +404,13 @@ fn chord_loss(
     bounds: &Bounds,
 ) -> f64 {
     let nw = re_l.len();
-    let first_row = 4 * na + 2 * nw;
     let mut loss = 0.0;
     for k in 0..nw {
         let (x, t) = (re_l[k], sol.x[t0 + k]);
         for (n, (a, room, slope)) in chords(centres[k], bounds).into_iter().enumerate() {
             let chord = room + slope * (x - a);
             if t >= chord - 1e-7 {
-                let z = sol.z[first_row + CHORDS * k + n].max(0.0);
+                let z = sol.z[chord_row(na, nw, k) + n].max(0.0);
                 loss += z * (sigma_room(x, bounds) - chord).max(0.0) / slope;
             }
         }
@@ -583,11 +567,10 @@ fn solve_problem(
                 let x_now = re_l_at(&sol.x, set);
                 // What the chords cost against the curve, to first order (`CHORD_LOSS`).
                 let loss = chord_loss(&sol, &c, &x_now, lay.t, na, bounds);
+                remember_centres(centres, set, &x_now, na);
                 if loss <= CHORD_LOSS * sol.objective.abs().max(1.0) {
-                    remember_centres(centres, set, &x_now, na);
                     return Ok(sol.x);
                 }
-                remember_centres(centres, set, &x_now, na);
                 current = Some(x_now);
             }
             let prob = problem_on(data, set, None);
@@ -883,7 +866,6 @@ mod tests {
             assert!(chords.status.is_usable());
             let gained = chords.objective - cones.objective;
             let predicted = chord_loss(&chords, &centres, &re_l(&chords.x), t0, na, &bounds);
-            eprintln!("shift {shift:e}: gained {gained:.3e}, predicted {predicted:.3e}");
             assert!(gained > 1e-7 * cones.objective.abs(), "{gained:e}");
             assert!(
                 predicted > 0.8 * gained && predicted < 1.25 * gained,

@@ -364,13 +364,29 @@ impl ValueBasis {
     }
 }
 
-/// Bases of the logarithmic spaces, built on first use and dropped when A changes.
-#[derive(Debug, Clone, Default)]
+/// Bases of the logarithmic spaces, built on first use and dropped when A or the interior
+/// subsample change.
+#[derive(Debug, Clone)]
 pub(crate) struct LogSpaceBases {
+    /// Which bases these are: drawn anew whenever they are dropped, kept by clones (a problem
+    /// built on them can be kept while the id stays the same).
+    pub id: u64,
     l: std::sync::OnceLock<ValueBasis>,
     /// `[Re; Im]` of the l basis at A (2|A| x m): the rows of the LP (28) for the simplex.
     l_rows: std::sync::OnceLock<DMatrix<f64>>,
     nu: std::sync::OnceLock<(ValueBasis, DMatrix<f64>, DMatrix<f64>)>,
+}
+
+impl Default for LogSpaceBases {
+    fn default() -> Self {
+        static IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        Self {
+            id: IDS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            l: Default::default(),
+            l_rows: Default::default(),
+            nu: Default::default(),
+        }
+    }
 }
 
 /// Indices of up to `count` points of `pts` by farthest-point sampling from the first.
