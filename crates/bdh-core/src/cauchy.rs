@@ -76,26 +76,55 @@ pub fn apply_adjoint(m: &DMatrix<Complex64>, v: &[Complex64]) -> Vec<Complex64> 
     product(m, v, true)
 }
 
+/// Products with at least this many entries are split by rows between two threads
+/// ([`crate::parallel`]): the per-drag evaluations (tree-quadrature nodes, interior samples,
+/// mesh vertices: 10⁴-2·10⁴ rows) are memory-bound passes over matrices of 8-50 MB.
+const SPLIT_ENTRIES: usize = 200_000;
+
 fn product(m: &DMatrix<Complex64>, v: &[Complex64], adjoint: bool) -> Vec<Complex64> {
     let (rows, cols) = m.shape();
     let a = faer::MatRef::from_column_major_slice(m.as_slice(), rows, cols);
-    let n = if adjoint { cols } else { rows };
     assert_eq!(
         v.len(),
         if adjoint { rows } else { cols },
         "one value per column"
     );
-    let mut out = vec![Complex64::new(0.0, 0.0); n];
-    let dst = faer::MatMut::from_column_major_slice_mut(&mut out, n, 1);
-    let rhs = faer::MatRef::from_column_major_slice(v, v.len(), 1);
+    let zero = Complex64::new(0.0, 0.0);
     let one = Complex64::new(1.0, 0.0);
-    let (acc, par) = (faer::Accum::Replace, faer::Par::Seq);
-    if adjoint {
-        faer::linalg::matmul::matmul(dst, acc, a.adjoint(), rhs, one, par);
-    } else {
-        faer::linalg::matmul::matmul(dst, acc, a, rhs, one, par);
+    fn rhs(v: &[Complex64]) -> faer::MatRef<'_, Complex64> {
+        faer::MatRef::from_column_major_slice(v, v.len(), 1)
     }
-    out
+    // The rows `range` of `M v`, or that block's part of `Mᴴ v`.
+    let part = |range: std::ops::Range<usize>| {
+        let block = a.subrows(range.start, range.len());
+        let (acc, par) = (faer::Accum::Replace, faer::Par::Seq);
+        if adjoint {
+            let mut out = vec![zero; cols];
+            let dst = faer::MatMut::from_column_major_slice_mut(&mut out, cols, 1);
+            faer::linalg::matmul::matmul(dst, acc, block.adjoint(), rhs(&v[range]), one, par);
+            out
+        } else {
+            let mut out = vec![zero; range.len()];
+            let dst = faer::MatMut::from_column_major_slice_mut(&mut out, range.len(), 1);
+            faer::linalg::matmul::matmul(dst, acc, block, rhs(v), one, par);
+            out
+        }
+    };
+    if rows * cols < SPLIT_ENTRIES {
+        return part(0..rows);
+    }
+    let mid = rows / 2;
+    let (mut first, second) = crate::parallel::install(|| {
+        crate::parallel::join(true, || part(0..mid), || part(mid..rows))
+    });
+    if adjoint {
+        for (a, b) in first.iter_mut().zip(second) {
+            *a += b;
+        }
+    } else {
+        first.extend(second);
+    }
+    first
 }
 
 /// The dense |points| × n matrix of `C_j`, `C'_j` or `C''_j` at each point (complex).

@@ -39,6 +39,7 @@ pub mod integration;
 pub mod ipm;
 pub mod mesh;
 pub mod obj;
+mod parallel;
 pub mod piecewise_linear;
 pub mod polygon;
 pub mod reference;

@@ -27,6 +27,27 @@
 
 use super::{Block, Scaling, Structure, dot};
 
+/// The products of an iteration are split between two threads
+/// ([`crate::parallel::join`]) where a half is worth a thread's wake-up: `RᵀR` from this many
+/// multiply-adds (`Σ rows · columns² / 2` over R's segments), the clusters' factors and R's
+/// rows from this many entries of R, the products with `V` and `Vᵀ` from this many entries of
+/// `V` touched. Measured on Lν's chord problem (drag after drags, bench bend): at cage 150
+/// (3358 clusters, `RᵀR` 3.0e8, R 1.6e6, V 1.5e6) the split took an iteration from 28-32 to
+/// 19-21 ms; at cage 50 (1581 clusters, 1.7e7, 2.8e5, 2.6e5) splitting everything cost more
+/// than it saved (median drag 54 -> 61 ms), the halves too short for the threads' wake-ups.
+const SPLIT_GRAM: usize = 30_000_000;
+const SPLIT_ROWS: usize = 500_000;
+const SPLIT_PRODUCT: usize = 500_000;
+
+/// Which of the products are split between two threads; the halves are the same either way,
+/// so the results are too.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    gram: bool,
+    rows: bool,
+    products: bool,
+}
+
 /// Clusters with more rows than this go to the general path.
 const MAX_ROWS: usize = 24;
 /// Or with more local columns than this.
@@ -125,7 +146,7 @@ pub(super) struct Clusters {
     /// between iterations.
     r_offsets: Vec<usize>,
     r_len: usize,
-    r_buffer: std::cell::RefCell<Vec<f64>>,
+    r_buffer: Scratch,
     /// Per cluster, where its QR factor `R` (`(q + d)²`, row-major) starts in
     /// `Factored::factors`, and where its local values start in the solves' flat vectors.
     f_at: Vec<usize>,
@@ -136,8 +157,22 @@ pub(super) struct Clusters {
     p_local: Vec<(usize, f64)>,
     /// Rows of `R` in all: `Σ_C d_C`.
     dense_rows: usize,
+    /// The rows of `R` in the buffer's order, as (cluster, row of the cluster).
+    positions: Vec<(u32, u32)>,
+    /// Which products are split between two threads (see [`SPLIT_GRAM`]).
+    split: Split,
     /// Per row of `G`: its cluster and its position among the cluster's rows.
     row_owner: Vec<(u32, u32)>,
+}
+
+/// A buffer kept between uses (its contents are not part of the value: a clone starts empty).
+#[derive(Debug, Default)]
+struct Scratch(std::sync::Mutex<Vec<f64>>);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 /// Disjoint sets over blocks.
@@ -374,12 +409,26 @@ impl Clusters {
         for cl in &mut list {
             cl.r_rows = vec![(0, 0..0); cl.d()];
         }
+        let positions: Vec<(u32, u32)> = r_order
+            .iter()
+            .map(|&k| (row_of[k].0 as u32, row_of[k].1 as u32))
+            .collect();
         for (position, &k) in r_order.iter().enumerate() {
             let (c, t) = row_of[k];
             // One segment over all columns: the hulls do not restrict the products.
             let h = if single { 0..nd } else { row_hulls[k].clone() };
             list[c].r_rows[t] = (offset_of[position], h);
         }
+        let gram_work: usize = r_support
+            .segments
+            .iter()
+            .map(|(rows, cols)| rows.len() * cols.len() * cols.len() / 2)
+            .sum();
+        let v_work: usize = v_support
+            .segments
+            .iter()
+            .map(|(rows, cols)| rows.len() * cols.len())
+            .sum();
         let mut p_dense = faer::Mat::<f64>::zeros(nd, nd);
         for (i, j, val) in p_dd {
             p_dense[(i, j)] += val;
@@ -423,8 +472,19 @@ impl Clusters {
             p_dense,
             p_local,
             dense_rows,
+            positions,
+            split: Split {
+                gram: gram_work >= SPLIT_GRAM,
+                rows: r_len >= SPLIT_ROWS,
+                products: v_work >= SPLIT_PRODUCT,
+            },
         })
     }
+}
+
+/// Part `part` (0 or 1) of `0..n` split in two halves.
+fn halves(n: usize, part: usize) -> (usize, usize) {
+    if part == 0 { (0, n / 2) } else { (n / 2, n) }
 }
 
 /// The Householder QR factor `R` (`cols × cols`, upper, row-major) of the `rows × cols`
@@ -498,89 +558,68 @@ impl<'a> Factored<'a> {
         let nd = st.dense.len();
         // Only each row's hull is written (every time, in full): the rest stays zero from the
         // buffer's allocation.
-        let mut rmat = clusters.r_buffer.borrow_mut();
+        let mut rmat = clusters
+            .r_buffer
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         if rmat.len() != clusters.r_len {
             rmat.clear();
             rmat.resize(clusters.r_len, 0.0);
         }
-        let mut factors = vec![0.0; clusters.f_at[clusters.list.len()]];
-        let mut a = Vec::new();
-        for (ci, cl) in clusters.list.iter().enumerate() {
-            let (p, q, d) = (cl.p(), cl.q(), cl.d());
-            let rows = p + q;
-            let cols = q + d;
-            // [W⁻¹G_S  W⁻¹E; diag √P  0], column-major.
-            a.clear();
-            a.resize(rows * cols, 0.0);
-            for c in 0..q {
-                a[c * rows..c * rows + p].copy_from_slice(&cl.g_s[c * p..(c + 1) * p]);
-                a[c * rows + p + c] = cl.p_sqrt[c];
-            }
-            for g in 0..d {
-                a[(q + g) * rows..(q + g) * rows + p].copy_from_slice(&cl.e[g * p..(g + 1) * p]);
-            }
-            if let Some(sc) = scalings {
-                for c in 0..cols {
-                    let mut off = c * rows;
-                    for &b in &cl.blocks {
-                        let len = st.blocks[b].range().len();
-                        sc[b].apply(&mut a[off..off + len], true);
-                        off += len;
-                    }
+        // Per cluster, the QR factor of its scaled rows; the clusters in two halves, one per
+        // thread (each factor has its own place in `factors`).
+        let nc = clusters.list.len();
+        let mut factors = vec![0.0; clusters.f_at[nc]];
+        let half = nc / 2;
+        let (first, second) = factors.split_at_mut(clusters.f_at[half]);
+        let (r1, r2) = crate::parallel::join(
+            clusters.split.rows,
+            || clusters.factor_range(st, scalings, 0..half, first),
+            || clusters.factor_range(st, scalings, half..nc, second),
+        );
+        r1?;
+        r2?;
+        // The rows R₂₂ V of R, in the buffer's order, in two halves.
+        let mid = clusters.positions.len() / 2;
+        let split = clusters.position_offset(mid);
+        let (b1, b2) = rmat.split_at_mut(split);
+        crate::parallel::join(
+            clusters.split.rows,
+            || clusters.write_r_rows(&factors, 0..mid, b1),
+            || clusters.write_r_rows(&factors, mid..clusters.positions.len(), b2),
+        );
+        // RᵀR by segments of R's rows, each added on the columns it touches (lower triangles):
+        // the rows of each segment in two halves, one product per thread (the sum is the same
+        // whichever runs them).
+        let rmat = &*rmat;
+        let gram = |part: usize| {
+            let mut m = faer::Mat::<f64>::zeros(nd, nd);
+            for ((rows, cols), &offset) in
+                clusters.r_support.segments.iter().zip(&clusters.r_offsets)
+            {
+                let (lo, hi) = halves(rows.len(), part);
+                if lo == hi || cols.is_empty() {
+                    continue;
                 }
+                let w = cols.len();
+                let sub = faer::MatRef::from_column_major_slice(
+                    &rmat[offset + lo * w..offset + hi * w],
+                    w,
+                    hi - lo,
+                );
+                super::add_lower_gram(
+                    m.as_mut().submatrix_mut(cols.start, cols.start, w, w),
+                    sub,
+                    sub.transpose(),
+                );
             }
-            let r = &mut factors[clusters.f_at[ci]..clusters.f_at[ci + 1]];
-            householder_r(&mut a, rows, cols, r);
-            if (0..q).any(|i| r[i * cols + i].abs() <= 1e-150) {
-                return Err("a local variable is not determined".into());
-            }
-            // The rows R₂₂ V of R (zero outside the cluster's hull).
-            for (t, (offset, hull)) in cl.r_rows.iter().enumerate() {
-                let col = &mut rmat[*offset..*offset + hull.len()];
-                let mut written = false;
-                for g in t..d {
-                    let f = r[(q + t) * cols + q + g];
-                    if f == 0.0 {
-                        continue;
-                    }
-                    let v = &clusters.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][hull.clone()];
-                    if written {
-                        for (c, vi) in col.iter_mut().zip(v) {
-                            *c += f * vi;
-                        }
-                    } else {
-                        for (c, vi) in col.iter_mut().zip(v) {
-                            *c = f * vi;
-                        }
-                        written = true;
-                    }
-                }
-                if !written {
-                    col.fill(0.0);
-                }
-            }
-        }
-        // RᵀR by segments of R's rows, each added on the columns it touches (lower triangles).
-        let mut m = faer::Mat::<f64>::zeros(nd, nd);
-        for ((rows, cols), &offset) in clusters.r_support.segments.iter().zip(&clusters.r_offsets) {
-            if rows.is_empty() || cols.is_empty() {
-                continue;
-            }
-            let sub = faer::MatRef::from_column_major_slice(
-                &rmat[offset..offset + rows.len() * cols.len()],
-                cols.len(),
-                rows.len(),
-            );
-            super::add_lower_gram(
-                m.as_mut()
-                    .submatrix_mut(cols.start, cols.start, cols.len(), cols.len()),
-                sub,
-                sub.transpose(),
-            );
-        }
+            m
+        };
+        let (mut m, other) = crate::parallel::join(clusters.split.gram, || gram(0), || gram(1));
         for j in 0..nd {
             for i in j..nd {
-                m[(i, j)] += clusters.p_dense[(i, j)];
+                m[(i, j)] += other[(i, j)] + clusters.p_dense[(i, j)];
             }
             let dj = m[(j, j)];
             m[(j, j)] += dj.abs() * 1e-12 + 1e-14;
@@ -715,6 +754,16 @@ impl Clusters {
             .collect()
     }
 
+    /// Splits every product between two threads, or none.
+    #[cfg(test)]
+    pub(super) fn set_split(&mut self, on: bool) {
+        self.split = Split {
+            gram: on,
+            rows: on,
+            products: on,
+        };
+    }
+
     /// Number of clusters.
     #[cfg(test)]
     pub(super) fn len(&self) -> usize {
@@ -725,6 +774,97 @@ impl Clusters {
     #[cfg(test)]
     pub(super) fn dense_rows(&self) -> usize {
         self.dense_rows
+    }
+
+    /// The QR factors of the clusters `range` for the scalings, into `out` (their part of
+    /// `Factored::factors`, from `f_at[range.start]`).
+    fn factor_range(
+        &self,
+        st: &Structure,
+        scalings: Option<&[Scaling]>,
+        range: std::ops::Range<usize>,
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        let base = self.f_at[range.start];
+        let mut a = Vec::new();
+        for ci in range {
+            let cl = &self.list[ci];
+            let (p, q, d) = (cl.p(), cl.q(), cl.d());
+            let rows = p + q;
+            let cols = q + d;
+            // [W⁻¹G_S  W⁻¹E; diag √P  0], column-major.
+            a.clear();
+            a.resize(rows * cols, 0.0);
+            for c in 0..q {
+                a[c * rows..c * rows + p].copy_from_slice(&cl.g_s[c * p..(c + 1) * p]);
+                a[c * rows + p + c] = cl.p_sqrt[c];
+            }
+            for g in 0..d {
+                a[(q + g) * rows..(q + g) * rows + p].copy_from_slice(&cl.e[g * p..(g + 1) * p]);
+            }
+            if let Some(sc) = scalings {
+                for c in 0..cols {
+                    let mut off = c * rows;
+                    for &b in &cl.blocks {
+                        let len = st.blocks[b].range().len();
+                        sc[b].apply(&mut a[off..off + len], true);
+                        off += len;
+                    }
+                }
+            }
+            let r = &mut out[self.f_at[ci] - base..self.f_at[ci + 1] - base];
+            householder_r(&mut a, rows, cols, r);
+            if (0..q).any(|i| r[i * cols + i].abs() <= 1e-150) {
+                return Err("a local variable is not determined".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Where the row at `position` (in the buffer's order) starts in the buffer of `R`.
+    fn position_offset(&self, position: usize) -> usize {
+        match self.positions.get(position) {
+            Some(&(c, t)) => self.list[c as usize].r_rows[t as usize].0,
+            None => self.r_len,
+        }
+    }
+
+    /// The rows `R₂₂ V` of `R` at `positions` (in the buffer's order) from the clusters'
+    /// factors, into `out` (the buffer from the first one's offset): row `t` of a cluster is
+    /// `Σ_{g ≥ t} R[q + t, q + g] v_g` on its hull.
+    fn write_r_rows(&self, factors: &[f64], positions: std::ops::Range<usize>, out: &mut [f64]) {
+        let nd = self.v.len() / self.dense_rows.max(1);
+        let base = self.position_offset(positions.start);
+        for &(c, t) in &self.positions[positions] {
+            let (c, t) = (c as usize, t as usize);
+            let cl = &self.list[c];
+            let (q, d) = (cl.q(), cl.d());
+            let cols = q + d;
+            let r = &factors[self.f_at[c]..self.f_at[c + 1]];
+            let (offset, hull) = &cl.r_rows[t];
+            let row = &mut out[offset - base..offset - base + hull.len()];
+            let mut written = false;
+            for g in t..d {
+                let f = r[(q + t) * cols + q + g];
+                if f == 0.0 {
+                    continue;
+                }
+                let v = &self.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][hull.clone()];
+                if written {
+                    for (x, vi) in row.iter_mut().zip(v) {
+                        *x += f * vi;
+                    }
+                } else {
+                    for (x, vi) in row.iter_mut().zip(v) {
+                        *x = f * vi;
+                    }
+                    written = true;
+                }
+            }
+            if !written {
+                row.fill(0.0);
+            }
+        }
     }
 
     /// Segments of equal support among the rows of `V` and of `R`.
@@ -744,22 +884,40 @@ impl Clusters {
             .submatrix(rows.start, cols.start, rows.len(), cols.len())
     }
 
-    /// `V x_D` (one value per distinct vector), by segments of equal support.
+    /// `V x_D` (one value per distinct vector), by segments of equal support, each segment's
+    /// rows in two halves (one per thread).
     fn v_times(&self, xd: &[f64]) -> Vec<f64> {
         let mut sorted = vec![0.0; self.dense_rows];
-        for (rows, cols) in &self.v_support.segments {
-            if rows.is_empty() || cols.is_empty() {
-                continue;
-            }
-            faer::linalg::matmul::matmul(
-                column_mut(&mut sorted[rows.clone()]),
-                faer::Accum::Replace,
-                self.v_segment(rows, cols),
-                column(&xd[cols.clone()]),
-                1.0,
-                faer::Par::Seq,
-            );
+        let mut rest = sorted.as_mut_slice();
+        let mut parts: [Vec<(usize, &mut [f64])>; 2] = [Vec::new(), Vec::new()];
+        for (s, (rows, _)) in self.v_support.segments.iter().enumerate() {
+            let (segment, tail) = std::mem::take(&mut rest).split_at_mut(rows.len());
+            rest = tail;
+            let (a, b) = segment.split_at_mut(rows.len() / 2);
+            parts[0].push((s, a));
+            parts[1].push((s, b));
         }
+        let [p0, p1] = parts;
+        let product = |part: usize, outs: Vec<(usize, &mut [f64])>| {
+            for (s, out) in outs {
+                let (rows, cols) = &self.v_support.segments[s];
+                let (lo, hi) = halves(rows.len(), part);
+                if lo == hi || cols.is_empty() {
+                    out.fill(0.0);
+                    continue;
+                }
+                let block = self.v_segment(&(rows.start + lo..rows.start + hi), cols);
+                faer::linalg::matmul::matmul(
+                    column_mut(out),
+                    faer::Accum::Replace,
+                    block,
+                    column(&xd[cols.clone()]),
+                    1.0,
+                    faer::Par::Seq,
+                );
+            }
+        };
+        crate::parallel::join(self.split.products, || product(0, p0), || product(1, p1));
         let mut out = vec![0.0; self.dense_rows];
         for (k, &g) in self.v_order.iter().enumerate() {
             out[g] = sorted[k];
@@ -767,22 +925,33 @@ impl Clusters {
         out
     }
 
-    /// `Vᵀ w` (`nd` values), by segments of equal support.
+    /// `Vᵀ w` (`nd` values), by segments of equal support, each segment's rows in two halves
+    /// (one per thread, their sums added).
     fn vt_times(&self, w: &[f64], nd: usize) -> Vec<f64> {
         let sorted: Vec<f64> = self.v_order.iter().map(|&g| w[g]).collect();
-        let mut out = vec![0.0; nd];
-        for (rows, cols) in &self.v_support.segments {
-            if rows.is_empty() || cols.is_empty() {
-                continue;
+        let product = |part: usize| {
+            let mut out = vec![0.0; nd];
+            for (rows, cols) in &self.v_support.segments {
+                let (lo, hi) = halves(rows.len(), part);
+                if lo == hi || cols.is_empty() {
+                    continue;
+                }
+                let rows = rows.start + lo..rows.start + hi;
+                faer::linalg::matmul::matmul(
+                    column_mut(&mut out[cols.clone()]),
+                    faer::Accum::Add,
+                    self.v_segment(&rows, cols).transpose(),
+                    column(&sorted[rows.clone()]),
+                    1.0,
+                    faer::Par::Seq,
+                );
             }
-            faer::linalg::matmul::matmul(
-                column_mut(&mut out[cols.clone()]),
-                faer::Accum::Add,
-                self.v_segment(rows, cols).transpose(),
-                column(&sorted[rows.clone()]),
-                1.0,
-                faer::Par::Seq,
-            );
+            out
+        };
+        let (mut out, other) =
+            crate::parallel::join(self.split.products, || product(0), || product(1));
+        for (o, v) in out.iter_mut().zip(other) {
+            *o += v;
         }
         out
     }

@@ -1432,6 +1432,17 @@ impl Ipm {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
+        crate::parallel::install(|| self.solve_installed(problem, editable, start, prepared))
+    }
+
+    /// [`Ipm::solve_kept`] on the crate's threads.
+    fn solve_installed(
+        &self,
+        problem: &ConicProblem,
+        editable: Option<&EditableProblem>,
+        start: Option<&StartPoint>,
+        prepared: &Prepared,
+    ) -> ConicSolution {
         let _flush = crate::denormals::FlushDenormals::new();
         let clock = Instant::now();
         let n = problem.num_vars();
@@ -2331,6 +2342,55 @@ mod tests {
                     "seed {seed}: {a} vs {b}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn products_split_between_threads_give_the_same_bits() {
+        for seed in 0..4 {
+            let problem = clustered_problem(seed, 12, 41, seed >= 2);
+            let mut st = Structure::new(&problem, true).expect("structure");
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let (s, z): (Vec<f64>, Vec<f64>) = st
+                .blocks
+                .iter()
+                .flat_map(|b| {
+                    let r = b.range();
+                    let lead = r.len() as f64;
+                    r.map(move |i| (i, lead))
+                })
+                .map(|(i, lead)| {
+                    let first = st.blocks.iter().any(|b| b.range().start == i);
+                    let v = rng.random_range(0.1..0.4);
+                    if first { (lead, lead + v) } else { (v, -v) }
+                })
+                .unzip();
+            let mut lambda = vec![0.0; st.m];
+            let scalings: Vec<Scaling> = st
+                .blocks
+                .iter()
+                .map(|b| {
+                    let r = b.range();
+                    nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r], 1.0)
+                        .expect("an interior point")
+                })
+                .collect();
+            let e1: Vec<f64> = (0..st.n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let u: Vec<f64> = (0..st.m).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let mut run = |split: bool| {
+                st.clusters.as_mut().expect("clusters").set_split(split);
+                let st = &st;
+                crate::parallel::install(|| {
+                    let normal = Factor::new(st, Some(&scalings)).expect("factors");
+                    let (dx, gdx) = normal.reduced(st, &e1, &u);
+                    (dx, gdx, st.gx(&e1), st.gtz(&u))
+                })
+            };
+            let (apart, together) = (run(true), run(false));
+            assert!(
+                apart == together,
+                "seed {seed}: a split product differs from the whole"
+            );
         }
     }
 
