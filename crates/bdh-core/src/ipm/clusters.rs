@@ -33,10 +33,11 @@ use super::{Block, Scaling, Structure, dot};
 /// rows from this many entries of R, the products with `V` and `Vᵀ` from this many entries of
 /// `V` touched. Measured on Lν's chord problem (drag after drags, bench bend): at cage 150
 /// (3358 clusters, `RᵀR` 3.0e8, R 1.6e6, V 1.5e6) the split took an iteration from 28-32 to
-/// 19-21 ms; at cage 50 (1581 clusters, 1.7e7, 2.8e5, 2.6e5) splitting everything cost more
-/// than it saved (median drag 54 -> 61 ms), the halves too short for the threads' wake-ups.
-const SPLIT_GRAM: usize = 30_000_000;
-const SPLIT_ROWS: usize = 500_000;
+/// 19-21 ms. At cage 50 (1581 clusters, 1.7e7, 2.8e5, 2.6e5) splitting everything cost more
+/// than it saved (median drag 54 -> 61 ms: the products with V take 65 µs, short against the
+/// threads' wake-ups); `RᵀR` and R's rows alone saved about 2 ms a drag.
+const SPLIT_GRAM: usize = 10_000_000;
+const SPLIT_ROWS: usize = 200_000;
 const SPLIT_PRODUCT: usize = 500_000;
 
 /// Which of the products are split between two threads; the halves are the same either way,

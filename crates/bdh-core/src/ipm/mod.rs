@@ -75,12 +75,22 @@ const REDUCED_GAP: f64 = 5e-5;
 const DENSE_COLUMN: usize = 16;
 
 /// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
-/// its right-hand side (at most three steps; after one the residual is near 1e-3 late in Lν's
-/// solves, after two near 1e-8, a third gains less than a digit).
+/// its right-hand side (after one solve the residual is near 1e-3 late in Lν's solves, after
+/// two near 1e-8), and with the dual part small enough (see [`CORRECTOR_ROUNDS`]).
 const REFINE_TOL: f64 = 1e-8;
 /// Solves of the predictor's (affine) Newton system: it sets only the step to the boundary and
 /// the centring σ, which need no refinement (the same iteration counts on the bench drags).
 const PREDICTOR_ROUNDS: usize = 1;
+/// At most this many solves of the corrector's Newton system (the first and its refinements).
+/// Refinement goes on until the system's residual meets [`REFINE_TOL`] and its first block,
+/// what the step leaves in the dual residual, is below a tenth of the dual residual's
+/// tolerance (or a hundredth of the dual residual now). With at most three solves and the
+/// first test alone, the dual residual of late iterates could creep up once the gap had closed
+/// (on a cage-150 Lν solve: 1.2e-8 at the iteration that met the gap, then 1e-7 to 6e-5 over
+/// five more iterations, ending AlmostSolved); the cone solve of the first cage-150 Lν
+/// projection of the bench bend took 76 iterations instead of 37, its first drag 19 instead
+/// of 12. The bench drags solve as often as before (31 solves a drag).
+const CORRECTOR_ROUNDS: usize = 6;
 
 /// The interior-point back end.
 #[derive(Debug, Clone)]
@@ -1679,7 +1689,8 @@ fn iterate_from(
         // constraint that has no interior (a bound met with equality at the optimum) its
         // multiplier grows without bound and ‖Gᵀz‖ with it.
         let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
-        let dres = norm_inf(&rx) / qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
+        let dres_scale = qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
+        let dres = norm_inf(&rx) / dres_scale;
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
         if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
             *restart = Some(StartPoint {
@@ -1706,7 +1717,8 @@ fn iterate_from(
         if almost {
             // Once the gap is closed and only the dual residual creeps (the normal equations
             // losing accuracy as W⁻² spreads), more iterations do not help.
-            if gap <= settings.tol_gap && pres <= settings.tol_feas {
+            if (gap <= settings.tol_gap || rel_gap <= settings.tol_gap) && pres <= settings.tol_feas
+            {
                 stalled += 1;
             }
             best = Some((x.clone(), s.clone(), z.clone()));
@@ -1793,7 +1805,7 @@ fn iterate_from(
                 }
             }
             // The 2×2 system [P Gᵀ; G -W²] [dx; dz] = [b_x; b_z - W c], by the normal
-            // equations, with `rounds` steps of refinement on the whole system (the reduced
+            // equations, with up to `rounds` solves in all on the whole system (the reduced
             // solve alone loses the dual residual once W⁻² spans many orders of magnitude; the
             // predictor takes one).
             let r2: Vec<f64> = (0..m).map(|i| bz[i] - wc[i]).collect();
@@ -1824,7 +1836,13 @@ fn iterate_from(
                 }
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
-                if norm_inf(&e1).max(norm_inf(&e2)) <= REFINE_TOL * scale {
+                // The whole system to REFINE_TOL, and its first block (what the step leaves in
+                // the dual residual) to a tenth of the tolerance on the dual residual or a
+                // hundredth of the residual now.
+                let dual_target = dres_scale * (0.1 * settings.tol_feas).max(0.01 * dres);
+                if norm_inf(&e1) <= dual_target
+                    && norm_inf(&e1).max(norm_inf(&e2)) <= REFINE_TOL * scale
+                {
                     break;
                 }
             }
@@ -1911,7 +1929,7 @@ fn iterate_from(
             }
             d[r.start] += sigma * mu;
         }
-        let (dx, ds, dz) = newton(&d, 3);
+        let (dx, ds, dz) = newton(&d, CORRECTOR_ROUNDS);
         let (alpha_p, alpha_d) = step(&ds, &dz, 0.99);
         let alpha = alpha_p.min(alpha_d);
         if settings.trace {
