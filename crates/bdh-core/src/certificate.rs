@@ -69,26 +69,26 @@ pub struct Certificate {
 impl Certificate {
     /// Measures the map against `bounds` with relative tolerance `tol`.
     pub fn new(input: CertificateInput<'_>, bounds: &Bounds, tol: f64) -> Self {
+        let pl = PlDistortion::of_mesh(
+            input.source,
+            input.deformed,
+            input.triangles,
+            input.boundary,
+        );
+        Self::with_pl(input, pl, bounds, tol)
+    }
+
+    /// [`Certificate::new`] with the PL map's checks already made (`pl`, of `input`'s mesh
+    /// map).
+    pub fn with_pl(
+        input: CertificateInput<'_>,
+        pl: PlDistortion,
+        bounds: &Bounds,
+        tol: f64,
+    ) -> Self {
         let boundary = DistortionSummary::of(input.dense_derivatives);
         let interior = DistortionSummary::of(input.interior_derivatives);
         let vertices = DistortionSummary::of(input.vertex_derivatives);
-        let pl = match input.boundary {
-            Some(loop_) => {
-                let mut boundary = vec![false; input.source.len()];
-                for &v in loop_ {
-                    if let Some(b) = boundary.get_mut(v as usize) {
-                        *b = true;
-                    }
-                }
-                PlDistortion::with_boundary(
-                    input.source,
-                    input.deformed,
-                    input.triangles,
-                    &boundary,
-                )
-            }
-            None => PlDistortion::new(input.source, input.deformed, input.triangles),
-        };
         let sets = [
             ("boundary", &boundary),
             ("interior", &interior),

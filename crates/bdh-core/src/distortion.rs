@@ -188,6 +188,26 @@ impl PlDistortion {
         )
     }
 
+    /// [`Self::new`], or [`Self::with_boundary`] where the boundary loop is known (`boundary`:
+    /// its vertices, as a mesh lists them).
+    pub fn of_mesh(
+        source: &[Complex64],
+        target: &[Complex64],
+        triangles: &[[u32; 3]],
+        boundary: Option<&[u32]>,
+    ) -> Self {
+        let Some(boundary) = boundary else {
+            return Self::new(source, target, triangles);
+        };
+        let mut marks = vec![false; source.len()];
+        for &v in boundary {
+            if let Some(b) = marks.get_mut(v as usize) {
+                *b = true;
+            }
+        }
+        Self::with_boundary(source, target, triangles, &marks)
+    }
+
     /// [`Self::new`] with the boundary vertices given (`boundary[v]`), as a mesh knows them:
     /// finding them from the edges takes a hash map of every edge, 1 ms at 10k triangles.
     pub fn with_boundary(

@@ -768,13 +768,21 @@ impl Discretization {
                     .collect();
                 let n = matvec(&self.c_quadrature, nu);
                 let integrand: Vec<Complex64> = n.iter().zip(&fz).map(|(n, f)| n * f).collect();
-                let psi = self.quadrature.integrate(
-                    &self.mesh,
-                    &self.tree,
-                    &integrand,
-                    Complex64::new(0.0, 0.0),
-                );
-                (self.integrate_fz(&fz, vertex, value), psi)
+                // The two walks along the tree, one per thread.
+                crate::parallel::install(|| {
+                    crate::parallel::join(
+                        true,
+                        || self.integrate_fz(&fz, vertex, value),
+                        || {
+                            self.quadrature.integrate(
+                                &self.mesh,
+                                &self.tree,
+                                &integrand,
+                                Complex64::new(0.0, 0.0),
+                            )
+                        },
+                    )
+                })
             }
         };
         phi.iter().zip(&psi).map(|(p, s)| p + s.conj()).collect()
@@ -793,17 +801,39 @@ impl Discretization {
         deformed: &[Complex64],
         bounds: &Bounds,
     ) -> Certificate {
-        Certificate::new(
+        // The derivatives at the three sets on one thread, the PL map's checks on the other.
+        let ((dense, interior, vertices), pl) = crate::parallel::install(|| {
+            crate::parallel::join(
+                true,
+                || {
+                    (
+                        map.derivatives_from(&self.c_dense, &self.d_dense),
+                        map.derivatives_from(&self.c_b, &self.d_b),
+                        map.derivatives_from(&self.c_vertices, &self.d_vertices),
+                    )
+                },
+                || {
+                    crate::distortion::PlDistortion::of_mesh(
+                        self.mesh.vertices(),
+                        deformed,
+                        self.mesh.triangles(),
+                        Some(self.mesh.boundary()),
+                    )
+                },
+            )
+        });
+        Certificate::with_pl(
             CertificateInput {
                 dense: &self.dense,
-                dense_derivatives: &map.derivatives_from(&self.c_dense, &self.d_dense),
-                interior_derivatives: &map.derivatives_from(&self.c_b, &self.d_b),
-                vertex_derivatives: &map.derivatives_from(&self.c_vertices, &self.d_vertices),
+                dense_derivatives: &dense,
+                interior_derivatives: &interior,
+                vertex_derivatives: &vertices,
                 source: self.mesh.vertices(),
                 deformed,
                 triangles: self.mesh.triangles(),
                 boundary: Some(self.mesh.boundary()),
             },
+            pl,
             bounds,
             self.settings.tolerance,
         )
