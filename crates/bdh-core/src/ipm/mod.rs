@@ -76,7 +76,11 @@ const DENSE_COLUMN: usize = 16;
 
 /// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
 /// its right-hand side (after one solve the residual is near 1e-3 late in Lν's solves, after
-/// two near 1e-8), and with the dual part small enough (see [`CORRECTOR_ROUNDS`]).
+/// two near 1e-8), and with the dual part small enough (see [`CORRECTOR_ROUNDS`]). Without
+/// exponential cones a residual up to the iterate's relative gap is accepted as well: early in
+/// a solve a direction that exact gains nothing (Lν's bench drags: 26 solves a drag instead of
+/// 31, the same 10 iterations; H and Lψ solve in the same iterations). With exponential cones
+/// it cost iterations (the first cage-150 Lν projection's cone solve 37 -> 72).
 const REFINE_TOL: f64 = 1e-8;
 /// Solves of the predictor's (affine) Newton system: it sets only the step to the boundary and
 /// the centring σ, which need no refinement (the same iteration counts on the bench drags).
@@ -1836,12 +1840,17 @@ fn iterate_from(
                 }
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
-                // The whole system to REFINE_TOL, and its first block (what the step leaves in
+                // The whole system to REFINE_TOL, or early in a solve of symmetric cones to its
+                // relative gap (see REFINE_TOL), and its first block (what the step leaves in
                 // the dual residual) to a tenth of the tolerance on the dual residual or a
                 // hundredth of the residual now.
+                let whole = if exponential {
+                    REFINE_TOL
+                } else {
+                    REFINE_TOL.max(rel_gap)
+                };
                 let dual_target = dres_scale * (0.1 * settings.tol_feas).max(0.01 * dres);
-                if norm_inf(&e1) <= dual_target
-                    && norm_inf(&e1).max(norm_inf(&e2)) <= REFINE_TOL * scale
+                if norm_inf(&e1) <= dual_target && norm_inf(&e1).max(norm_inf(&e2)) <= whole * scale
                 {
                     break;
                 }
