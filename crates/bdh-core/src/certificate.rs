@@ -78,9 +78,9 @@ impl Certificate {
         Self::with_pl(input, pl, bounds, tol)
     }
 
-    /// [`Certificate::new`] with the PL map's checks already made (`pl`, of `input`'s mesh
-    /// map).
-    pub fn with_pl(
+    /// [`Certificate::new`] with the PL map's checks already made (`pl` must be those of
+    /// `input`'s mesh map).
+    pub(crate) fn with_pl(
         input: CertificateInput<'_>,
         pl: PlDistortion,
         bounds: &Bounds,

@@ -33,7 +33,9 @@ fn on_pool() -> bool {
 }
 
 /// Runs `f` on the crate's pool (on the calling thread when that is already one of its, or
-/// when there is no pool).
+/// when there is no pool). The caller waits; its own stack size does not carry over (the
+/// pool's threads have 8 MiB), and callers on many threads share the pool's two: a thread
+/// waiting in a [`join`] may run another caller's work meanwhile.
 pub(crate) fn install<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     match pool() {
         Some(pool) if pool.current_thread_index().is_none() => pool.install(f),

@@ -76,11 +76,13 @@ const DENSE_COLUMN: usize = 16;
 
 /// Iterative refinement of a Newton step stops at this residual of the KKT system, relative to
 /// its right-hand side (after one solve the residual is near 1e-3 late in Lν's solves, after
-/// two near 1e-8), and with the dual part small enough (see [`CORRECTOR_ROUNDS`]). Without
-/// exponential cones a residual up to the iterate's relative gap is accepted as well: early in
-/// a solve a direction that exact gains nothing (Lν's bench drags: 26 solves a drag instead of
-/// 31, the same 10 iterations; H and Lψ solve in the same iterations). With exponential cones
-/// it cost iterations (the first cage-150 Lν projection's cone solve 37 -> 72).
+/// two near 1e-8), with the dual part small enough (see [`CORRECTOR_ROUNDS`]), or when a round
+/// no longer halves the residuals. Without exponential cones a residual up to the iterate's
+/// relative gap is accepted as well: early in a solve a direction that exact gains nothing
+/// (Lν's bench drags: 26 Newton solves a drag instead of 31 with this tolerance alone, the same
+/// 10 iterations; H and Lψ drags take the same iterations). With exponential cones it cost
+/// iterations (the first cage-150 Lν projection's cone solve 37 -> 72, against the rule of
+/// [`CORRECTOR_ROUNDS`]).
 const REFINE_TOL: f64 = 1e-8;
 /// Solves of the predictor's (affine) Newton system: it sets only the step to the boundary and
 /// the centring σ, which need no refinement (the same iteration counts on the bench drags).
@@ -91,9 +93,9 @@ const PREDICTOR_ROUNDS: usize = 1;
 /// tolerance (or a hundredth of the dual residual now). With at most three solves and the
 /// first test alone, the dual residual of late iterates could creep up once the gap had closed
 /// (on a cage-150 Lν solve: 1.2e-8 at the iteration that met the gap, then 1e-7 to 6e-5 over
-/// five more iterations, ending AlmostSolved); the cone solve of the first cage-150 Lν
-/// projection of the bench bend took 76 iterations instead of 37, its first drag 19 instead
-/// of 12. The bench drags solve as often as before (31 solves a drag).
+/// five more iterations, ending AlmostSolved); against that rule, the cone solve of the first
+/// cage-150 Lν projection of the bench bend took 76 iterations instead of 37, its first drag 19
+/// instead of 12, and the bench drags solved as often (31 solves a drag).
 const CORRECTOR_ROUNDS: usize = 6;
 
 /// The interior-point back end.
@@ -1721,9 +1723,12 @@ fn iterate_from(
         if almost {
             // Once the gap is closed and only the dual residual creeps (the normal equations
             // losing accuracy as W⁻² spreads), more iterations do not help.
+            // Three iterations in a row.
             if (gap <= settings.tol_gap || rel_gap <= settings.tol_gap) && pres <= settings.tol_feas
             {
                 stalled += 1;
+            } else {
+                stalled = 0;
             }
             best = Some((x.clone(), s.clone(), z.clone()));
             // A gap that stops closing once the residuals are within tolerance (the end game of
@@ -1818,6 +1823,8 @@ fn iterate_from(
             // G dx, summed over the refinement steps (for ds and the residuals).
             let mut gdx = vec![0.0; m];
             let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
+            // The last round's residuals (first block, whole system).
+            let mut last = (f64::INFINITY, f64::INFINITY);
             for round in 0..rounds {
                 let (cx, cz, gcx) = reduced(&e1, &e2);
                 for j in 0..n {
@@ -1850,10 +1857,16 @@ fn iterate_from(
                     REFINE_TOL.max(rel_gap)
                 };
                 let dual_target = dres_scale * (0.1 * settings.tol_feas).max(0.01 * dres);
-                if norm_inf(&e1) <= dual_target && norm_inf(&e1).max(norm_inf(&e2)) <= whole * scale
-                {
+                let now = (norm_inf(&e1), norm_inf(&e1).max(norm_inf(&e2)));
+                if now.0 <= dual_target && now.1 <= whole * scale {
                     break;
                 }
+                // Refinement that no longer halves either residual has reached what the
+                // normal equations can give.
+                if now.0 > 0.5 * last.0 && now.1 > 0.5 * last.1 {
+                    break;
+                }
+                last = now;
             }
             let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
             (dx, ds, dz)
