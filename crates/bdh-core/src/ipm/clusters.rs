@@ -557,8 +557,8 @@ impl<'a> Factored<'a> {
         scalings: Option<&[Scaling]>,
     ) -> Result<Self, String> {
         let nd = st.dense.len();
-        // Only each row's hull is written (every time, in full): the rest stays zero from the
-        // buffer's allocation.
+        // Every row of R is stored on its segment's columns only and written in full each time,
+        // so the buffer is kept between iterations without clearing.
         let mut rmat = clusters
             .r_buffer
             .0

@@ -1448,100 +1448,92 @@ impl Ipm {
         if !Ipm::handles(problem) {
             return self.fallback.solve(problem);
         }
-        crate::parallel::install(|| self.solve_installed(problem, editable, start, prepared))
-    }
-
-    /// [`Ipm::solve_kept`] on the crate's threads.
-    fn solve_installed(
-        &self,
-        problem: &ConicProblem,
-        editable: Option<&EditableProblem>,
-        start: Option<&StartPoint>,
-        prepared: &Prepared,
-    ) -> ConicSolution {
-        let _flush = crate::denormals::FlushDenormals::new();
-        let clock = Instant::now();
-        let n = problem.num_vars();
-        let fail = |status, iterations| ConicSolution {
-            status,
-            x: vec![0.0; n],
-            z: vec![],
-            s: vec![],
-            iterations,
-            objective: f64::NAN,
-            seconds: clock.elapsed().as_secs_f64(),
-            backend: "ipm",
-            restart: None,
-            restarted: false,
-        };
-        // The last solve's structure where it applies (a drag), else a new one.
-        let kept = prepared
-            .take()
-            .and_then(|b| b.downcast::<Structure>().ok())
-            .filter(|st| st.local_elimination == self.local_elimination)
-            .and_then(|mut st| {
-                let same = editable.is_some_and(|e| st.lineage == Some(e.lineage()));
-                match editable {
-                    Some(e) if same => st.rewrite(e),
-                    _ if !st.refresh(problem) => return None,
-                    _ => {}
-                }
-                Some(st)
-            });
-        let mut st = match kept {
-            Some(st) => *st,
-            None => match Structure::new(problem, self.local_elimination) {
-                Ok(s) => s,
-                Err(_) => return fail(SolveStatus::NumericalError, 0),
-            },
-        };
-        if let Some(e) = editable
-            && st.lineage != Some(e.lineage())
-        {
-            st.adopt(e);
-        }
-        let start = start.filter(|p| fits(&st, p));
-        // Iterations are counted from `first` (a failed restart's).
-        let run = |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start)
-        {
-            Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
+        // On the crate's threads (see `parallel`).
+        crate::parallel::install(|| {
+            let _flush = crate::denormals::FlushDenormals::new();
+            let clock = Instant::now();
+            let n = problem.num_vars();
+            let fail = |status, iterations| ConicSolution {
                 status,
-                objective: problem.objective(&x),
-                x,
-                z,
-                s,
-                iterations: first + iterations,
+                x: vec![0.0; n],
+                z: vec![],
+                s: vec![],
+                iterations,
+                objective: f64::NAN,
                 seconds: clock.elapsed().as_secs_f64(),
                 backend: "ipm",
-                restart,
-                restarted: start.is_some(),
-            },
-            Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
-        };
-        let failed = |s: &ConicSolution| {
-            matches!(
-                s.status,
-                SolveStatus::MaxIterations | SolveStatus::NumericalError
-            )
-        };
-        let mut own = run(start, 0);
-        // A restart that fails is retried from its point moved into the cones' interior
-        // (`shifted`), then from the default start, before the fallback.
-        if let Some(p) = start.filter(|_| failed(&own)) {
-            own = run(Some(&shifted(&st, p)), own.iterations);
-        }
-        if start.is_some() && failed(&own) {
-            own = run(None, own.iterations);
-        }
-        prepared.put(Box::new(st));
-        if self.fallback_on_failure && failed(&own) {
-            let mut sol = self.fallback.solve(problem);
-            sol.iterations += own.iterations;
-            sol.seconds = clock.elapsed().as_secs_f64();
-            sol.backend = "ipm+clarabel";
-            return sol;
-        }
-        own
+                restart: None,
+                restarted: false,
+            };
+            // The last solve's structure where it applies (a drag), else a new one.
+            let kept = prepared
+                .take()
+                .and_then(|b| b.downcast::<Structure>().ok())
+                .filter(|st| st.local_elimination == self.local_elimination)
+                .and_then(|mut st| {
+                    let same = editable.is_some_and(|e| st.lineage == Some(e.lineage()));
+                    match editable {
+                        Some(e) if same => st.rewrite(e),
+                        _ if !st.refresh(problem) => return None,
+                        _ => {}
+                    }
+                    Some(st)
+                });
+            let mut st = match kept {
+                Some(st) => *st,
+                None => match Structure::new(problem, self.local_elimination) {
+                    Ok(s) => s,
+                    Err(_) => return fail(SolveStatus::NumericalError, 0),
+                },
+            };
+            if let Some(e) = editable
+                && st.lineage != Some(e.lineage())
+            {
+                st.adopt(e);
+            }
+            let start = start.filter(|p| fits(&st, p));
+            // Iterations are counted from `first` (a failed restart's).
+            let run =
+                |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start) {
+                    Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
+                        status,
+                        objective: problem.objective(&x),
+                        x,
+                        z,
+                        s,
+                        iterations: first + iterations,
+                        seconds: clock.elapsed().as_secs_f64(),
+                        backend: "ipm",
+                        restart,
+                        restarted: start.is_some(),
+                    },
+                    Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
+                };
+            let failed = |s: &ConicSolution| {
+                matches!(
+                    s.status,
+                    SolveStatus::MaxIterations | SolveStatus::NumericalError
+                )
+            };
+            let mut own = run(start, 0);
+            // A restart that fails is retried from its point moved into the cones' interior
+            // (`shifted`), then from the default start, before the fallback.
+            if let Some(p) = start.filter(|_| failed(&own)) {
+                own = run(Some(&shifted(&st, p)), own.iterations);
+            }
+            if start.is_some() && failed(&own) {
+                own = run(None, own.iterations);
+            }
+            prepared.put(Box::new(st));
+            if self.fallback_on_failure && failed(&own) {
+                let mut sol = self.fallback.solve(problem);
+                sol.iterations += own.iterations;
+                sol.seconds = clock.elapsed().as_secs_f64();
+                sol.backend = "ipm+clarabel";
+                return sol;
+            }
+            own
+        })
     }
 }
 
@@ -2143,17 +2135,24 @@ mod tests {
         }
     }
 
+    /// The random problem of `seed` (12 columns, 10 orthant rows, 8 cones) and the restart
+    /// point its solve leaves.
+    fn with_restart(seed: u64) -> (ConicProblem, StartPoint) {
+        let problem = random_problem(seed, 12, 10, 8);
+        let point = Ipm::default()
+            .solve(&problem)
+            .restart
+            .expect("a restart point");
+        (problem, point)
+    }
+
     /// The shifted restart point stays in the cones' interior, further from their boundary:
     /// every orthant slack and dual grows by `RESTART_SHIFT √μ`, and so does each second-order
     /// block's margin `s_0 - |s_1..|`.
     #[test]
     fn a_shifted_restart_point_is_interior_and_further_from_the_boundary() {
         for seed in 0..10 {
-            let problem = random_problem(seed, 12, 10, 8);
-            let point = Ipm::default()
-                .solve(&problem)
-                .restart
-                .expect("a restart point");
+            let (problem, point) = with_restart(seed);
             let st = Structure::new(&problem, true).expect("structure");
             let moved = shifted(&st, &point);
             assert!(fits(&st, &moved), "seed {seed}");
@@ -2178,11 +2177,7 @@ mod tests {
     #[test]
     fn a_restart_far_from_the_new_problem_costs_at_most_a_few_iterations() {
         for seed in 0..10 {
-            let problem = random_problem(seed, 12, 10, 8);
-            let restart = Ipm::default()
-                .solve(&problem)
-                .restart
-                .expect("a restart point");
+            let (problem, restart) = with_restart(seed);
             // Same shape, other data: q drawn afresh, h moved by G δ for a large δ (so that
             // x₀ + δ is as feasible as x₀ was).
             let mut other = problem.clone();
