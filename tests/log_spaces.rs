@@ -151,14 +151,19 @@ fn lpsi_meets_positional_constraints_of_an_admissible_map() {
     }
 }
 
-/// E_ν on a farthest-point subsample S (|S| = 500, weight |B|/|S|) against all of B: the full
-/// objective E_l + λ_ν Σ_B |ν - ν_g| at the subsampled optimum is within a few percent of the
-/// full optimum.
+/// E_ν on a farthest-point subsample S (the default: three samples per real degree of freedom of
+/// ν, here 180; and 500), each sample weighted by its Voronoi cell, against all of B: the full
+/// objective E_l + λ_ν Σ_B |ν - ν_g| at the subsampled optimum is within half a percent of the
+/// full optimum. The weights sum to |B|.
 #[test]
 fn interior_subsample_barely_changes_the_optimum() {
     use bdh_core::conic::ConicSolver;
     use bdh_core::spaces::ReferenceSamples;
     let mut disc = discretize(&bar(), 30, 150, vec![c(3.0, 0.5)]);
+    let default_size = disc.interior_subsample.len();
+    assert_eq!(default_size, 180);
+    let weights: f64 = disc.interior_weights.iter().sum();
+    assert_eq!(weights, disc.b.len() as f64);
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
     let bounds = Bounds {
         sigma: 0.2,
@@ -195,16 +200,70 @@ fn interior_subsample_barely_changes_the_optimum() {
     disc.set_interior_subsample(usize::MAX);
     let full = Clarabel::default().solve(&l_nu::problem(&disc, &refs, &theta, &bounds));
     let full_value = full_objective(&disc, &full.x);
-    disc.set_interior_subsample(500);
-    let sub = Clarabel::default().solve(&l_nu::problem(&disc, &refs, &theta, &bounds));
-    let sub_value = full_objective(&disc, &sub.x);
-    let change = sub_value / full_value - 1.0;
-    eprintln!(
-        "|B| {}: full objective {full_value:.4}, with |S| = 500: {sub_value:.4} ({:+.2}%)",
-        disc.b.len(),
-        100.0 * change
-    );
-    assert!(change > -1e-6 && change < 0.05, "{change}");
+    for size in [default_size, 500] {
+        disc.set_interior_subsample(size);
+        let sub = Clarabel::default().solve(&l_nu::problem(&disc, &refs, &theta, &bounds));
+        let sub_value = full_objective(&disc, &sub.x);
+        let change = sub_value / full_value - 1.0;
+        eprintln!(
+            "|B| {}: full objective {full_value:.4}, with |S| = {size}: {sub_value:.4} ({:+.3}%)",
+            disc.b.len(),
+            100.0 * change
+        );
+        assert!(change > -1e-6 && change < 0.005, "|S| {size}: {change}");
+    }
+}
+
+/// The interactive tolerances (`Ipm::interactive`, 1e-7: the editor's and the drag benches')
+/// against the default 1e-8: on Lν's problem (22) and H's SOCP (13) of a strong bend the optima
+/// agree to 1e-6 relative (H's in no more iterations), and drags projected with them hold their
+/// bounds in every space.
+#[test]
+fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
+    use bdh_core::conic::ConicSolver;
+    use bdh_core::ipm::Ipm;
+    use bdh_core::spaces::{ReferenceSamples, h};
+    let disc = discretize(&bar(), 30, 150, vec![c(3.0, 0.5)]);
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.7,
+    };
+    let (default, interactive) = (Ipm::default(), Ipm::default().interactive());
+    let g = bent_bar(disc.cage.vertices(), 300.0, 0.3);
+    let refs = ReferenceSamples::new(&disc, &g);
+    let theta: Vec<f64> = refs.gz_a.iter().map(|z| z.arg()).collect();
+    for (name, problem) in [
+        ("lnu", l_nu::problem(&disc, &refs, &theta, &bounds)),
+        ("h", h::socp_problem(&disc, &refs, &bounds)),
+    ] {
+        let (a, b) = (default.solve(&problem), interactive.solve(&problem));
+        assert!(a.status.is_usable() && b.status.is_usable(), "{name}");
+        let rel = (a.objective - b.objective).abs() / a.objective.abs().max(1.0);
+        eprintln!(
+            "{name}: {} iterations at 1e-8, {} at 1e-7, objectives {:.10e} and {:.10e}",
+            a.iterations, b.iterations, a.objective, b.objective
+        );
+        assert!(rel < 1e-6, "{name}: {rel:e}");
+        // The exponential cones' end game, where the gap closes slowly, follows another path
+        // (here 32 iterations against 25; on the bench bend's first projections 23-36 against
+        // 31-45).
+        if name == "h" {
+            assert!(b.iterations <= a.iterations, "{name}");
+        }
+    }
+    for space in ["h", "lnu", "lpsi"] {
+        let mut d = disc.clone();
+        for degrees in [300.0, 301.0, 302.0] {
+            let g = bent_bar(d.cage.vertices(), degrees, 0.3);
+            let p = match space {
+                "h" => h::project(&mut d, &g, &bounds, &interactive),
+                "lnu" => l_nu::project(&mut d, &g, &bounds, &interactive),
+                _ => l_psi::project(&mut d, &g, &[], &bounds, &interactive),
+            };
+            holds(&p);
+        }
+    }
 }
 
 mod feasibility {

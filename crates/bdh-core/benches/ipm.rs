@@ -3,12 +3,13 @@
 //! [`bdh_core::piecewise_linear`], cold and warm), whole H and Lψ projections from a cold
 //! discretization, and *drag updates*: a projection on the discretization the previous one left
 //! (its added samples, margin and active samples, see `spaces::working_set`) of the bend moved
-//! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh. At
-//! (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k triangles. Lν's first drag after a
-//! projection is sampled at the small size and printed once at both; its drag after drags
-//! (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled at both. The scaling of each
-//! stage of an H drag with |A| (300, 1000, 3000) and with the mesh (2.5k, 10k, 40k triangles)
-//! is printed once, not sampled.
+//! from 330° to 331° — the editor's per-drag path, reference evaluation to certified mesh, with
+//! its interactive tolerances (`Ipm::interactive`, 1e-7; the Lν drag after drags is printed
+//! once with the default 1e-8 as well). At (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k
+//! triangles. Lν's first drag after a projection is sampled at the small size and printed once
+//! at both; its drag after drags (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled
+//! at both. The scaling of each stage of an H drag with |A| (300, 1000, 3000) and with the mesh
+//! (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
 
@@ -27,11 +28,21 @@ fn bent(g: &HarmonicMap, degrees: f64) -> HarmonicMap {
     bent_map(&g.cage, degrees)
 }
 
+/// A projection with the default tolerances (1e-8).
 fn project(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+    project_with(space, d, g, &Ipm::default())
+}
+
+/// A drag's projection, with the editor's interactive tolerances ([`Ipm::interactive`]).
+fn drag(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+    project_with(space, d, g, &Ipm::default().interactive())
+}
+
+fn project_with(space: &str, d: &mut Discretization, g: &HarmonicMap, ipm: &Ipm) -> Projection {
     match space {
-        "h" => h::project(d, g, &BOUNDS, &Ipm::default()),
-        "lpsi" => l_psi::project(d, g, &[], &BOUNDS, &Ipm::default()),
-        _ => l_nu::project(d, g, &BOUNDS, &Ipm::default()),
+        "h" => h::project(d, g, &BOUNDS, ipm),
+        "lpsi" => l_psi::project(d, g, &[], &BOUNDS, ipm),
+        _ => l_nu::project(d, g, &BOUNDS, ipm),
     }
 }
 
@@ -57,10 +68,11 @@ fn describe(p: &Projection, ms: f64) -> String {
     )
 }
 
-/// The discretization a projection of the bend leaves behind, warm for the next drag.
+/// The discretization a projection of the bend leaves behind, warm for the next drag (as the
+/// editor leaves it: with the interactive tolerances).
 fn warmed(space: &str, disc: &Discretization, g: &HarmonicMap) -> Discretization {
     let mut d = disc.clone();
-    project(space, &mut d, g);
+    drag(space, &mut d, g);
     d
 }
 
@@ -143,7 +155,7 @@ fn ipm(c: &mut Criterion) {
             let warm = warmed(space, &disc, &g);
             let moved = bent(&g, 331.0);
             let start = std::time::Instant::now();
-            let p = project(space, &mut warm.clone(), &moved);
+            let p = drag(space, &mut warm.clone(), &moved);
             eprintln!(
                 "{space} drag cage {cage} |A| {samples} (now {}): {}",
                 warm.a.len(),
@@ -152,7 +164,7 @@ fn ipm(c: &mut Criterion) {
             group.bench_function(format!("{space}_drag_cage{cage}_a{samples}"), |b| {
                 b.iter_batched(
                     || warm.clone(),
-                    |mut d| project(space, &mut d, &moved),
+                    |mut d| drag(space, &mut d, &moved),
                     BatchSize::LargeInput,
                 )
             });
@@ -162,7 +174,7 @@ fn ipm(c: &mut Criterion) {
         let warm = warmed("lnu", &disc, &g);
         let moved = bent(&g, 331.0);
         let start = std::time::Instant::now();
-        let p = project("lnu", &mut warm.clone(), &moved);
+        let p = drag("lnu", &mut warm.clone(), &moved);
         eprintln!(
             "lnu drag cage {cage} |A| {samples}: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
@@ -171,7 +183,7 @@ fn ipm(c: &mut Criterion) {
             group.bench_function(format!("lnu_drag_cage{cage}_a{samples}"), |b| {
                 b.iter_batched(
                     || warm.clone(),
-                    |mut d| project("lnu", &mut d, &moved),
+                    |mut d| drag("lnu", &mut d, &moved),
                     BatchSize::LargeInput,
                 )
             });
@@ -183,19 +195,26 @@ fn ipm(c: &mut Criterion) {
         // one's point.
         let mut steady = warm.clone();
         for degrees in [331.0, 332.0, 333.0] {
-            project("lnu", &mut steady, &bent(&g, degrees));
+            drag("lnu", &mut steady, &bent(&g, degrees));
         }
         let next = bent(&g, 334.0);
         let start = std::time::Instant::now();
-        let p = project("lnu", &mut steady.clone(), &next);
+        let p = drag("lnu", &mut steady.clone(), &next);
         eprintln!(
             "lnu drag after drags cage {cage} |A| {samples}: {}",
+            describe(&p, start.elapsed().as_secs_f64() * 1e3)
+        );
+        // The same drag with the default tolerances (1e-8), for comparison.
+        let start = std::time::Instant::now();
+        let p = project("lnu", &mut steady.clone(), &next);
+        eprintln!(
+            "lnu drag after drags cage {cage} |A| {samples}, tolerances 1e-8: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
         group.bench_function(format!("lnu_drag_after_drag_cage{cage}_a{samples}"), |b| {
             b.iter_batched(
                 || steady.clone(),
-                |mut d| project("lnu", &mut d, &next),
+                |mut d| drag("lnu", &mut d, &next),
                 BatchSize::LargeInput,
             )
         });
@@ -212,7 +231,7 @@ fn ipm(c: &mut Criterion) {
         let (disc, g) = setup_with(50, samples, triangles);
         let warm = warmed("h", &disc, &g);
         let start = std::time::Instant::now();
-        let p = project("h", &mut warm.clone(), &bent(&g, 331.0));
+        let p = drag("h", &mut warm.clone(), &bent(&g, 331.0));
         eprintln!(
             "scaling h drag cage 50 |A| {samples} (now {}) triangles {}: {}",
             warm.a.len(),

@@ -209,7 +209,8 @@ fn solve(
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
-    let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone());
+    // The interactive tolerances (`ipm::INTERACTIVE_TOL`): any request may be a drag's update.
+    let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone()).interactive();
     let handles: Vec<PositionalConstraint> = req
         .scene
         .handles

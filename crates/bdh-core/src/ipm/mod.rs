@@ -142,7 +142,26 @@ impl Default for Ipm {
     }
 }
 
+/// The relative gap and residual tolerance of [`Ipm::interactive`], against the default 1e-8
+/// (clarabel's). A solve's last one or two iterations only take the gap and residuals from
+/// about 1e-7 to 1e-8, and the last needs the most refinement of its Newton step (up to six
+/// solves). On Lν's drags of the bench bend: 16 progressive 1° drags at cage 50 took 9.9
+/// iterations each instead of 12.0, the bench's drag after drags 41 ms instead of 46 at cage 50
+/// and 268 instead of 313 at cage 150 (one run each, interleaved). The optimum moves by less
+/// than 1e-6 relative (tested) and the certificate checks the bounds to 1e-4.
+pub const INTERACTIVE_TOL: f64 = 1e-7;
+
 impl Ipm {
+    /// These settings with the interactive tolerances ([`INTERACTIVE_TOL`], also the
+    /// fallback's): the editor's projections and the drag benches.
+    pub fn interactive(mut self) -> Self {
+        self.tol_gap = INTERACTIVE_TOL;
+        self.tol_feas = INTERACTIVE_TOL;
+        self.fallback.tol_gap = INTERACTIVE_TOL;
+        self.fallback.tol_feas = INTERACTIVE_TOL;
+        self
+    }
+
     /// The same settings cancelled by `flag` (for this solver and its fallback).
     pub fn with_cancel(flag: Arc<AtomicBool>) -> Self {
         Self {
@@ -383,14 +402,13 @@ fn nt_scaling(block: &Block, s: &[f64], z: &[f64], lambda: &mut [f64], mu: f64) 
                     .sqrt()
             };
             let (ns, nz) = (jnorm(s), jnorm(z));
-            let sb: Vec<f64> = s.iter().map(|x| x / ns).collect();
-            let zb: Vec<f64> = z.iter().map(|x| x / nz).collect();
-            let dot: f64 = sb.iter().zip(&zb).map(|(a, b)| a * b).sum();
+            // s̄ = s / ‖s‖_J, z̄ = z / ‖z‖_J, γ = √((1 + s̄ᵀz̄) / 2).
+            let dot: f64 = s.iter().zip(z).map(|(a, b)| a * b).sum::<f64>() / (ns * nz);
             let gamma = ((1.0 + dot) / 2.0).max(1e-300).sqrt();
             let mut w = vec![0.0; *dim];
-            w[0] = (sb[0] + zb[0]) / (2.0 * gamma);
+            w[0] = (s[0] / ns + z[0] / nz) / (2.0 * gamma);
             for k in 1..*dim {
-                w[k] = (sb[k] - zb[k]) / (2.0 * gamma);
+                w[k] = (s[k] / ns - z[k] / nz) / (2.0 * gamma);
             }
             let eta = (ns / nz).sqrt();
             let scaling = Scaling::Soc { eta, w };
@@ -1660,6 +1678,8 @@ fn iterate_from(
     let mut stalled = 0;
     // The smallest relative gap seen, and since when it has not improved by 10%.
     let (mut best_gap, mut since_best) = (f64::INFINITY, 0u32);
+    // `G x` and `Gᵀ z` carried from the last step (see its end).
+    let mut carried: Option<(Vec<f64>, Vec<f64>)> = None;
     // On a numerical failure or the iteration cap: the last iterate within the reduced
     // tolerances, if any.
     let give_up = |best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, iteration: u32| match best {
@@ -1675,8 +1695,7 @@ fn iterate_from(
             return Ok((SolveStatus::Cancelled, x, s, z, iteration));
         }
         let px = st.p_times(&x);
-        let gx = st.gx(&x);
-        let gtz = st.gtz(&z);
+        let (gx, gtz) = carried.take().unwrap_or_else(|| (st.gx(&x), st.gtz(&z)));
         let rx: Vec<f64> = (0..n).map(|j| px[j] + q[j] + gtz[j]).collect();
         let rz: Vec<f64> = (0..m).map(|i| gx[i] + s[i] - h[i]).collect();
         let xpx = dot(&x, &px);
@@ -1817,6 +1836,8 @@ fn iterate_from(
             let scale = norm_inf(&bx).max(norm_inf(&r2)).max(1e-300);
             // The last round's residuals (first block, whole system).
             let mut last = (f64::INFINITY, f64::INFINITY);
+            // Gᵀ dz of the final dz, where the refinement computed it.
+            let mut gtdz_final = None;
             for round in 0..rounds {
                 let (cx, cz, gcx) = reduced(&e1, &e2);
                 for j in 0..n {
@@ -1826,6 +1847,7 @@ fn iterate_from(
                     dz[i] += cz[i];
                     gdx[i] += gcx[i];
                 }
+                gtdz_final = None;
                 if round + 1 == rounds {
                     break;
                 }
@@ -1839,6 +1861,7 @@ fn iterate_from(
                 }
                 e1 = (0..n).map(|j| bx[j] - pdx[j] - gtdz[j]).collect();
                 e2 = (0..m).map(|i| r2[i] - gdx[i] + w2dz[i]).collect();
+                gtdz_final = Some(gtdz);
                 // The whole system to REFINE_TOL, or early in a solve of symmetric cones to its
                 // relative gap (see REFINE_TOL), and its first block (what the step leaves in
                 // the dual residual) to a tenth of the tolerance on the dual residual or a
@@ -1861,7 +1884,7 @@ fn iterate_from(
                 last = now;
             }
             let ds: Vec<f64> = (0..m).map(|i| bz[i] - gdx[i]).collect();
-            (dx, ds, dz)
+            (dx, ds, dz, gdx, gtdz_final)
         };
         // The steps to the boundary of the symmetric cones times `fraction`, at most 1: primal
         // (x, s) and dual (z) apart when the objective is linear and every cone symmetric (the
@@ -1909,7 +1932,7 @@ fn iterate_from(
                 }
             }
         }
-        let (_, ds_a, dz_a) = newton(&d_aff, PREDICTOR_ROUNDS);
+        let (_, mut ds_a, mut dz_a, ..) = newton(&d_aff, PREDICTOR_ROUNDS);
         let (alpha_pa, alpha_da) = step(&ds_a, &dz_a, 1.0);
         let gap_a: f64 = (0..m)
             .map(|i| (s[i] + alpha_pa * ds_a[i]) * (z[i] + alpha_da * dz_a[i]))
@@ -1932,18 +1955,16 @@ fn iterate_from(
                 }
                 continue;
             }
-            let mut a = ds_a[r.clone()].to_vec();
-            scalings[k].apply(&mut a, true);
-            let mut c = dz_a[r.clone()].to_vec();
-            scalings[k].apply(&mut c, false);
-            let mut prod = vec![0.0; r.len()];
-            jordan(b, &a, &c, &mut prod);
-            for (t, i) in r.clone().enumerate() {
-                d[i] = -ll[i] - prod[t];
+            // (W⁻¹ds_a) ∘ (W dz_a), the affine directions scaled in place.
+            scalings[k].apply(&mut ds_a[r.clone()], true);
+            scalings[k].apply(&mut dz_a[r.clone()], false);
+            jordan(b, &ds_a[r.clone()], &dz_a[r.clone()], &mut d[r.clone()]);
+            for i in r.clone() {
+                d[i] = -ll[i] - d[i];
             }
             d[r.start] += sigma * mu;
         }
-        let (dx, ds, dz) = newton(&d, CORRECTOR_ROUNDS);
+        let (dx, ds, dz, gdx, gtdz) = newton(&d, CORRECTOR_ROUNDS);
         let (alpha_p, alpha_d) = step(&ds, &dz, 0.99);
         let alpha = alpha_p.min(alpha_d);
         if settings.trace {
@@ -1973,6 +1994,18 @@ fn iterate_from(
             s[i] += alpha_p * ds[i];
             z[i] += alpha_d * dz[i];
         }
+        // G x and Gᵀ z of the new iterate from the step's G dx and Gᵀ dz (two passes over G
+        // fewer an iteration); from scratch where the refinement did not leave Gᵀ dz.
+        carried = gtdz.map(|gtdz| {
+            let (mut gx, mut gtz) = (gx, gtz);
+            for i in 0..m {
+                gx[i] += alpha_p * gdx[i];
+            }
+            for j in 0..n {
+                gtz[j] += alpha_d * gtdz[j];
+            }
+            (gx, gtz)
+        });
     }
     match best {
         Some((x, s, z)) => Ok((SolveStatus::AlmostSolved, x, s, z, settings.max_iter)),

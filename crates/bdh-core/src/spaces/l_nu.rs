@@ -37,8 +37,12 @@
 //! problem's lineage, reads only those entries.
 //!
 //! `E_ν` over all |B| ≈ 10k interior samples makes the problem huge; it is taken over a
-//! farthest-point subsample S of at most 500 interior samples, each weighted |B|/|S| so the
-//! energy keeps its scale (measured on a bar: +0.3-2.6% on the full objective).
+//! farthest-point subsample S of three samples per real degree of freedom of ν, at most 500
+//! (`INTERIOR_PER_DOF`, `INTERIOR_SUBSAMPLE_MAX`), each weighted by the number of samples of B
+//! in its Voronoi cell, so the energy keeps its scale and each part of the domain its share.
+//! On the bench bend the full objective `E_l + λ_ν Σ_B |ν - ν_g|` changes by +0.33% at cage 50
+//! (|S| 300) and +1.5% at cage 150 (500); with the uniform weight |B|/|S| used before, 300
+//! samples gave +1.14% at cage 50, 500 +0.27%.
 //!
 //! Then `f_z = e^{l}`, `conj(f_z̄) = ν e^{l}`; Φ and Ψ by Gauss-Legendre integration along the
 //! spanning tree with `Φ(z0) = g(z0)`, `Ψ(z0) = 0`.
@@ -270,14 +274,13 @@ fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, V
     let s_idx = &disc.interior_subsample;
     let (na, nw, ns) = (disc.a.len(), set.len(), s_idx.len());
     let lay = layout(lb.dim(), nb.dim(), na, nw, ns);
-    let weight = LAMBDA_NU * disc.b.len() as f64 / ns.max(1) as f64;
 
     let mut q = vec![0.0; lay.total];
     for v in &mut q[lay.u..lay.u + 2 * na] {
         *v = 1.0;
     }
-    for v in &mut q[lay.w..] {
-        *v = weight;
+    for (v, &weight) in q[lay.w..].iter_mut().zip(&disc.interior_weights) {
+        *v = LAMBDA_NU * weight;
     }
     for v in &mut q[lay.t..lay.w] {
         *v = T_WEIGHT;
@@ -740,13 +743,16 @@ mod tests {
                         &mut records,
                     )
                     .unwrap();
-                    // The objective Σ(u + v) + weight Σ w (and 1e-9 Σ t, negligible): read it
-                    // off the working-set solution's u, v and w.
+                    // The objective Σ(u + v) + λ_ν Σ weight_k w_k (and 1e-9 Σ t, negligible):
+                    // read it off the working-set solution's u, v and w.
                     let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
                     let (na, ns) = (disc.a.len(), disc.interior_subsample.len());
-                    let weight = LAMBDA_NU * disc.b.len() as f64 / ns as f64;
                     let objective = x[ml + mn..ml + mn + 2 * na].iter().sum::<f64>()
-                        + weight * x[x.len() - ns..].iter().sum::<f64>();
+                        + x[x.len() - ns..]
+                            .iter()
+                            .zip(&disc.interior_weights)
+                            .map(|(w, weight)| LAMBDA_NU * weight * w)
+                            .sum::<f64>();
                     let rel = (objective - whole.objective).abs() / whole.objective.abs().max(1.0);
                     // The bounds (20) hold at every sample, imposed or not.
                     let (abs_nu, radius) = nu_and_radius(&disc, &x, &bounds);

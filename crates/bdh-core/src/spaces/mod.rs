@@ -389,26 +389,48 @@ impl Default for LogSpaceBases {
     }
 }
 
-/// Indices of up to `count` points of `pts` by farthest-point sampling from the first.
-pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> Vec<usize> {
+/// Indices of up to `count` points of `pts` by farthest-point sampling from the first, and how
+/// many points of `pts` each stands for: the size of its Voronoi cell among `pts` (ties go to the
+/// earlier one), so that the weights sum to `|pts|`.
+pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> (Vec<usize>, Vec<f64>) {
     if pts.is_empty() {
-        return vec![];
+        return (vec![], vec![]);
     }
     let count = count.min(pts.len());
     let mut chosen = vec![0usize];
     let mut dist: Vec<f64> = pts.iter().map(|p| (p - pts[0]).norm()).collect();
+    let mut owner = vec![0u32; pts.len()];
     while chosen.len() < count {
         let (far, _) = dist
             .iter()
             .enumerate()
             .fold((0, -1.0), |b, (i, &d)| if d > b.1 { (i, d) } else { b });
+        let k = chosen.len() as u32;
         chosen.push(far);
         for (i, p) in pts.iter().enumerate() {
-            dist[i] = dist[i].min((p - pts[far]).norm());
+            let d = (p - pts[far]).norm();
+            if d < dist[i] {
+                dist[i] = d;
+                owner[i] = k;
+            }
         }
     }
-    chosen
+    let mut weights = vec![0.0; chosen.len()];
+    for &k in &owner {
+        weights[k as usize] += 1.0;
+    }
+    (chosen, weights)
 }
+
+/// Interior samples of Lν's `E_ν` (24) per real degree of freedom of `ν` (`2n` for a cage of `n`
+/// vertices), and their most. On the bench bend (10k triangles), the full objective
+/// `E_l + λ_ν Σ_B |ν - ν_g|` at the optimum on `S`, against the optimum on all of B, each sample
+/// weighted by its Voronoi cell: cage 50 (100 degrees of freedom) +0.33% at |S| 300, +0.075% at
+/// 500; cage 150 (300) +1.5% at 500, +2.9% at 300. Weighted uniformly (`|B|/|S|`, as before):
+/// cage 50 +1.14% at 300, +0.27% at 500; cage 150 +1.66% at 500. At cage 50 the problem on 300
+/// samples has 1000 fewer of its 2571 rows of `R` than on 500.
+pub const INTERIOR_PER_DOF: usize = 3;
+pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;
 
 /// Everything a projection needs that depends only on the shape, cage, mesh and samples.
 #[derive(Debug, Clone)]
@@ -446,8 +468,13 @@ pub struct Discretization {
     pub(crate) c_quadrature: Arc<DMatrix<Complex64>>,
     pub(crate) psi_basis: PsiBasis,
     pub(crate) log_basis: LogBasis,
-    /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread.
+    /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread:
+    /// [`INTERIOR_PER_DOF`] samples per real degree of freedom of ν, at most
+    /// [`INTERIOR_SUBSAMPLE_MAX`], unless set ([`Discretization::set_interior_subsample`]).
     pub interior_subsample: Vec<usize>,
+    /// How many samples of B each sample of S stands for in E_ν (its Voronoi cell among B; the
+    /// weights sum to |B|).
+    pub interior_weights: Vec<f64>,
     pub(crate) log_bases: LogSpaceBases,
     /// What the last projection left for the next (see [`working_set`]).
     pub warm: WarmStart,
@@ -488,7 +515,10 @@ impl Discretization {
         let d_a = cauchy::matrix(&z, &a, Order::First);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
         let log_basis = LogBasis::new(&c_a);
-        let interior_subsample = farthest_points(&b, 500);
+        let (interior_subsample, interior_weights) = farthest_points(
+            &b,
+            (INTERIOR_PER_DOF * 2 * z.len()).min(INTERIOR_SUBSAMPLE_MAX),
+        );
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
         Self {
@@ -519,6 +549,7 @@ impl Discretization {
             psi_basis,
             log_basis,
             interior_subsample,
+            interior_weights,
             log_bases: LogSpaceBases::default(),
             warm: WarmStart::default(),
             skip_tests: Default::default(),
@@ -627,10 +658,10 @@ impl Discretization {
     }
 
     /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
-    /// `count >= |B|`).
+    /// `count >= |B|`), each weighted by its Voronoi cell.
     pub fn set_interior_subsample(&mut self, count: usize) {
-        self.interior_subsample = if count >= self.b.len() {
-            (0..self.b.len()).collect()
+        (self.interior_subsample, self.interior_weights) = if count >= self.b.len() {
+            ((0..self.b.len()).collect(), vec![1.0; self.b.len()])
         } else {
             farthest_points(&self.b, count)
         };
