@@ -421,6 +421,101 @@ fn chord_loss(
     loss
 }
 
+/// A start for the chord problem on `set`, a working set grown from `old` (a strict subset), from
+/// `p`, a point of the chord problem on `old` (its restart point): the shared variables and rows
+/// as they were, each added sample's `t` just above `|ν|` there and its rows' slacks `h - G x`
+/// (at least `√μ`, so that the point is interior; its residual is the constraint's violation),
+/// their multipliers `μ / s` (`μ s⁻¹` on the second-order cone): centred at the point's `μ`.
+/// `None` when `old` is not a strict subset of `set` or `p` is not of its problem. Without it,
+/// the solve after a working set grew started from the default point (at cage 150 of the bench
+/// bend: 30 iterations after the 12 of the solve that found the new samples).
+fn grown_start(
+    d: Data,
+    old: &[usize],
+    set: &[usize],
+    p: &crate::conic::StartPoint,
+    centres: &[f64],
+) -> Option<crate::conic::StartPoint> {
+    let disc = d.disc;
+    let (lb, (nb, _, _)) = (disc.l_basis(), disc.nu_basis());
+    let (na, ns, ml, mn) = (
+        disc.a.len(),
+        disc.interior_subsample.len(),
+        lb.dim(),
+        nb.dim(),
+    );
+    let (nw0, nw) = (old.len(), set.len());
+    let (lay0, lay) = (layout(ml, mn, na, nw0, ns), layout(ml, mn, na, nw, ns));
+    let (rows0, rows1) = (rows(na, nw0, ns, true), rows(na, nw, ns, true));
+    if nw0 >= nw || p.x.len() != lay0.total || p.s.len() != rows0.total || p.z.len() != p.s.len() {
+        return None;
+    }
+    // Each sample of `set`, its position in `old` (both sorted).
+    let mut at_old = Vec::with_capacity(nw);
+    let mut k0 = 0;
+    for &i in set {
+        if k0 < nw0 && old[k0] == i {
+            at_old.push(Some(k0));
+            k0 += 1;
+        } else {
+            at_old.push(None);
+        }
+    }
+    if k0 < nw0 {
+        return None;
+    }
+    let mu = p.s.iter().zip(&p.z).map(|(a, b)| a * b).sum::<f64>() / p.s.len() as f64;
+    let floor = mu.max(1e-300).sqrt();
+    let mut x = vec![0.0; lay.total];
+    x[..lay.t].copy_from_slice(&p.x[..lay0.t]);
+    x[lay.w..].copy_from_slice(&p.x[lay0.w..]);
+    let (mut s, mut z) = (vec![0.0; rows1.total], vec![0.0; rows1.total]);
+    // The L1 fit's rows and E_ν's cones are the same on both sets.
+    s[..4 * na].copy_from_slice(&p.s[..4 * na]);
+    z[..4 * na].copy_from_slice(&p.z[..4 * na]);
+    s[rows1.soc_s..].copy_from_slice(&p.s[rows0.soc_s..]);
+    z[rows1.soc_s..].copy_from_slice(&p.z[rows0.soc_s..]);
+    let ln_big = d.bounds.big_sigma.ln();
+    for (k, &i) in set.iter().enumerate() {
+        let (b, ch, so) = (bound_row(na, k), chord_row(na, nw, k), rows1.soc_a + 3 * k);
+        if let Some(k0) = at_old[k] {
+            x[lay.t + k] = p.x[lay0.t + k0];
+            let (b0, ch0, so0) = (
+                bound_row(na, k0),
+                chord_row(na, nw0, k0),
+                rows0.soc_a + 3 * k0,
+            );
+            for (to, from, len) in [(b, b0, 2), (ch, ch0, CHORDS), (so, so0, 3)] {
+                s[to..to + len].copy_from_slice(&p.s[from..from + len]);
+                z[to..to + len].copy_from_slice(&p.z[from..from + len]);
+            }
+            continue;
+        }
+        let re_l: f64 = (0..ml).map(|j| lb.re[(i, j)] * x[lay.l + j]).sum();
+        let nu_re: f64 = (0..mn).map(|j| nb.re[(i, j)] * x[lay.nu + j]).sum();
+        let nu_im: f64 = (0..mn).map(|j| nb.im[(i, j)] * x[lay.nu + j]).sum();
+        let t = nu_re.hypot(nu_im) + floor;
+        x[lay.t + k] = t;
+        // (t, ν) ∈ Q³, with z = μ s⁻¹ = μ (s₀, -s₁, -s₂) / (s₀² - s₁² - s₂²).
+        let cone = [t, nu_re, nu_im];
+        let det = t * t - nu_re * nu_re - nu_im * nu_im;
+        for (n, v) in cone.iter().enumerate() {
+            s[so + n] = *v;
+            z[so + n] = mu * if n == 0 { *v } else { -*v } / det;
+        }
+        // t <= k, t + Re l <= ln Σ, and t below each chord: the slacks, floored.
+        let mut slacks = vec![d.bounds.k - t, ln_big - t - re_l];
+        for (a, room, slope) in chords(centres[k], d.bounds) {
+            slacks.push((room + slope * (re_l - a) - t) / slope);
+        }
+        for (r, v) in (b..b + 2).chain(ch..ch + CHORDS).zip(slacks) {
+            s[r] = v.max(floor);
+            z[r] = mu / s[r];
+        }
+    }
+    Some(crate::conic::StartPoint { x, s, z })
+}
+
 /// The centres (`known`: per sample of A, NaN where none) of the samples of `set`, if every one
 /// has one.
 fn known_centres(known: &[f64], set: &[usize]) -> Option<Vec<f64>> {
@@ -551,15 +646,36 @@ fn solve_problem(
                         Some(prepared),
                         records,
                     ),
-                    None => super::working_set::solve_restarted(
-                        "lnu_chords",
-                        solver,
-                        &prob.problem,
-                        set,
-                        restart,
-                        prepared,
-                        records,
-                    ),
+                    None => match restart
+                        .as_ref()
+                        .and_then(|(old, p)| grown_start(data, old, set, p, &c))
+                    {
+                        // The working set grew within this projection: from the last solve's
+                        // point, extended to the added samples.
+                        Some(p) => {
+                            let sol = super::timed_solve_from(
+                                "lnu_chords",
+                                solver,
+                                &prob.problem,
+                                Some(&p),
+                                Some(prepared),
+                                records,
+                            );
+                            if let Some(r) = sol.restart.as_ref() {
+                                *restart = Some((set.to_vec(), r.clone()));
+                            }
+                            sol
+                        }
+                        None => super::working_set::solve_restarted(
+                            "lnu_chords",
+                            solver,
+                            &prob.problem,
+                            set,
+                            restart,
+                            prepared,
+                            records,
+                        ),
+                    },
                 };
                 kept.put(prob);
                 round_start = sol.restart.clone();
@@ -806,6 +922,64 @@ mod tests {
         );
         let fresh = problem_on(data(&disc, &refs, &theta, &other), &set, Some(&centres));
         assert!(*kept.problem() == fresh);
+    }
+
+    /// A solve's restart point on a working set, grown to a superset (`grown_start`): the
+    /// shared variables and rows are kept, the point is interior, and a solve from it reaches the
+    /// optimum of a solve from the default start in fewer iterations.
+    #[test]
+    fn a_point_grown_to_a_larger_working_set_starts_its_solve() {
+        let (mut disc, g) = bent(330.0);
+        disc.set_interior_subsample(100);
+        let refs = ReferenceSamples::new(&disc, &g);
+        let theta = branch(&refs);
+        let d = data(&disc, &refs, &theta, &BOUNDS);
+        let na = disc.a.len();
+        let small: Vec<usize> = (0..na).step_by(4).collect();
+        let big: Vec<usize> = (0..na).filter(|i| i % 4 == 0 || i % 7 == 3).collect();
+        let centre = |set: &[usize]| -> Vec<f64> { set.iter().map(|_| -0.5).collect() };
+        let ipm = Ipm::default();
+        let first = ipm.solve(&problem_on(d, &small, Some(&centre(&small))));
+        let p = first.restart.expect("a restart point");
+        assert!(grown_start(d, &small, &small, &p, &centre(&small)).is_none());
+        assert!(grown_start(d, &big, &small, &p, &centre(&small)).is_none());
+        let grown = grown_start(d, &small, &big, &p, &centre(&big)).expect("a grown point");
+        let problem = problem_on(d, &big, Some(&centre(&big)));
+        assert_eq!(
+            (grown.x.len(), grown.s.len()),
+            (problem.q.len(), problem.h.len())
+        );
+        let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
+        assert_eq!(grown.x[..ml + mn + 2 * na], p.x[..ml + mn + 2 * na]);
+        let (lay0, lay) = (
+            layout(ml, mn, na, small.len(), 100),
+            layout(ml, mn, na, big.len(), 100),
+        );
+        for (k0, i) in small.iter().enumerate() {
+            let k = big.binary_search(i).unwrap();
+            assert_eq!(grown.x[lay.t + k], p.x[lay0.t + k0]);
+            let (b, b0) = (chord_row(na, big.len(), k), chord_row(na, small.len(), k0));
+            assert_eq!(grown.s[b..b + CHORDS], p.s[b0..b0 + CHORDS]);
+        }
+        // Interior: every orthant entry positive, every second-order block inside its cone.
+        let rows = rows(na, big.len(), 100, true);
+        for u in [&grown.s, &grown.z] {
+            assert!(u[..rows.orthant].iter().all(|&v| v > 0.0));
+            for c in u[rows.orthant..].chunks(3) {
+                assert!(c[0] > c[1].hypot(c[2]), "{c:?}");
+            }
+        }
+        let cold = ipm.solve(&problem);
+        let warm = ipm.solve_from(&problem, Some(&grown));
+        assert!(cold.status.is_usable() && warm.status.is_usable());
+        let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+        assert!(rel < 1e-6, "{rel:e}");
+        assert!(
+            warm.iterations < cold.iterations,
+            "{} against {}",
+            warm.iterations,
+            cold.iterations
+        );
     }
 
     /// A kept chord problem is edited for the next drag on the same discretization and set
