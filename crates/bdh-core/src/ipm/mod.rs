@@ -1348,25 +1348,98 @@ struct DenseCholesky {
     l: faer::Mat<f64>,
 }
 
+/// Cholesky factors of this order and more are computed by blocks, two threads sharing the
+/// off-diagonal solve and the update of the second diagonal block (see
+/// [`DenseCholesky::new`]).
+const SPLIT_CHOLESKY: usize = 400;
+
+/// `LLᵀ = A` in place on the lower triangle of `a`, by faer on one thread.
+fn cholesky_in_place(a: faer::MatMut<'_, f64>) -> Result<(), String> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt::factor;
+    let mut buffer = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+        a.nrows(),
+        faer::Par::Seq,
+        Default::default(),
+    ));
+    factor::cholesky_in_place(
+        a,
+        Default::default(),
+        faer::Par::Seq,
+        MemStack::new(&mut buffer),
+        Default::default(),
+    )
+    .map(|_| ())
+    .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))
+}
+
 impl DenseCholesky {
-    /// Factors `M` (its lower triangle) in place.
+    /// Factors `M` (its lower triangle) in place. From order [`SPLIT_CHOLESKY`], by 2×2
+    /// blocks: `L₁₁ = chol(M₁₁)`, `L₂₁ = M₂₁ L₁₁⁻ᵀ` (its rows in two halves, one per thread),
+    /// `M₂₂ - L₂₁L₂₁ᵀ` (its rows split where the two parts take equal work), `L₂₂` of that.
+    /// The blocks are the same whichever thread runs them, so the factor is too.
     fn new(mut m: faer::Mat<f64>) -> Result<Self, String> {
-        use faer::dyn_stack::{MemBuffer, MemStack};
-        use faer::linalg::cholesky::llt::factor;
         let n = m.nrows();
-        let mut buffer = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
-            n,
-            faer::Par::Seq,
-            Default::default(),
-        ));
-        factor::cholesky_in_place(
-            m.as_mut(),
-            Default::default(),
-            faer::Par::Seq,
-            MemStack::new(&mut buffer),
-            Default::default(),
-        )
-        .map_err(|e| format!("the Schur complement is not positive definite: {e:?}"))?;
+        if n < SPLIT_CHOLESKY {
+            cholesky_in_place(m.as_mut())?;
+            return Ok(Self { l: m });
+        }
+        let h = n / 2;
+        let rest = n - h;
+        let (mut top, bottom) = m.as_mut().split_at_row_mut(h);
+        cholesky_in_place(top.as_mut().submatrix_mut(0, 0, h, h))?;
+        let l11 = top.as_ref().submatrix(0, 0, h, h);
+        let (mut l21, mut m22) = bottom.split_at_col_mut(h);
+        // L₁₁ L₂₁ᵀ = M₂₁ᵀ, the columns of L₂₁ᵀ (rows of L₂₁) in two halves.
+        {
+            let (first, second) = l21.as_mut().transpose_mut().split_at_col_mut(rest / 2);
+            let solve = |x: faer::MatMut<'_, f64>| {
+                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                    l11,
+                    x,
+                    faer::Par::Seq,
+                )
+            };
+            crate::parallel::join(true, || solve(first), || solve(second));
+        }
+        // M₂₂ ← M₂₂ - L₂₁L₂₁ᵀ on the lower triangle: rows 0..r of it (r²/2 products) on one
+        // thread, the rest ((rest - r) r + (rest - r)²/2) on the other, r = rest/√2.
+        {
+            let l21 = l21.as_ref();
+            let r = (rest as f64 / std::f64::consts::SQRT_2) as usize;
+            let (upper, mut lower) = m22.as_mut().split_at_row_mut(r);
+            let lower_triangle = |dst: faer::MatMut<'_, f64>, rows: faer::MatRef<'_, f64>| {
+                faer::linalg::matmul::triangular::matmul(
+                    dst,
+                    faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
+                    faer::Accum::Add,
+                    rows,
+                    faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+                    rows.transpose(),
+                    faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+                    -1.0,
+                    faer::Par::Seq,
+                )
+            };
+            crate::parallel::join(
+                true,
+                || lower_triangle(upper.submatrix_mut(0, 0, r, r), l21.subrows(0, r)),
+                || {
+                    let below = l21.subrows(r, rest - r);
+                    let (left, right) = lower.as_mut().split_at_col_mut(r);
+                    faer::linalg::matmul::matmul(
+                        left,
+                        faer::Accum::Add,
+                        below,
+                        l21.subrows(0, r).transpose(),
+                        -1.0,
+                        faer::Par::Seq,
+                    );
+                    lower_triangle(right.submatrix_mut(0, 0, rest - r, rest - r), below);
+                },
+            );
+        }
+        cholesky_in_place(m22)?;
         Ok(Self { l: m })
     }
 
@@ -2066,6 +2139,46 @@ mod tests {
         let mut cones = vec![Cone::Nonnegative(orthant)];
         cones.extend(std::iter::repeat_n(Cone::SecondOrder(3), socs));
         ConicProblem { p, q, g, h, cones }
+    }
+
+    /// The blocked factor (two threads, from order `SPLIT_CHOLESKY`) is faer's own to rounding,
+    /// solves `M x = b`, and is the same bits on the crate's threads or the caller's.
+    #[test]
+    fn a_large_cholesky_factor_by_blocks_is_the_factor() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(21);
+        let n = SPLIT_CHOLESKY + 101;
+        let a = faer::Mat::<f64>::from_fn(n, n + 7, |_, _| rng.random_range(-1.0..1.0));
+        let mut m = lower_gram(a.as_ref(), a.transpose());
+        for j in 0..n {
+            m[(j, j)] += 1e-3;
+        }
+        let by_blocks = DenseCholesky::new(m.clone()).expect("positive definite");
+        let on_pool = crate::parallel::install(|| DenseCholesky::new(m.clone()).unwrap());
+        let mut whole = m.clone();
+        cholesky_in_place(whole.as_mut()).unwrap();
+        for j in 0..n {
+            for i in j..n {
+                let (l, w) = (by_blocks.l[(i, j)], whole[(i, j)]);
+                assert!(
+                    (l - w).abs() <= 1e-10 * (1.0 + w.abs()),
+                    "({i}, {j}): {l} {w}"
+                );
+                assert_eq!(l.to_bits(), on_pool.l[(i, j)].to_bits());
+            }
+        }
+        let b: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut x = b.clone();
+        by_blocks.solve_in_place(&mut x);
+        for i in 0..n {
+            let mx: f64 = (0..n)
+                .map(|j| if i >= j { m[(i, j)] } else { m[(j, i)] } * x[j])
+                .sum();
+            assert!(
+                (mx - b[i]).abs() < 1e-8 * (1.0 + b[i].abs()),
+                "{i}: {mx} {}",
+                b[i]
+            );
+        }
     }
 
     #[test]
