@@ -637,45 +637,39 @@ fn solve_problem(
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
                 let prob = chord_problem(kept, data, set, &c);
-                let sol = match round_start.take() {
-                    Some(p) => super::timed_solve_from(
-                        "lnu_chords",
-                        solver,
-                        &prob.problem,
-                        Some(&p),
-                        Some(prepared),
-                        records,
-                    ),
-                    None => match restart
+                // From the last round's point; else, where the working set grew within this
+                // projection, from the last solve's point extended to the added samples (that
+                // solve's restart point then carries on); else from the carried restart point.
+                let from = round_start.take().map(|p| (p, false)).or_else(|| {
+                    restart
                         .as_ref()
                         .and_then(|(old, p)| grown_start(data, old, set, p, &c))
-                    {
-                        // The working set grew within this projection: from the last solve's
-                        // point, extended to the added samples.
-                        Some(p) => {
-                            let sol = super::timed_solve_from(
-                                "lnu_chords",
-                                solver,
-                                &prob.problem,
-                                Some(&p),
-                                Some(prepared),
-                                records,
-                            );
-                            if let Some(r) = sol.restart.as_ref() {
-                                *restart = Some((set.to_vec(), r.clone()));
-                            }
-                            sol
-                        }
-                        None => super::working_set::solve_restarted(
+                        .map(|p| (p, true))
+                });
+                let sol = match from {
+                    Some((p, grown)) => {
+                        let sol = super::timed_solve_from(
                             "lnu_chords",
                             solver,
                             &prob.problem,
-                            set,
-                            restart,
-                            prepared,
+                            Some(&p),
+                            Some(prepared),
                             records,
-                        ),
-                    },
+                        );
+                        if let Some(r) = sol.restart.as_ref().filter(|_| grown) {
+                            *restart = Some((set.to_vec(), r.clone()));
+                        }
+                        sol
+                    }
+                    None => super::working_set::solve_restarted(
+                        "lnu_chords",
+                        solver,
+                        &prob.problem,
+                        set,
+                        restart,
+                        prepared,
+                        records,
+                    ),
                 };
                 kept.put(prob);
                 round_start = sol.restart.clone();
