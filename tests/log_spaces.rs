@@ -246,8 +246,8 @@ fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
         );
         assert!(rel < 1e-6, "{name}: {rel:e}");
         // The exponential cones' end game, where the gap closes slowly, follows another path
-        // (here 32 iterations against 25; on the bench bend's first projections 23-36 against
-        // 31-45).
+        // (here 32 iterations at 1e-7 against 25 at 1e-8; on the bench bend's first
+        // projections 23-36 at 1e-7 against 31-45 at 1e-8).
         if name == "h" {
             assert!(b.iterations <= a.iterations, "{name}");
         }

@@ -142,13 +142,14 @@ impl Default for Ipm {
     }
 }
 
-/// The relative gap and residual tolerance of [`Ipm::interactive`], against the default 1e-8
-/// (clarabel's). A solve's last one or two iterations only take the gap and residuals from
-/// about 1e-7 to 1e-8, and the last needs the most refinement of its Newton step (up to six
-/// solves). On Lν's drags of the bench bend: 16 progressive 1° drags at cage 50 took 9.9
-/// iterations each instead of 12.0, the bench's drag after drags 41 ms instead of 46 at cage 50
-/// and 268 instead of 313 at cage 150 (one run each, interleaved). The optimum moves by less
-/// than 1e-6 relative (tested) and the certificate checks the bounds to 1e-4.
+/// The gap (absolute or relative) and relative residual tolerance of [`Ipm::interactive`],
+/// against the default 1e-8 (clarabel's). A solve's last one or two iterations only take the
+/// gap and residuals from about 1e-7 to 1e-8, and the last needs the most refinement of its
+/// Newton step (up to six solves). On Lν's drags of the bench bend (a loop of the drags, one
+/// run each, not criterion): 16 progressive 1° drags at cage 50 took 9.9 iterations each
+/// instead of 12.0, the bench's drag after drags 41 ms instead of 46 at cage 50 and 268
+/// instead of 313 at cage 150. The optimum moves by less than 1e-6 relative (tested) and the
+/// certificate checks the bounds to 1e-4.
 pub const INTERACTIVE_TOL: f64 = 1e-7;
 
 impl Ipm {
@@ -1768,20 +1769,31 @@ fn iterate_from(
             return Ok((SolveStatus::Cancelled, x, s, z, iteration));
         }
         let px = st.p_times(&x);
-        let (gx, gtz) = carried.take().unwrap_or_else(|| (st.gx(&x), st.gtz(&z)));
-        let rx: Vec<f64> = (0..n).map(|j| px[j] + q[j] + gtz[j]).collect();
-        let rz: Vec<f64> = (0..m).map(|i| gx[i] + s[i] - h[i]).collect();
+        let was_carried = carried.is_some();
+        let (mut gx, mut gtz) = carried.take().unwrap_or_else(|| (st.gx(&x), st.gtz(&z)));
         let xpx = dot(&x, &px);
         let pobj = 0.5 * xpx + dot(q, &x);
         let dobj = -0.5 * xpx - dot(h, &z);
         let gap = dot(&s, &z);
-        // Residuals relative to the size of the terms they balance (as clarabel does): with a
-        // constraint that has no interior (a bound met with equality at the optimum) its
-        // multiplier grows without bound and ‖Gᵀz‖ with it.
-        let pres = norm_inf(&rz) / hnorm.max(norm_inf(&gx)).max(norm_inf(&s));
-        let dres_scale = qnorm.max(norm_inf(&px)).max(norm_inf(&gtz));
-        let dres = norm_inf(&rx) / dres_scale;
         let rel_gap = gap / pobj.abs().min(dobj.abs()).max(1.0);
+        // The residuals and their relative sizes (as clarabel measures them: relative to the
+        // terms they balance; with a constraint that has no interior, a bound met with equality
+        // at the optimum, its multiplier grows without bound and ‖Gᵀz‖ with it).
+        let residuals = |gx: &[f64], gtz: &[f64]| {
+            let rx: Vec<f64> = (0..n).map(|j| px[j] + q[j] + gtz[j]).collect();
+            let rz: Vec<f64> = (0..m).map(|i| gx[i] + s[i] - h[i]).collect();
+            let pres = norm_inf(&rz) / hnorm.max(norm_inf(gx)).max(norm_inf(&s));
+            let dres_scale = qnorm.max(norm_inf(&px)).max(norm_inf(gtz));
+            let dres = norm_inf(&rx) / dres_scale;
+            (rx, rz, pres, dres_scale, dres)
+        };
+        let (mut rx, mut rz, mut pres, mut dres_scale, mut dres) = residuals(&gx, &gtz);
+        let gap_met = gap <= settings.tol_gap || rel_gap <= settings.tol_gap;
+        if was_carried && gap_met && pres <= settings.tol_feas && dres <= settings.tol_feas {
+            // A solve ends on products computed afresh, not on carried ones.
+            (gx, gtz) = (st.gx(&x), st.gtz(&z));
+            (rx, rz, pres, dres_scale, dres) = residuals(&gx, &gtz);
+        }
         if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
             *restart = Some(StartPoint {
                 x: x.clone(),
@@ -2141,43 +2153,45 @@ mod tests {
         ConicProblem { p, q, g, h, cones }
     }
 
-    /// The blocked factor (two threads, from order `SPLIT_CHOLESKY`) is faer's own to rounding,
-    /// solves `M x = b`, and is the same bits on the crate's threads or the caller's.
+    /// The blocked factor (two threads, from order `SPLIT_CHOLESKY`: at it and above) is faer's
+    /// own to rounding, solves `M x = b`, and is the same bits on the crate's threads or the
+    /// caller's.
     #[test]
     fn a_large_cholesky_factor_by_blocks_is_the_factor() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(21);
-        let n = SPLIT_CHOLESKY + 101;
-        let a = faer::Mat::<f64>::from_fn(n, n + 7, |_, _| rng.random_range(-1.0..1.0));
-        let mut m = lower_gram(a.as_ref(), a.transpose());
-        for j in 0..n {
-            m[(j, j)] += 1e-3;
-        }
-        let by_blocks = DenseCholesky::new(m.clone()).expect("positive definite");
-        let on_pool = crate::parallel::install(|| DenseCholesky::new(m.clone()).unwrap());
-        let mut whole = m.clone();
-        cholesky_in_place(whole.as_mut()).unwrap();
-        for j in 0..n {
-            for i in j..n {
-                let (l, w) = (by_blocks.l[(i, j)], whole[(i, j)]);
-                assert!(
-                    (l - w).abs() <= 1e-10 * (1.0 + w.abs()),
-                    "({i}, {j}): {l} {w}"
-                );
-                assert_eq!(l.to_bits(), on_pool.l[(i, j)].to_bits());
+        for n in [SPLIT_CHOLESKY, SPLIT_CHOLESKY + 101] {
+            let a = faer::Mat::<f64>::from_fn(n, n + 7, |_, _| rng.random_range(-1.0..1.0));
+            let mut m = lower_gram(a.as_ref(), a.transpose());
+            for j in 0..n {
+                m[(j, j)] += 1e-3;
             }
-        }
-        let b: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
-        let mut x = b.clone();
-        by_blocks.solve_in_place(&mut x);
-        for i in 0..n {
-            let mx: f64 = (0..n)
-                .map(|j| if i >= j { m[(i, j)] } else { m[(j, i)] } * x[j])
-                .sum();
-            assert!(
-                (mx - b[i]).abs() < 1e-8 * (1.0 + b[i].abs()),
-                "{i}: {mx} {}",
-                b[i]
-            );
+            let by_blocks = DenseCholesky::new(m.clone()).expect("positive definite");
+            let on_pool = crate::parallel::install(|| DenseCholesky::new(m.clone()).unwrap());
+            let mut whole = m.clone();
+            cholesky_in_place(whole.as_mut()).unwrap();
+            for j in 0..n {
+                for i in j..n {
+                    let (l, w) = (by_blocks.l[(i, j)], whole[(i, j)]);
+                    assert!(
+                        (l - w).abs() <= 1e-10 * (1.0 + w.abs()),
+                        "({i}, {j}): {l} {w}"
+                    );
+                    assert_eq!(l.to_bits(), on_pool.l[(i, j)].to_bits());
+                }
+            }
+            let b: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+            let mut x = b.clone();
+            by_blocks.solve_in_place(&mut x);
+            for i in 0..n {
+                let mx: f64 = (0..n)
+                    .map(|j| if i >= j { m[(i, j)] } else { m[(j, i)] } * x[j])
+                    .sum();
+                assert!(
+                    (mx - b[i]).abs() < 1e-8 * (1.0 + b[i].abs()),
+                    "{i}: {mx} {}",
+                    b[i]
+                );
+            }
         }
     }
 

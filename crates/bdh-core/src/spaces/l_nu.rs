@@ -279,6 +279,11 @@ fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, V
     for v in &mut q[lay.u..lay.u + 2 * na] {
         *v = 1.0;
     }
+    debug_assert_eq!(
+        disc.interior_weights.len(),
+        ns,
+        "a weight per interior sample"
+    );
     for (v, &weight) in q[lay.w..].iter_mut().zip(&disc.interior_weights) {
         *v = LAMBDA_NU * weight;
     }
@@ -359,8 +364,9 @@ fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, V
 const CHORDS: usize = 6;
 /// Chord problems tried before the exponential cones, and the largest first-order cost of the
 /// chords relative to the objective that a solution keeps (see [`chord_loss`]). 1e-7 is ten
-/// times the interior-point method's own relative gap: a second round below it re-solves for
-/// less than the first round's rounding.
+/// times the interior-point method's default relative gap and equal to its interactive one
+/// (`Ipm::interactive`): a second round below it re-solves for no more than the first round's
+/// own inaccuracy.
 const CHORD_ROUNDS: usize = 3;
 const CHORD_LOSS: f64 = 1e-7;
 const CHORD_HALF_WIDTH: f64 = 1e-3;
@@ -426,9 +432,12 @@ fn chord_loss(
 /// as they were, each added sample's `t` just above `|ν|` there and its rows' slacks `h - G x`
 /// (at least `√μ`, so that the point is interior; its residual is the constraint's violation),
 /// their multipliers `μ / s` (`μ s⁻¹` on the second-order cone): centred at the point's `μ`.
-/// `None` when `old` is not a strict subset of `set` or `p` is not of its problem. Without it,
-/// the solve after a working set grew started from the default point (at cage 150 of the bench
-/// bend: 30 iterations after the 12 of the solve that found the new samples).
+/// `None` when `old` is not a strict subset of `set` or `p` is not of its problem. Used where
+/// a working set grows within a projection, and at a drag's first solve when the carried
+/// restart point's set is a strict subset of the drag's (the set of the samples with a centre,
+/// when the restart's does not cover the initial set). Without it, the solve after a working
+/// set grew started from the default point (at cage 150 of the bench bend: 30 iterations after
+/// the 12 of the solve that found the new samples).
 fn grown_start(
     d: Data,
     old: &[usize],
@@ -498,7 +507,8 @@ fn grown_start(
         x[lay.t + k] = t;
         // (t, ν) ∈ Q³, with z = μ s⁻¹ = μ (s₀, -s₁, -s₂) / (s₀² - s₁² - s₂²).
         let cone = [t, nu_re, nu_im];
-        let det = t * t - nu_re * nu_re - nu_im * nu_im;
+        // t² - |ν|² with t = |ν| + √μ, without cancellation.
+        let det = floor * (2.0 * nu_re.hypot(nu_im) + floor);
         for (n, v) in cone.iter().enumerate() {
             s[so + n] = *v;
             z[so + n] = mu * if n == 0 { *v } else { -*v } / det;
@@ -637,8 +647,9 @@ fn solve_problem(
             for _ in 0..CHORD_ROUNDS {
                 let Some(c) = current.take() else { break };
                 let prob = chord_problem(kept, data, set, &c);
-                // From the last round's point; else, where the working set grew within this
-                // projection, from the last solve's point extended to the added samples (that
+                // From the last round's point; else, where the set is a strict superset of the
+                // carried restart point's (it grew within this projection, or a drag took the
+                // samples with a centre), from that point extended to the added samples (this
                 // solve's restart point then carries on); else from the carried restart point.
                 let from = round_start.take().map(|p| (p, false)).or_else(|| {
                     restart
@@ -949,14 +960,32 @@ mod tests {
             layout(ml, mn, na, small.len(), 100),
             layout(ml, mn, na, big.len(), 100),
         );
+        let (rows0, rows) = (
+            rows(na, small.len(), 100, true),
+            rows(na, big.len(), 100, true),
+        );
+        for u in [(&grown.s, &p.s), (&grown.z, &p.z)] {
+            assert_eq!(u.0[..4 * na], u.1[..4 * na]);
+            assert_eq!(u.0[rows.soc_s..], u.1[rows0.soc_s..]);
+        }
+        assert_eq!(grown.x[lay.w..], p.x[lay0.w..]);
         for (k0, i) in small.iter().enumerate() {
             let k = big.binary_search(i).unwrap();
             assert_eq!(grown.x[lay.t + k], p.x[lay0.t + k0]);
-            let (b, b0) = (chord_row(na, big.len(), k), chord_row(na, small.len(), k0));
-            assert_eq!(grown.s[b..b + CHORDS], p.s[b0..b0 + CHORDS]);
+            for (at, at0, len) in [
+                (bound_row(na, k), bound_row(na, k0), 2),
+                (
+                    chord_row(na, big.len(), k),
+                    chord_row(na, small.len(), k0),
+                    CHORDS,
+                ),
+                (rows.soc_a + 3 * k, rows0.soc_a + 3 * k0, 3),
+            ] {
+                assert_eq!(grown.s[at..at + len], p.s[at0..at0 + len]);
+                assert_eq!(grown.z[at..at + len], p.z[at0..at0 + len]);
+            }
         }
         // Interior: every orthant entry positive, every second-order block inside its cone.
-        let rows = rows(na, big.len(), 100, true);
         for u in [&grown.s, &grown.z] {
             assert!(u[..rows.orthant].iter().all(|&v| v > 0.0));
             for c in u[rows.orthant..].chunks(3) {

@@ -428,7 +428,7 @@ pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> (Vec<usize>, V
 /// weighted by its Voronoi cell: cage 50 (100 degrees of freedom) +0.33% at |S| 300, +0.075% at
 /// 500; cage 150 (300) +1.5% at 500, +2.9% at 300. Weighted uniformly (`|B|/|S|`, as before):
 /// cage 50 +1.14% at 300, +0.27% at 500; cage 150 +1.66% at 500. At cage 50 the problem on 300
-/// samples has 1000 fewer of its 2571 rows of `R` than on 500.
+/// samples has 400 fewer of the 2571 rows of `R` it has on 500.
 pub const INTERIOR_PER_DOF: usize = 3;
 pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;
 
