@@ -554,20 +554,26 @@ pub fn nu_coefficients(disc: &Discretization, x: &[f64]) -> Vec<num_complex::Com
 
 /// `|ν(p_i)|` and the radius `min(k, ln Σ - Re l(p_i), 1 - σ e^{-Re l(p_i)})` the bounds (20)
 /// allow it at every sample of A, for a solution `x` (only its ξ_l, ξ_ν are read).
-fn nu_and_radius(disc: &Discretization, x: &[f64], bounds: &Bounds) -> (Vec<f64>, Vec<f64>) {
+/// `Re l` and `|ν|` at every sample of A for the variables `x` (products with the bases'
+/// columns, not row by row).
+fn re_l_and_abs_nu(disc: &Discretization, x: &[f64]) -> (nalgebra::DVector<f64>, Vec<f64>) {
     let lb = disc.l_basis();
     let (nb, _, _) = disc.nu_basis();
     let (ml, mn) = (lb.dim(), nb.dim());
     let xl = nalgebra::DVector::from_column_slice(&x[..ml]);
     let xn = nalgebra::DVector::from_column_slice(&x[ml..ml + mn]);
-    let re_l = &lb.re * &xl;
     let (nu_re, nu_im) = (&nb.re * &xn, &nb.im * &xn);
-    let ln_big = bounds.big_sigma.ln();
     let abs_nu = nu_re
         .iter()
         .zip(nu_im.iter())
         .map(|(a, b)| a.hypot(*b))
         .collect();
+    (&lb.re * &xl, abs_nu)
+}
+
+fn nu_and_radius(disc: &Discretization, x: &[f64], bounds: &Bounds) -> (Vec<f64>, Vec<f64>) {
+    let (re_l, abs_nu) = re_l_and_abs_nu(disc, x);
+    let ln_big = bounds.big_sigma.ln();
     let radius = re_l
         .iter()
         .map(|&l| {
@@ -629,9 +635,8 @@ fn solve_problem(
     let lb = disc.l_basis();
     let ml = lb.dim();
     let re_l_at = |x: &[f64], set: &[usize]| -> Vec<f64> {
-        set.iter()
-            .map(|&i| (0..ml).map(|j| lb.re[(i, j)] * x[j]).sum())
-            .collect()
+        let all = &lb.re * nalgebra::DVector::from_column_slice(&x[..ml]);
+        set.iter().map(|&i| all[i]).collect()
     };
     let solved = super::working_set::solve_on_working_set(
         na,
@@ -742,13 +747,11 @@ fn solve_once(
     let nu = nb.coefficients(&x[ml..ml + mn]);
     // How often the convexified Σ bound (19) is active: |ν| = ln Σ - Re l up to 1e-6.
     let ln_big = bounds.big_sigma.ln();
-    let active = (0..disc.a.len())
-        .filter(|&i| {
-            let re_l: f64 = (0..ml).map(|j| lb.re[(i, j)] * x[j]).sum();
-            let nu_re: f64 = (0..mn).map(|j| nb.re[(i, j)] * x[ml + j]).sum();
-            let nu_im: f64 = (0..mn).map(|j| nb.im[(i, j)] * x[ml + j]).sum();
-            nu_re.hypot(nu_im) >= ln_big - re_l - 1e-6
-        })
+    let (re_l, abs_nu) = re_l_and_abs_nu(disc, &x);
+    let active = re_l
+        .iter()
+        .zip(&abs_nu)
+        .filter(|&(l, a)| *a >= ln_big - l - 1e-6)
         .count();
     Ok(Solved {
         map: LogHarmonicMap {
