@@ -613,6 +613,7 @@ impl<'a> Factored<'a> {
                     m.as_mut().submatrix_mut(cols.start, cols.start, w, w),
                     sub,
                     sub.transpose(),
+                    1.0,
                 );
             }
             m

@@ -1410,17 +1410,7 @@ impl DenseCholesky {
             let r = (rest as f64 / std::f64::consts::SQRT_2) as usize;
             let (upper, mut lower) = m22.as_mut().split_at_row_mut(r);
             let lower_triangle = |dst: faer::MatMut<'_, f64>, rows: faer::MatRef<'_, f64>| {
-                faer::linalg::matmul::triangular::matmul(
-                    dst,
-                    faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
-                    faer::Accum::Add,
-                    rows,
-                    faer::linalg::matmul::triangular::BlockStructure::Rectangular,
-                    rows.transpose(),
-                    faer::linalg::matmul::triangular::BlockStructure::Rectangular,
-                    -1.0,
-                    faer::Par::Seq,
-                )
+                add_lower_gram(dst, rows, rows.transpose(), -1.0)
             };
             crate::parallel::join(
                 true,
@@ -1464,8 +1454,13 @@ impl DenseCholesky {
     }
 }
 
-/// `out += A B` on the lower triangle (which the callers know to be symmetric), by faer.
-fn add_lower_gram(out: faer::MatMut<'_, f64>, a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) {
+/// `out += alpha A B` on the lower triangle (which the callers know to be symmetric), by faer.
+fn add_lower_gram(
+    out: faer::MatMut<'_, f64>,
+    a: faer::MatRef<'_, f64>,
+    b: faer::MatRef<'_, f64>,
+    alpha: f64,
+) {
     faer::linalg::matmul::triangular::matmul(
         out,
         faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
@@ -1474,7 +1469,7 @@ fn add_lower_gram(out: faer::MatMut<'_, f64>, a: faer::MatRef<'_, f64>, b: faer:
         faer::linalg::matmul::triangular::BlockStructure::Rectangular,
         b,
         faer::linalg::matmul::triangular::BlockStructure::Rectangular,
-        1.0,
+        alpha,
         faer::Par::Seq,
     );
 }
@@ -1482,7 +1477,7 @@ fn add_lower_gram(out: faer::MatMut<'_, f64>, a: faer::MatRef<'_, f64>, b: faer:
 /// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
 fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
     let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
-    add_lower_gram(out.as_mut(), a, b);
+    add_lower_gram(out.as_mut(), a, b, 1.0);
     out
 }
 
