@@ -18,9 +18,13 @@
 //! `G dx` (`Factored::reduced`) folds `Gᵀu`'s dense part into the same `Vᵀ` product and takes
 //! `G dx`'s from the back substitution's `V x_D`.
 //!
-//! Each row `t` of a cluster's `R₂₂ V` combines its vectors `t..d`, so it is zero outside their
-//! hull; rows of equal hull form a segment of `R`, stored only on the segment's columns, and
-//! `RᵀR` is one product per segment.
+//! Each row `t` of a cluster's `R₂₂ V` combines its vectors `t..d` (ordered by their hulls), so
+//! it is zero outside their hull; rows of equal hull form a segment of `R`, and `RᵀR` is one
+//! product per segment on the segment's columns, its rows written a chunk at a time just before
+//! the chunk's product. Where a cluster's vectors split into two groups of disjoint hulls (Lν's
+//! `Re l_i` and `ν_i`), its rows of the first group are taken apart (see [`GramSegment`]).
+//! Clusters whose rows share a dense vector join (Lν's bound and chord rows of a sample and its
+//! L1 pair, all on `Re l_i`), so that the vector is one row of `R` and of `V`.
 //!
 //! Problems without this structure (local columns coupled through P to other clusters or to
 //! dense columns, clusters larger than [`MAX_ROWS`]) use the general path of the parent module.
@@ -28,14 +32,16 @@
 use super::{Block, Scaling, Structure, dot};
 
 /// The products of an iteration are split between two threads
-/// ([`crate::parallel::join`]) where a half is worth a thread's wake-up: `RᵀR` from this many
-/// multiply-adds (`Σ rows · columns² / 2` over R's segments), the clusters' factors and R's
-/// rows from this many entries of R, the products with `V` and `Vᵀ` from this many entries of
-/// `V` touched. Measured on Lν's chord problem (drag after drags, bench bend): at cage 150
-/// (3358 clusters, `RᵀR` 3.0e8, R 1.6e6, V 1.5e6) the split took an iteration from 28-32 to
-/// 19-21 ms. At cage 50 (1581 clusters, 1.7e7, 2.8e5, 2.6e5) splitting everything cost more
-/// than it saved (median drag 54 -> 61 ms: the products with V take 65 µs, short against the
-/// threads' wake-ups); `RᵀR` and R's rows alone saved about 2 ms a drag.
+/// ([`crate::parallel::join`]) where a half is worth a thread's wake-up: `RᵀR` with its rows
+/// from this many multiply-adds (`Σ rows · columns² / 2` over R's segments, and
+/// `rows · columns · columns'` for their cross blocks), the clusters' factors from this many
+/// entries of R, the products with `V` and `Vᵀ` from this many entries of `V` touched.
+/// Measured on Lν's chord problem (drag after drags, bench bend), before clusters sharing a
+/// vector joined and split rows: at cage 150 (3358 clusters, `RᵀR` 3.0e8, R 1.6e6, V 1.5e6)
+/// the split took an iteration from 28-32 to 19-21 ms. At cage 50 (1581 clusters, 1.7e7,
+/// 2.8e5, 2.6e5) splitting everything cost more than it saved (median drag 54 -> 61 ms: the
+/// products with V take 65 µs, short against the threads' wake-ups); `RᵀR` and R's rows alone
+/// saved about 2 ms a drag.
 const SPLIT_GRAM: usize = 10_000_000;
 const SPLIT_ROWS: usize = 200_000;
 const SPLIT_PRODUCT: usize = 500_000;
@@ -68,11 +74,9 @@ struct Cluster {
     e: Vec<f64>,
     /// The first row of the cluster's distinct dense vectors in [`Clusters::v`].
     v0: usize,
-    /// Its rows of `R` (`R₂₂ V`, one per distinct vector): each one's offset in
-    /// `Factored::new`'s buffer of `R` (rows ordered by support, see [`Support`], each stored on
-    /// its segment's columns only) and the dense columns it touches (row `t` combines the vectors `t..d`: the hull of theirs). Lν's bound rows see
-    /// `Re l` (ξ_l) first and `ν` (ξ_ν) after, so only their first row spans both.
-    r_rows: Vec<(usize, std::ops::Range<usize>)>,
+    /// Where its vectors (ordered by hull) split into two groups of disjoint hulls, the first
+    /// vector of the second (`d` when they do not): see [`GramSegment`].
+    cut: usize,
     /// `√P_ii` of the local columns (P diagonal among them).
     p_sqrt: Vec<f64>,
 }
@@ -129,6 +133,133 @@ fn by_support(hulls: &[std::ops::Range<usize>], nd: usize) -> (Vec<usize>, Suppo
     (order, Support { segments })
 }
 
+/// Row `t` of a cluster's `R₂₂ V` on its vectors `g0..g1` only:
+/// `Σ_{g0 ≤ g < g1} R[q + t, q + g] v_g`.
+#[derive(Debug, Clone, Copy)]
+struct RowRef {
+    cluster: u32,
+    t: u16,
+    g0: u16,
+    g1: u16,
+}
+
+/// Rows of `R` zero outside the columns `cols`: `AᵀA` (`A` the rows) is added to `RᵀR` on
+/// `cols × cols`. With `cross`, each row has a partner `b` zero outside the later columns
+/// `cross.0`, and `BᵀA` is added on `cross.0 × cols`.
+///
+/// A cluster whose vectors (in order of their hulls) split into two groups of disjoint hulls
+/// `H₁ < H₂` (Lν's bound rows see `Re l_i` on ξ_l and `ν_i` on ξ_ν) has
+/// `R₂₂ = [[R₁, R₁₂], [0, R₂]]` in that order. Its rows of the first group as they stand
+/// touch `H₁ ∪ H₂`, a Gram of `|H₁ ∪ H₂|²/2` each. Instead its share of `RᵀR`,
+/// `V₁ᵀR₁ᵀR₁V₁ + V₂ᵀ(R₁₂ᵀR₁₂ + R₂ᵀR₂)V₂` and the cross block `V₂ᵀR₁₂ᵀR₁V₁`, is taken as
+/// the rows `R₁V₁` on `H₁` with the partners `R₁₂V₂` on `H₂`, and the rows `T V₂` on `H₂`,
+/// `T` the triangular factor of `[R₁₂; R₂]` (which takes `R₂`'s place in the cluster's
+/// factor): `|H₁|²/2 + |H₁||H₂|` a row of the first group, and as many rows on `H₂` as
+/// before.
+#[derive(Debug, Clone)]
+struct GramSegment {
+    cols: std::ops::Range<usize>,
+    rows: Vec<RowRef>,
+    cross: Option<(std::ops::Range<usize>, Vec<RowRef>)>,
+}
+
+/// Rows of `R` written and added to `RᵀR` this many at a time (a chunk of rows stays in a
+/// core's cache between the two).
+const GRAM_CHUNK: usize = 128;
+
+/// The smallest range that covers `a` and `b` (either may be empty).
+fn cover(a: std::ops::Range<usize>, b: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+    match (a.is_empty(), b.is_empty()) {
+        (true, _) => b.clone(),
+        (_, true) => a,
+        _ => a.start.min(b.start)..a.end.max(b.end),
+    }
+}
+
+/// The rows of `R` by segments (each cluster's `cut` set where its vectors split), and the work
+/// of `RᵀR` (multiply-adds) and of writing its rows (entries). With more than
+/// [`MAX_SEGMENTS`] distinct segments, one segment of every row over all `nd` columns.
+fn gram_segments(
+    list: &mut [Cluster],
+    v_hulls: &[std::ops::Range<usize>],
+    nd: usize,
+) -> (Vec<GramSegment>, (usize, usize)) {
+    type Key = (std::ops::Range<usize>, Option<std::ops::Range<usize>>);
+    let mut keyed: Vec<(Key, RowRef, Option<RowRef>)> = Vec::new();
+    for (c, cl) in list.iter_mut().enumerate() {
+        let d = cl.d();
+        let h = &v_hulls[cl.v0..cl.v0 + d];
+        let span = |g: std::ops::Range<usize>| h[g].iter().fold(0..0, cover);
+        // The first cut after which the two groups' hulls are disjoint.
+        cl.cut = (1..d)
+            .find(|&k| {
+                let (first, second) = (span(0..k), span(k..d));
+                !first.is_empty() && !second.is_empty() && first.end <= second.start
+            })
+            .unwrap_or(d);
+        let row = |t: usize, g0: usize, g1: usize| RowRef {
+            cluster: c as u32,
+            t: t as u16,
+            g0: g0 as u16,
+            g1: g1 as u16,
+        };
+        let k = cl.cut;
+        for t in 0..d {
+            if t < k && k < d {
+                keyed.push((
+                    (span(t..k), Some(span(k..d))),
+                    row(t, t, k),
+                    Some(row(t, k, d)),
+                ));
+            } else {
+                keyed.push(((span(t..d), None), row(t, t, d), None));
+            }
+        }
+    }
+    keyed.retain(|((cols, _), _, _)| !cols.is_empty());
+    let key_order = |k: &Key| (k.0.start, k.0.end, k.1.as_ref().map(|r| (r.start, r.end)));
+    keyed.sort_by_key(|(k, row, _)| (key_order(k), row.cluster, row.t));
+    let mut segments: Vec<GramSegment> = Vec::new();
+    for ((cols, cross), row, partner) in keyed {
+        match segments.last_mut() {
+            Some(seg) if seg.cols == cols && seg.cross.as_ref().map(|c| &c.0) == cross.as_ref() => {
+                seg.rows.push(row);
+                if let (Some((_, rows)), Some(p)) = (seg.cross.as_mut(), partner) {
+                    rows.push(p);
+                }
+            }
+            _ => segments.push(GramSegment {
+                cols,
+                rows: vec![row],
+                cross: cross.zip(partner).map(|(c, p)| (c, vec![p])),
+            }),
+        }
+    }
+    if segments.len() > MAX_SEGMENTS {
+        let mut rows = Vec::new();
+        for (c, cl) in list.iter_mut().enumerate() {
+            cl.cut = cl.d();
+            rows.extend((0..cl.d()).map(|t| RowRef {
+                cluster: c as u32,
+                t: t as u16,
+                g0: t as u16,
+                g1: cl.d() as u16,
+            }));
+        }
+        segments = vec![GramSegment {
+            cols: 0..nd,
+            rows,
+            cross: None,
+        }];
+    }
+    let work = segments.iter().fold((0, 0), |(gram, entries), seg| {
+        let (w, n) = (seg.cols.len(), seg.rows.len());
+        let w2 = seg.cross.as_ref().map_or(0, |c| c.0.len());
+        (gram + n * (w * w / 2 + w * w2), entries + n * (w + w2))
+    });
+    (segments, work)
+}
+
 /// The clusters of a problem, when it has the structure.
 #[derive(Debug, Clone)]
 pub(super) struct Clusters {
@@ -140,14 +271,8 @@ pub(super) struct Clusters {
     v_sorted: faer::Mat<f64>,
     v_order: Vec<usize>,
     v_support: Support,
-    /// The segments of the rows of `R` (ordered by their hulls).
-    r_support: Support,
-    /// Where each segment of `R` starts in the buffer (its rows are columns of a
-    /// `|columns| × |rows|` column-major block), the buffer's length, and the buffer, kept
-    /// between iterations.
-    r_offsets: Vec<usize>,
-    r_len: usize,
-    r_buffer: Scratch,
+    /// The rows of `R` by segments, for `RᵀR`.
+    gram: Vec<GramSegment>,
     /// Per cluster, where its QR factor `R` (`(q + d)²`, row-major) starts in
     /// `Factored::factors`, and where its local values start in the solves' flat vectors.
     f_at: Vec<usize>,
@@ -158,22 +283,10 @@ pub(super) struct Clusters {
     p_local: Vec<(usize, f64)>,
     /// Rows of `R` in all: `Σ_C d_C`.
     dense_rows: usize,
-    /// The rows of `R` in the buffer's order, as (cluster, row of the cluster).
-    positions: Vec<(u32, u32)>,
     /// Which products are split between two threads (see [`SPLIT_GRAM`]).
     split: Split,
     /// Per row of `G`: its cluster and its position among the cluster's rows.
     row_owner: Vec<(u32, u32)>,
-}
-
-/// A buffer kept between uses (its contents are not part of the value: a clone starts empty).
-#[derive(Debug, Default)]
-struct Scratch(std::sync::Mutex<Vec<f64>>);
-
-impl Clone for Scratch {
-    fn clone(&self) -> Self {
-        Self::default()
-    }
 }
 
 /// Disjoint sets over blocks.
@@ -274,6 +387,42 @@ impl Clusters {
                 parent[x] = y;
             }
         }
+        // Clusters whose rows share a dense vector (up to a factor) join while the union stays
+        // within the limits: the vector is then one row of R instead of one per cluster (Lν's
+        // bound and chord rows of sample i see Re l_i, as do the L1 fit's rows of its u_i).
+        let mut size = vec![(0usize, 0usize); nb];
+        for (b, block) in st.blocks.iter().enumerate() {
+            size[find(&mut parent, b)].0 += block.range().len();
+        }
+        for (c, o) in owner.iter().enumerate() {
+            if let (Some(b), false) = (*o, st.is_dense[c]) {
+                size[find(&mut parent, b)].1 += 1;
+            }
+        }
+        let mut row_block = vec![0; st.m];
+        for (b, block) in st.blocks.iter().enumerate() {
+            row_block[block.range()].fill(b);
+        }
+        let mut seen: std::collections::HashMap<u64, Vec<usize>> = std::collections::HashMap::new();
+        for (b, block) in st.blocks.iter().enumerate() {
+            for r in block.range() {
+                let Some((hash, _)) = fingerprint[r] else {
+                    continue;
+                };
+                let list = seen.entry(hash).or_default();
+                match list.iter().find(|&&hr| same(r, hr)) {
+                    Some(&hr) => {
+                        let (x, y) = (find(&mut parent, b), find(&mut parent, row_block[hr]));
+                        let joined = (size[x].0 + size[y].0, size[x].1 + size[y].1);
+                        if x != y && joined.0 <= MAX_ROWS && joined.1 <= MAX_LOCALS {
+                            parent[x] = y;
+                            size[y] = joined;
+                        }
+                    }
+                    None => list.push(r),
+                }
+            }
+        }
         // P: dense-dense entries are kept, local ones must be diagonal.
         let mut p_diag = vec![0.0; st.n];
         let mut p_dd = Vec::new();
@@ -349,10 +498,25 @@ impl Clusters {
                 };
                 coef.push((k, g, c0));
             }
+            // The vectors ordered by their hulls, so that a row of R₂₂ V, which combines
+            // vectors t..d, touches as few columns as the cluster allows.
             let d = representatives.len();
+            let mut order: Vec<usize> = (0..d).collect();
+            let hulls: Vec<std::ops::Range<usize>> = (0..d)
+                .map(|g| hull(&vectors[g * nd..(g + 1) * nd]))
+                .collect();
+            order.sort_by_key(|&g| (hulls[g].start, hulls[g].end));
+            let mut rank = vec![0; d];
+            for (k, &g) in order.iter().enumerate() {
+                rank[g] = k;
+            }
+            let vectors: Vec<f64> = order
+                .iter()
+                .flat_map(|&g| vectors[g * nd..(g + 1) * nd].iter().copied())
+                .collect();
             let mut e = vec![0.0; p * d];
             for (k, g, c) in coef {
-                e[g * p + k] = c;
+                e[rank[g] * p + k] = c;
             }
             list.push(Cluster {
                 p_sqrt: locals.iter().map(|&c| p_diag[c].sqrt()).collect(),
@@ -362,7 +526,7 @@ impl Clusters {
                 g_s,
                 e,
                 v0: dense_rows,
-                r_rows: Vec::new(),
+                cut: d,
             });
             dense_rows += d;
             all_vectors.extend(vectors);
@@ -373,58 +537,8 @@ impl Clusters {
         let (v_order, v_support) = by_support(&v_hulls, nd);
         let v_sorted =
             faer::Mat::<f64>::from_fn(dense_rows, nd, |k, c| all_vectors[v_order[k] * nd + c]);
-        // Each row t of a cluster's R₂₂ V combines its vectors t..d: their hull. All rows of R
-        // are ordered by it.
-        let mut row_hulls: Vec<std::ops::Range<usize>> = Vec::with_capacity(dense_rows);
-        let mut row_of: Vec<(usize, usize)> = Vec::with_capacity(dense_rows);
-        for (c, cl) in list.iter().enumerate() {
-            let d = cl.d();
-            let (mut lo, mut hi) = (usize::MAX, 0);
-            let mut suffix = vec![0..0; d];
-            for t in (0..d).rev() {
-                let h = &v_hulls[cl.v0 + t];
-                if !h.is_empty() {
-                    (lo, hi) = (lo.min(h.start), hi.max(h.end));
-                }
-                suffix[t] = if lo < hi { lo..hi } else { 0..0 };
-            }
-            for (t, h) in suffix.into_iter().enumerate() {
-                row_hulls.push(h);
-                row_of.push((c, t));
-            }
-        }
-        let (r_order, mut r_support) = by_support(&row_hulls, nd);
-        let single = r_support.segments.len() == 1 && r_support.segments[0].1 == (0..nd);
-        r_support.segments.retain(|(rows, _)| !rows.is_empty());
-        // Each row's offset: its segment's start plus its place in the segment.
-        let mut r_offsets = Vec::with_capacity(r_support.segments.len());
-        let mut offset_of = vec![0; r_order.len()];
-        let mut r_len = 0;
-        for (rows, cols) in &r_support.segments {
-            r_offsets.push(r_len);
-            for position in rows.clone() {
-                offset_of[position] = r_len + (position - rows.start) * cols.len();
-            }
-            r_len += rows.len() * cols.len();
-        }
-        for cl in &mut list {
-            cl.r_rows = vec![(0, 0..0); cl.d()];
-        }
-        let positions: Vec<(u32, u32)> = r_order
-            .iter()
-            .map(|&k| (row_of[k].0 as u32, row_of[k].1 as u32))
-            .collect();
-        for (position, &k) in r_order.iter().enumerate() {
-            let (c, t) = row_of[k];
-            // One segment over all columns: the hulls do not restrict the products.
-            let h = if single { 0..nd } else { row_hulls[k].clone() };
-            list[c].r_rows[t] = (offset_of[position], h);
-        }
-        let gram_work: usize = r_support
-            .segments
-            .iter()
-            .map(|(rows, cols)| rows.len() * cols.len() * cols.len() / 2)
-            .sum();
+        // The rows of R and their segments (see [`GramSegment`]).
+        let (gram, gram_work) = gram_segments(&mut list, &v_hulls, nd);
         let v_work: usize = v_support
             .segments
             .iter()
@@ -464,19 +578,15 @@ impl Clusters {
             v_sorted,
             v_order,
             v_support,
-            r_support,
-            r_offsets,
-            r_len,
-            r_buffer: Default::default(),
+            gram,
             f_at,
             y_at,
             p_dense,
             p_local,
             dense_rows,
-            positions,
             split: Split {
-                gram: gram_work >= SPLIT_GRAM,
-                rows: r_len >= SPLIT_ROWS,
+                gram: gram_work.0 >= SPLIT_GRAM,
+                rows: gram_work.1 >= SPLIT_ROWS,
                 products: v_work >= SPLIT_PRODUCT,
             },
         })
@@ -557,17 +667,6 @@ impl<'a> Factored<'a> {
         scalings: Option<&[Scaling]>,
     ) -> Result<Self, String> {
         let nd = st.dense.len();
-        // Every row of R is stored on its segment's columns only and written in full each time,
-        // so the buffer is kept between iterations without clearing.
-        let mut rmat = clusters
-            .r_buffer
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if rmat.len() != clusters.r_len {
-            rmat.clear();
-            rmat.resize(clusters.r_len, 0.0);
-        }
         // Per cluster, the QR factor of its scaled rows; the clusters in two halves, one per
         // thread (each factor has its own place in `factors`).
         let nc = clusters.list.len();
@@ -581,40 +680,43 @@ impl<'a> Factored<'a> {
         );
         r1?;
         r2?;
-        // The rows R₂₂ V of R, in the buffer's order, in two halves.
-        let mid = clusters.positions.len() / 2;
-        let split = clusters.position_offset(mid);
-        let (b1, b2) = rmat.split_at_mut(split);
-        crate::parallel::join(
-            clusters.split.rows,
-            || clusters.write_r_rows(&factors, 0..mid, b1),
-            || clusters.write_r_rows(&factors, mid..clusters.positions.len(), b2),
-        );
-        // RᵀR by segments of R's rows, each added on the columns it touches (lower triangles):
-        // the rows of each segment in two halves, one product per thread (the sum is the same
-        // whichever runs them).
-        let rmat = &*rmat;
+        // RᵀR by segments of R's rows, each added on the columns it touches (lower triangles),
+        // the rows written [`GRAM_CHUNK`] at a time just before their product: the rows of each
+        // segment in two halves, one per thread (the sum is the same whichever runs them).
+        let factors_ref = &factors;
         let gram = |part: usize| {
             let mut m = faer::Mat::<f64>::zeros(nd, nd);
-            for ((rows, cols), &offset) in
-                clusters.r_support.segments.iter().zip(&clusters.r_offsets)
-            {
-                let (lo, hi) = halves(rows.len(), part);
-                if lo == hi || cols.is_empty() {
-                    continue;
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for seg in &clusters.gram {
+                let (lo, hi) = halves(seg.rows.len(), part);
+                let w = seg.cols.len();
+                for start in (lo..hi).step_by(GRAM_CHUNK) {
+                    let end = (start + GRAM_CHUNK).min(hi);
+                    a.resize(w * (end - start), 0.0);
+                    clusters.write_rows(factors_ref, &seg.rows[start..end], &seg.cols, &mut a);
+                    let am = faer::MatRef::from_column_major_slice(&a, w, end - start);
+                    super::add_lower_gram(
+                        m.as_mut()
+                            .submatrix_mut(seg.cols.start, seg.cols.start, w, w),
+                        am,
+                        am.transpose(),
+                        1.0,
+                    );
+                    if let Some((cols2, rows2)) = &seg.cross {
+                        let w2 = cols2.len();
+                        b.resize(w2 * (end - start), 0.0);
+                        clusters.write_rows(factors_ref, &rows2[start..end], cols2, &mut b);
+                        let bm = faer::MatRef::from_column_major_slice(&b, w2, end - start);
+                        faer::linalg::matmul::matmul(
+                            m.as_mut().submatrix_mut(cols2.start, seg.cols.start, w2, w),
+                            faer::Accum::Add,
+                            bm,
+                            am.transpose(),
+                            1.0,
+                            faer::Par::Seq,
+                        );
+                    }
                 }
-                let w = cols.len();
-                let sub = faer::MatRef::from_column_major_slice(
-                    &rmat[offset + lo * w..offset + hi * w],
-                    w,
-                    hi - lo,
-                );
-                super::add_lower_gram(
-                    m.as_mut().submatrix_mut(cols.start, cols.start, w, w),
-                    sub,
-                    sub.transpose(),
-                    1.0,
-                );
             }
             m
         };
@@ -819,52 +921,63 @@ impl Clusters {
             if (0..q).any(|i| r[i * cols + i].abs() <= 1e-150) {
                 return Err("a local variable is not determined".into());
             }
+            if cl.cut < d {
+                // [R₁₂; R₂] (R₂₂'s columns of the second group) to its triangular factor T, in
+                // R₂'s place (see GramSegment).
+                let (k, d2) = (cl.cut, d - cl.cut);
+                a.clear();
+                a.extend(
+                    (0..d2)
+                        .flat_map(|j| (0..d).map(move |i| (i, j)))
+                        .map(|(i, j)| r[(q + i) * cols + q + k + j]),
+                );
+                let mut t = [0.0; MAX_ROWS * MAX_ROWS];
+                householder_r(&mut a, d, d2, &mut t[..d2 * d2]);
+                for i in 0..d2 {
+                    for j in 0..d2 {
+                        r[(q + k + i) * cols + q + k + j] = t[i * d2 + j];
+                    }
+                }
+            }
         }
         Ok(())
     }
 
-    /// Where the row at `position` (in the buffer's order) starts in the buffer of `R`.
-    fn position_offset(&self, position: usize) -> usize {
-        match self.positions.get(position) {
-            Some(&(c, t)) => self.list[c as usize].r_rows[t as usize].0,
-            None => self.r_len,
-        }
-    }
-
-    /// The rows `R₂₂ V` of `R` at `positions` (in the buffer's order) from the clusters'
-    /// factors, into `out` (the buffer from the first one's offset): row `t` of a cluster is
-    /// `Σ_{g ≥ t} R[q + t, q + g] v_g` on its hull.
-    fn write_r_rows(&self, factors: &[f64], positions: std::ops::Range<usize>, out: &mut [f64]) {
+    /// The rows `rows` of `R` on the columns `cols` from the clusters' factors, into `out`
+    /// (row after row, `cols.len()` entries each).
+    fn write_rows(
+        &self,
+        factors: &[f64],
+        rows: &[RowRef],
+        cols: &std::ops::Range<usize>,
+        out: &mut [f64],
+    ) {
         let nd = self.v.len() / self.dense_rows.max(1);
-        let base = self.position_offset(positions.start);
-        for &(c, t) in &self.positions[positions] {
-            let (c, t) = (c as usize, t as usize);
-            let cl = &self.list[c];
+        for (row, out) in rows.iter().zip(out.chunks_exact_mut(cols.len())) {
+            let cl = &self.list[row.cluster as usize];
             let (q, d) = (cl.q(), cl.d());
-            let cols = q + d;
-            let r = &factors[self.f_at[c]..self.f_at[c + 1]];
-            let (offset, hull) = &cl.r_rows[t];
-            let row = &mut out[offset - base..offset - base + hull.len()];
+            let r = &factors[self.f_at[row.cluster as usize]..];
+            let t = row.t as usize;
             let mut written = false;
-            for g in t..d {
-                let f = r[(q + t) * cols + q + g];
+            for g in row.g0 as usize..row.g1 as usize {
+                let f = r[(q + t) * (q + d) + q + g];
                 if f == 0.0 {
                     continue;
                 }
-                let v = &self.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][hull.clone()];
+                let v = &self.v[(cl.v0 + g) * nd..(cl.v0 + g + 1) * nd][cols.clone()];
                 if written {
-                    for (x, vi) in row.iter_mut().zip(v) {
+                    for (x, vi) in out.iter_mut().zip(v) {
                         *x += f * vi;
                     }
                 } else {
-                    for (x, vi) in row.iter_mut().zip(v) {
+                    for (x, vi) in out.iter_mut().zip(v) {
                         *x = f * vi;
                     }
                     written = true;
                 }
             }
             if !written {
-                row.fill(0.0);
+                out.fill(0.0);
             }
         }
     }
@@ -872,7 +985,7 @@ impl Clusters {
     /// Segments of equal support among the rows of `V` and of `R`.
     #[cfg(test)]
     pub(super) fn segments(&self) -> (usize, usize) {
-        (self.v_support.segments.len(), self.r_support.segments.len())
+        (self.v_support.segments.len(), self.gram.len())
     }
 
     /// The block of the sorted `V` that a segment touches.

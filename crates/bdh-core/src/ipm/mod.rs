@@ -2396,8 +2396,21 @@ mod tests {
     /// dense columns and those of another third only the second half (as Lν's L1 fit touches
     /// only ξ_l and E_ν only ξ_ν).
     fn clustered_problem(seed: u64, nd: usize, samples: usize, split: bool) -> ConicProblem {
+        clustered_problem_with(seed, nd, samples, split, false)
+    }
+
+    /// [`clustered_problem`], with `cut` every sample's L1 vector on the first half of the dense
+    /// columns and its SOC vectors on the second (as Lν's bound rows see `Re l_i` on ξ_l and
+    /// `ν_i` on ξ_ν).
+    fn clustered_problem_with(
+        seed: u64,
+        nd: usize,
+        samples: usize,
+        split: bool,
+        cut: bool,
+    ) -> ConicProblem {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let n = nd + 2 * samples;
+        let n = nd + if cut { 3 } else { 2 } * samples;
         let mut p = Triplets::new(n, n);
         let a = DMatrix::from_fn(nd, nd, |_, _| rng.random_range(-1.0..1.0));
         let pp = a.tr_mul(&a) * 0.1;
@@ -2411,6 +2424,9 @@ mod tests {
             q.push(rng.random_range(-1.0..1.0));
             q.push(1.0);
         }
+        if cut {
+            q.extend(std::iter::repeat_n(0.1, samples));
+        }
         let (mut orth, mut socs) = (Vec::new(), Vec::new());
         for i in 0..samples {
             let (r, t) = (nd + 2 * i, nd + 2 * i + 1);
@@ -2421,7 +2437,12 @@ mod tests {
                 1 => 0..nd / 2,
                 _ => nd / 2..nd,
             };
-            let mut vector = || -> Vec<f64> {
+            let (support_a, support_bc) = if cut {
+                (0..nd / 2, nd / 2..nd)
+            } else {
+                (support.clone(), support)
+            };
+            let mut vector = |support: &std::ops::Range<usize>| -> Vec<f64> {
                 (0..nd)
                     .map(|j| {
                         let v = rng.random_range(-1.0..1.0);
@@ -2429,7 +2450,7 @@ mod tests {
                     })
                     .collect()
             };
-            let (va, vb, vc) = (vector(), vector(), vector());
+            let (va, vb, vc) = (vector(&support_a), vector(&support_bc), vector(&support_bc));
             let off = rng.random_range(-0.5..0.5);
             for sign in [1.0, -1.0] {
                 let mut row: Vec<(usize, f64)> =
@@ -2441,6 +2462,15 @@ mod tests {
                 orth.push((bound, 3.0));
             }
             orth.push((vec![(t, 1.0), (r, -0.7)], 0.0));
+            if cut {
+                // A block of its own local u: va·ξ + u <= 2, u >= 0 (it shares va with the
+                // L1 pair, so it joins the sample's cluster).
+                let u = nd + 2 * samples + i;
+                let mut row: Vec<(usize, f64)> = va.iter().copied().enumerate().collect();
+                row.push((u, 1.0));
+                orth.push((row, 1.0));
+                orth.push((vec![(u, -1.0)], -1.0));
+            }
             let mut soc = vec![vec![(t, -1.0), (r, -0.2)]];
             soc.push(vb.iter().enumerate().map(|(j, v)| (j, -v)).collect());
             soc.push(vc.iter().enumerate().map(|(j, v)| (j, -v)).collect());
@@ -2535,36 +2565,104 @@ mod tests {
         }
     }
 
+    /// NT scalings of random interior points of `st`'s cones (symmetric cones only).
+    fn interior_scalings(st: &Structure, rng: &mut rand::rngs::StdRng) -> Vec<Scaling> {
+        let (s, z): (Vec<f64>, Vec<f64>) = st
+            .blocks
+            .iter()
+            .flat_map(|b| {
+                let r = b.range();
+                let lead = r.len() as f64;
+                r.map(move |i| (i, lead))
+            })
+            .map(|(i, lead)| {
+                let first = st.blocks.iter().any(|b| b.range().start == i);
+                let v = rng.random_range(0.1..0.4);
+                if first { (lead, lead + v) } else { (v, -v) }
+            })
+            .unzip();
+        let mut lambda = vec![0.0; st.m];
+        st.blocks
+            .iter()
+            .map(|b| {
+                let r = b.range();
+                nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r], 1.0)
+                    .expect("an interior point")
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_normal_matrix_of_clusters_split_across_dense_columns_is_p_plus_gt_w2_g() {
+        for seed in 0..6 {
+            let nd = 10;
+            let problem = clustered_problem_with(seed, nd, 25, false, true);
+            let mut st = Structure::new(&problem, true).expect("structure");
+            // One cluster a sample (the block of u joined through va), each split: a segment of
+            // L1 rows with partners on the SOC's columns, and one of the SOC rows.
+            let cl = st.clusters.as_ref().expect("clusters");
+            assert_eq!((cl.len(), cl.dense_rows()), (25, 75), "seed {seed}");
+            assert_eq!(cl.segments(), (2, 2), "seed {seed}");
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let scalings = interior_scalings(&st, &mut rng);
+            // M = P + Gᵀ W⁻² G column by column, and M x = b solved densely.
+            let mut m = DMatrix::<f64>::zeros(st.n, st.n);
+            for j in 0..st.n {
+                let mut e = vec![0.0; st.n];
+                e[j] = 1.0;
+                let mut w = st.gx(&e);
+                for (k, b) in st.blocks.iter().enumerate() {
+                    let r = b.range();
+                    scalings[k].apply(&mut w[r.clone()], true);
+                    scalings[k].apply(&mut w[r], true);
+                }
+                let col: Vec<f64> = st
+                    .p_times(&e)
+                    .iter()
+                    .zip(st.gtz(&w))
+                    .map(|(p, g)| p + g)
+                    .collect();
+                m.set_column(j, &nalgebra::DVector::from_vec(col));
+            }
+            let b: Vec<f64> = (0..st.n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let dense = m
+                .clone()
+                .lu()
+                .solve(&nalgebra::DVector::from_vec(b.clone()))
+                .expect("regular");
+            for split in [false, true] {
+                st.clusters.as_mut().expect("clusters").set_split(split);
+                let x = Factor::new(&st, Some(&scalings)).expect("factors").raw(&b);
+                for (a, d) in x.iter().zip(dense.iter()) {
+                    assert!(
+                        (a - d).abs() <= 1e-8 * (1.0 + d.abs()),
+                        "seed {seed}: {a} vs {d}"
+                    );
+                }
+            }
+            // And a whole solve reaches clarabel's optimum.
+            let (a, c) = (
+                Ipm::default().solve(&problem),
+                Clarabel::default().solve(&problem),
+            );
+            assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
+            let rel = (a.objective - c.objective).abs() / c.objective.abs().max(1.0);
+            assert!(
+                rel < 1e-6,
+                "seed {seed}: {} vs {}",
+                a.objective,
+                c.objective
+            );
+        }
+    }
+
     #[test]
     fn products_split_between_threads_give_the_same_bits() {
         for seed in 0..4 {
             let problem = clustered_problem(seed, 12, 41, seed >= 2);
             let mut st = Structure::new(&problem, true).expect("structure");
             let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-            let (s, z): (Vec<f64>, Vec<f64>) = st
-                .blocks
-                .iter()
-                .flat_map(|b| {
-                    let r = b.range();
-                    let lead = r.len() as f64;
-                    r.map(move |i| (i, lead))
-                })
-                .map(|(i, lead)| {
-                    let first = st.blocks.iter().any(|b| b.range().start == i);
-                    let v = rng.random_range(0.1..0.4);
-                    if first { (lead, lead + v) } else { (v, -v) }
-                })
-                .unzip();
-            let mut lambda = vec![0.0; st.m];
-            let scalings: Vec<Scaling> = st
-                .blocks
-                .iter()
-                .map(|b| {
-                    let r = b.range();
-                    nt_scaling(b, &s[r.clone()], &z[r.clone()], &mut lambda[r], 1.0)
-                        .expect("an interior point")
-                })
-                .collect();
+            let scalings = interior_scalings(&st, &mut rng);
             let e1: Vec<f64> = (0..st.n).map(|_| rng.random_range(-1.0..1.0)).collect();
             let u: Vec<f64> = (0..st.m).map(|_| rng.random_range(-1.0..1.0)).collect();
             let mut run = |split: bool| {
