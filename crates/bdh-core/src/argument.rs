@@ -409,22 +409,24 @@ pub fn extract(
     gz_a: &[Complex64],
 ) -> ArgumentExtraction {
     let (zeros, triangles_integrated) = find_zeros(gamma, mesh);
-    branch(gamma, zeros, triangles_integrated, a, gaps, gz_a)
+    let gamma_a: Vec<Complex64> = a.iter().map(|&p| gamma.eval(p)).collect();
+    branch(gamma, zeros, triangles_integrated, a, &gamma_a, gaps, gz_a)
 }
 
 /// The second half of Algorithm 4, for zeros already found: the increments with `2π` subtracted
 /// at the sample nearest to each zero, summed into `θ`. `gaps[i]` lists the polygon corners
-/// between `p_i` and `p_{i+1}`: each increment follows the boundary through them.
+/// between `p_i` and `p_{i+1}`: each increment follows the boundary through them. `gamma_a` is
+/// `Γ` at the samples.
 pub fn branch(
     gamma: &CauchyFunction,
     zeros: Vec<Complex64>,
     triangles_integrated: usize,
     a: &[Complex64],
+    gamma_a: &[Complex64],
     gaps: &[Vec<Complex64>],
     gz_a: &[Complex64],
 ) -> ArgumentExtraction {
     let na = a.len();
-    let gamma_a: Vec<Complex64> = a.iter().map(|&p| gamma.eval(p)).collect();
     let turns = |v: &[Complex64]| -> f64 {
         (0..na).map(|i| (v[(i + 1) % na] / v[i]).arg()).sum::<f64>() / TAU
     };

@@ -1455,11 +1455,7 @@ impl ReferenceZeros {
         let own_cage = gamma.cage.as_slice() == disc.cage.vertices();
         // No turn of Γ along the boundary: by the argument principle no zero inside, and the
         // search over the mesh is skipped.
-        let gamma_a: Vec<Complex64> = match gamma.order {
-            Order::Value if own_cage => cauchy::apply(&disc.c_a, &gamma.coeffs),
-            Order::First if own_cage => cauchy::apply(&disc.d_a, &gamma.coeffs),
-            _ => disc.a.iter().map(|&p| gamma.eval(p)).collect(),
-        };
+        let gamma_a = gamma_at_samples(&gamma, disc);
         let winding = crate::argument::boundary_winding(&gamma, &disc.a, &disc.a_gaps(), &gamma_a);
         let (zeros, integrated) = match gamma.order {
             _ if winding == Some(0) => (Vec::new(), 0),
@@ -1487,8 +1483,54 @@ impl ReferenceZeros {
             self.zeros.clone(),
             self.integrated,
             &disc.a,
+            &gamma_at_samples(&self.gamma, disc),
             &disc.a_gaps(),
             &refs.gz_a,
         )
+    }
+}
+
+/// `Γ` at the discretization's samples A: by its Cauchy matrices where `Γ` is on its cage (a
+/// product), else point by point.
+fn gamma_at_samples(
+    gamma: &crate::argument::CauchyFunction,
+    disc: &Discretization,
+) -> Vec<Complex64> {
+    let own_cage = gamma.cage.as_slice() == disc.cage.vertices();
+    match gamma.order {
+        Order::Value if own_cage => cauchy::apply(&disc.c_a, &gamma.coeffs),
+        Order::First if own_cage => cauchy::apply(&disc.d_a, &gamma.coeffs),
+        _ => disc.a.iter().map(|&p| gamma.eval(p)).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_branch_from_the_cauchy_matrices_is_the_branch_from_closed_forms() {
+        for degrees in [90.0, 330.0] {
+            let (disc, g) = test_bend::bent(degrees);
+            let refs = ReferenceSamples::new(&disc, &g);
+            let zeros = ReferenceZeros::new(&disc, &g);
+            assert_eq!(zeros.gamma.cage.as_slice(), disc.cage.vertices());
+            let fast = zeros.branch(&disc, &refs);
+            // Γ at A point by point, as for a Γ on another cage.
+            let gamma_a: Vec<Complex64> = disc.a.iter().map(|&p| zeros.gamma.eval(p)).collect();
+            let slow = crate::argument::branch(
+                &zeros.gamma,
+                zeros.zeros.clone(),
+                zeros.integrated,
+                &disc.a,
+                &gamma_a,
+                &disc.a_gaps(),
+                &refs.gz_a,
+            );
+            assert_eq!(fast.winding, slow.winding);
+            for (a, b) in fast.theta.iter().zip(&slow.theta) {
+                assert!((a - b).abs() < 1e-9, "{degrees}°: θ {a} vs {b}");
+            }
+        }
     }
 }
