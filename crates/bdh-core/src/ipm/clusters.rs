@@ -164,8 +164,9 @@ struct GramSegment {
 }
 
 /// Rows of `R` written and added to `RᵀR` this many at a time (a chunk of rows stays in a
-/// core's cache between the two).
-const GRAM_CHUNK: usize = 128;
+/// core's cache between the two). Cage-150 Lν drags, IPM time per iteration (medians of 11):
+/// 32 rows 19.8-20.3 ms, 64 18.2-19.2, 128 18.3-20, 256 19.9-20.1.
+const GRAM_CHUNK: usize = 64;
 
 /// The smallest range that covers `a` and `b` (either may be empty).
 fn cover(a: std::ops::Range<usize>, b: &std::ops::Range<usize>) -> std::ops::Range<usize> {
