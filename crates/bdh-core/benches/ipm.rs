@@ -8,7 +8,8 @@
 //! once with the default 1e-8 as well). At (cage 50, |A| 300) and (cage 150, |A| 1000) on 10k
 //! triangles. Lν's first drag after a projection is sampled at the small size and printed once
 //! at both; its drag after drags (330° -> 331° -> 332° -> 333°, then 334° sampled) is sampled
-//! at both. The scaling of each stage of an H drag with |A| (300, 1000, 3000) and with the mesh
+//! at both, and so is an update of the long drag that follows (back and forth between 334°
+//! and 344°, each update from the last). The scaling of each stage of an H drag with |A| (300, 1000, 3000) and with the mesh
 //! (2.5k, 10k, 40k triangles) is printed once, not sampled.
 
 use std::hint::black_box;
@@ -217,6 +218,31 @@ fn ipm(c: &mut Criterion) {
                 |mut d| drag("lnu", &mut d, &next),
                 BatchSize::LargeInput,
             )
+        });
+        // A long drag from there: back and forth between 334° and 344° in 1° steps, each update
+        // from the last one's discretization, as the editor's worker goes on (a single update's
+        // iterations vary, 6 to 19 on these drags, with the path its restart points took, and
+        // where the working set grows the chord problem is analysed anew: the long drag
+        // averages both). Printed once for its first 20 updates, then sampled as it goes on.
+        let back_and_forth: Vec<HarmonicMap> = (334..344)
+            .chain((335..=344).rev())
+            .map(|d| bent(&g, d as f64))
+            .collect();
+        let mut d = steady.clone();
+        let (start, mut iterations) = (std::time::Instant::now(), Vec::new());
+        for moved in &back_and_forth {
+            iterations.push(drag("lnu", &mut d, moved).iterations());
+        }
+        eprintln!(
+            "lnu long drag cage {cage} |A| {samples}: {:.0} ms an update, iterations {iterations:?}",
+            start.elapsed().as_secs_f64() * 1e3 / back_and_forth.len() as f64
+        );
+        let mut k = 0;
+        group.bench_function(format!("lnu_long_drag_cage{cage}_a{samples}"), |b| {
+            b.iter(|| {
+                k += 1;
+                drag("lnu", &mut d, &back_and_forth[k % back_and_forth.len()])
+            })
         });
     }
     group.finish();
