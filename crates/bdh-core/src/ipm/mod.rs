@@ -600,34 +600,40 @@ impl Structure {
             flat[slot[i]] = (j, v, k);
             slot[i] += 1;
         }
-        let mut rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(m);
+        // G by rows (CSR), written straight from the rows' sorted entries.
+        let mut row_ptr = Vec::with_capacity(m + 1);
+        row_ptr.push(0);
+        let mut col_idx: Vec<u32> = Vec::with_capacity(entries);
+        let mut vals: Vec<f64> = Vec::with_capacity(entries);
         let mut col_nnz = vec![0usize; n];
         let mut origin = (entries < u32::MAX as usize).then(|| vec![0u32; entries]);
-        let mut position_in_vals = 0;
         for i in 0..m {
             let part = &mut flat[count[i]..count[i + 1]];
             if !part.is_sorted_by_key(|e| e.0) {
                 part.sort_unstable_by_key(|e| e.0);
             }
-            let mut row: Vec<(usize, f64)> = Vec::with_capacity(part.len());
+            let row_start = col_idx.len();
             for &(j, v, k) in part.iter() {
-                match row.last_mut() {
-                    Some(last) if last.0 == j => {
-                        last.1 += v;
-                        origin = None;
+                if col_idx.len() > row_start && col_idx.last() == Some(&(j as u32)) {
+                    *vals.last_mut().expect("an entry") += v;
+                    origin = None;
+                } else {
+                    if let Some(o) = origin.as_mut() {
+                        o[k] = col_idx.len() as u32;
                     }
-                    _ => {
-                        row.push((j, v));
-                        col_nnz[j] += 1;
-                        if let Some(o) = origin.as_mut() {
-                            o[k] = position_in_vals as u32;
-                        }
-                        position_in_vals += 1;
-                    }
+                    col_idx.push(j as u32);
+                    vals.push(v);
+                    col_nnz[j] += 1;
                 }
             }
-            rows.push(row);
+            row_ptr.push(col_idx.len());
         }
+        drop(flat);
+        let row_cols = |r: usize| {
+            col_idx[row_ptr[r]..row_ptr[r + 1]]
+                .iter()
+                .map(|&c| c as usize)
+        };
         let is_dense: Vec<bool> = col_nnz.iter().map(|&c| c > DENSE_COLUMN).collect();
         let (mut dense, mut sparse, mut position) = (Vec::new(), Vec::new(), vec![0; n]);
         for j in 0..n {
@@ -639,26 +645,15 @@ impl Structure {
             .iter()
             .map(|b| match *b {
                 // A row's columns are sorted and unique already.
-                Block::Orthant(r) => rows[r].iter().map(|e| e.0).collect(),
+                Block::Orthant(r) => row_cols(r).collect(),
                 Block::Soc { .. } | Block::Exp { .. } => {
-                    let mut cols: Vec<usize> = b
-                        .range()
-                        .flat_map(|r| rows[r].iter().map(|e| e.0))
-                        .collect();
+                    let mut cols: Vec<usize> = b.range().flat_map(row_cols).collect();
                     cols.sort_unstable();
                     cols.dedup();
                     cols
                 }
             })
             .collect();
-        let row_ptr: Vec<usize> = std::iter::once(0)
-            .chain(rows.iter().scan(0, |acc, r| {
-                *acc += r.len();
-                Some(*acc)
-            }))
-            .collect();
-        let col_idx: Vec<u32> = rows.iter().flatten().map(|e| e.0 as u32).collect();
-        let vals: Vec<f64> = rows.iter().flatten().map(|e| e.1).collect();
         let g_entries = if origin.is_some() {
             problem.g.entries.clone()
         } else {
@@ -701,6 +696,14 @@ impl Structure {
                 ..st
             });
         }
+        // The general path reads G row by row.
+        let rows: Vec<Vec<(usize, f64)>> = (0..m)
+            .map(|r| {
+                (row_ptr[r]..row_ptr[r + 1])
+                    .map(|e| (col_idx[e] as usize, vals[e]))
+                    .collect()
+            })
+            .collect();
         // The pattern of M_SS (lower, in S positions): P, the sparse pairs of every block, the
         // diagonal.
         let ns = sparse.len();
