@@ -427,6 +427,7 @@ pub fn branch(
     gz_a: &[Complex64],
 ) -> ArgumentExtraction {
     let na = a.len();
+    debug_assert_eq!(gamma_a.len(), na, "Γ at every sample");
     let turns = |v: &[Complex64]| -> f64 {
         (0..na).map(|i| (v[(i + 1) % na] / v[i]).arg()).sum::<f64>() / TAU
     };

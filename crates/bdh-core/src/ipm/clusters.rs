@@ -4,14 +4,16 @@
 //! the L1 fit) belongs to the rows of one boundary sample, and every row of that sample sees the
 //! dense coefficients ξ only through two vectors (`Re` and `Im` of the basis at the sample, up to
 //! sign). A *cluster* is such a set of blocks: the connected component of blocks that share local
-//! columns. With `Ĝ = W⁻¹ [G_S  E]` on the cluster's rows (`G_S` its local columns, `E` the
+//! columns, with the blocks joined to it (orphan rows and rows on a shared vector, see
+//! [`Clusters::new`]). With `Ĝ = W⁻¹ [G_S  E]` on the cluster's rows (`G_S` its local columns, `E` the
 //! factors `c_r` of the row's distinct dense vector `v_g`), stacked over `[P_SS^{1/2}  0]`, the
 //! QR factor `[[R₁₁, R₁₂], [0, R₂₂]]` gives everything of the cluster:
 //!
 //! - `M_SS = R₁₁ᵀR₁₁`, `M_SD = R₁₁ᵀR₁₂ V` (`V` the distinct vectors as rows),
 //! - its share of the Schur complement `M_DD - M_DS M_SS⁻¹ M_SD` is `Vᵀ R₂₂ᵀ R₂₂ V`: at most
-//!   `d` (two) rows `R₂₂ V` of the dense product `RᵀR`, formed without the cancellation of
-//!   subtracting `M_DS M_SS⁻¹ M_SD`, and without a sparse factorisation.
+//!   `d` rows `R₂₂ V` (one per distinct vector: one to three in Lν) of the dense product `RᵀR`,
+//!   formed without the cancellation of subtracting `M_DS M_SS⁻¹ M_SD`, and without a sparse
+//!   factorisation.
 //!
 //! A solve `M x = b`: `y_C = R₁₁⁻ᵀ b_{S,C}`; `(P_DD + RᵀR) x_D = b_D - Σ_C V_Cᵀ R₁₂ᵀ y_C`;
 //! `x_{S,C} = R₁₁⁻¹ (y_C - R₁₂ V_C x_D)`. A Newton step's reduced solve `M dx = e1 + Gᵀu` with
@@ -179,12 +181,51 @@ fn cover(a: std::ops::Range<usize>, b: &std::ops::Range<usize>) -> std::ops::Ran
 
 /// The rows of `R` by segments (each cluster's `cut` set where its vectors split), and the work
 /// of `RᵀR` (multiply-adds) and of writing its rows (entries). With more than
-/// [`MAX_SEGMENTS`] distinct segments, one segment of every row over all `nd` columns.
+/// [`MAX_SEGMENTS`] distinct segments, the segments without the cuts; with more than that still,
+/// one segment of every row over all `nd` columns.
 fn gram_segments(
     list: &mut [Cluster],
     v_hulls: &[std::ops::Range<usize>],
     nd: usize,
 ) -> (Vec<GramSegment>, (usize, usize)) {
+    // With the clusters' cuts, else without them (cuts multiply the segments: each row before
+    // a cut keys on its own hull and its partner's), else one segment.
+    let mut segments = keyed_segments(list, v_hulls, true);
+    if segments.len() > MAX_SEGMENTS {
+        segments = keyed_segments(list, v_hulls, false);
+    }
+    if segments.len() > MAX_SEGMENTS {
+        let mut rows = Vec::new();
+        for (c, cl) in list.iter_mut().enumerate() {
+            cl.cut = cl.d();
+            rows.extend((0..cl.d()).map(|t| RowRef {
+                cluster: c as u32,
+                t: t as u16,
+                g0: t as u16,
+                g1: cl.d() as u16,
+            }));
+        }
+        segments = vec![GramSegment {
+            cols: 0..nd,
+            rows,
+            cross: None,
+        }];
+    }
+    let work = segments.iter().fold((0, 0), |(gram, entries), seg| {
+        let (w, n) = (seg.cols.len(), seg.rows.len());
+        let w2 = seg.cross.as_ref().map_or(0, |c| c.0.len());
+        (gram + n * (w * w / 2 + w * w2), entries + n * (w + w2))
+    });
+    (segments, work)
+}
+
+/// The rows of `R` by segments of equal hull (and partner hull), each cluster's `cut` set where
+/// its vectors split and `cuts` allows, else to `d`.
+fn keyed_segments(
+    list: &mut [Cluster],
+    v_hulls: &[std::ops::Range<usize>],
+    cuts: bool,
+) -> Vec<GramSegment> {
     type Key = (std::ops::Range<usize>, Option<std::ops::Range<usize>>);
     let mut keyed: Vec<(Key, RowRef, Option<RowRef>)> = Vec::new();
     for (c, cl) in list.iter_mut().enumerate() {
@@ -193,6 +234,7 @@ fn gram_segments(
         let span = |g: std::ops::Range<usize>| h[g].iter().fold(0..0, cover);
         // The first cut after which the two groups' hulls are disjoint.
         cl.cut = (1..d)
+            .filter(|_| cuts)
             .find(|&k| {
                 let (first, second) = (span(0..k), span(k..d));
                 !first.is_empty() && !second.is_empty() && first.end <= second.start
@@ -236,29 +278,7 @@ fn gram_segments(
             }),
         }
     }
-    if segments.len() > MAX_SEGMENTS {
-        let mut rows = Vec::new();
-        for (c, cl) in list.iter_mut().enumerate() {
-            cl.cut = cl.d();
-            rows.extend((0..cl.d()).map(|t| RowRef {
-                cluster: c as u32,
-                t: t as u16,
-                g0: t as u16,
-                g1: cl.d() as u16,
-            }));
-        }
-        segments = vec![GramSegment {
-            cols: 0..nd,
-            rows,
-            cross: None,
-        }];
-    }
-    let work = segments.iter().fold((0, 0), |(gram, entries), seg| {
-        let (w, n) = (seg.cols.len(), seg.rows.len());
-        let w2 = seg.cross.as_ref().map_or(0, |c| c.0.len());
-        (gram + n * (w * w / 2 + w * w2), entries + n * (w + w2))
-    });
-    (segments, work)
+    segments
 }
 
 /// The clusters of a problem, when it has the structure.
@@ -634,7 +654,8 @@ fn householder_r(a: &mut [f64], rows: usize, cols: usize, r: &mut [f64]) {
     }
 }
 
-/// One cluster's factor in one iteration: `R` of its QR (`(q + d)²`, upper, row-major), whose
+/// One cluster's factor in one iteration: `R` of its QR (`(q + d)²`, upper, row-major; where the
+/// cluster has a cut, `T` in `R₂`'s place, see [`GramSegment`]), whose
 /// first `q` rows are `[R₁₁ R₁₂]`.
 struct ClusterFactor<'f> {
     r: &'f [f64],
@@ -875,6 +896,12 @@ impl Clusters {
         self.list.len()
     }
 
+    /// Each cluster's cut (its vector count where it has none).
+    #[cfg(test)]
+    pub(super) fn cuts(&self) -> Vec<usize> {
+        self.list.iter().map(|cl| cl.cut).collect()
+    }
+
     /// Rows of `R`.
     #[cfg(test)]
     pub(super) fn dense_rows(&self) -> usize {
@@ -983,7 +1010,7 @@ impl Clusters {
         }
     }
 
-    /// Segments of equal support among the rows of `V` and of `R`.
+    /// Segments of equal support among the rows of `V`, and the [`GramSegment`]s of `R`.
     #[cfg(test)]
     pub(super) fn segments(&self) -> (usize, usize) {
         (self.v_support.segments.len(), self.gram.len())

@@ -2404,7 +2404,8 @@ mod tests {
 
     /// [`clustered_problem`], with `cut` every sample's L1 vector on the first half of the dense
     /// columns and its SOC vectors on the second (as Lν's bound rows see `Re l_i` on ξ_l and
-    /// `ν_i` on ξ_ν).
+    /// `ν_i` on ξ_ν), the other way round for odd seeds (the vectors then come in the cluster's
+    /// rows in another order than their hulls'), and a block of a local `u` on the L1 vector.
     fn clustered_problem_with(
         seed: u64,
         nd: usize,
@@ -2440,7 +2441,10 @@ mod tests {
                 1 => 0..nd / 2,
                 _ => nd / 2..nd,
             };
-            let (support_a, support_bc) = if cut {
+            let (support_a, support_bc) = if cut && seed % 2 == 1 {
+                // The SOC's vectors first by hull: a cut after two vectors.
+                (nd / 2..nd, 0..nd / 2)
+            } else if cut {
                 (0..nd / 2, nd / 2..nd)
             } else {
                 (support.clone(), support)
@@ -2606,26 +2610,34 @@ mod tests {
             let cl = st.clusters.as_ref().expect("clusters");
             assert_eq!((cl.len(), cl.dense_rows()), (25, 75), "seed {seed}");
             assert_eq!(cl.segments(), (2, 2), "seed {seed}");
+            // After the L1 vector, or after the two of the SOC for odd seeds.
+            let cut = if seed % 2 == 1 { 2 } else { 1 };
+            assert!(cl.cuts().iter().all(|&k| k == cut), "seed {seed}");
             let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
             let scalings = interior_scalings(&st, &mut rng);
-            // M = P + Gᵀ W⁻² G column by column, and M x = b solved densely.
-            let mut m = DMatrix::<f64>::zeros(st.n, st.n);
-            for j in 0..st.n {
-                let mut e = vec![0.0; st.n];
-                e[j] = 1.0;
-                let mut w = st.gx(&e);
+            // M = P + Gᵀ W⁻² G from the problem's own triplets (not through the clusters), and
+            // M x = b solved densely.
+            let (n, rows) = (st.n, st.m);
+            let mut g = DMatrix::<f64>::zeros(rows, n);
+            for &(i, j, v) in &problem.g.entries {
+                g[(i, j)] += v;
+            }
+            let mut w2g = g.clone();
+            for j in 0..n {
+                let mut col: Vec<f64> = w2g.column(j).iter().copied().collect();
                 for (k, b) in st.blocks.iter().enumerate() {
                     let r = b.range();
-                    scalings[k].apply(&mut w[r.clone()], true);
-                    scalings[k].apply(&mut w[r], true);
+                    scalings[k].apply(&mut col[r.clone()], true);
+                    scalings[k].apply(&mut col[r], true);
                 }
-                let col: Vec<f64> = st
-                    .p_times(&e)
-                    .iter()
-                    .zip(st.gtz(&w))
-                    .map(|(p, g)| p + g)
-                    .collect();
-                m.set_column(j, &nalgebra::DVector::from_vec(col));
+                w2g.set_column(j, &nalgebra::DVector::from_vec(col));
+            }
+            let mut m = g.transpose() * w2g;
+            for &(i, j, v) in &problem.p.entries {
+                m[(i, j)] += v;
+                if i != j {
+                    m[(j, i)] += v;
+                }
             }
             let b: Vec<f64> = (0..st.n).map(|_| rng.random_range(-1.0..1.0)).collect();
             let dense = m
