@@ -5,9 +5,9 @@
 //! dense coefficients ξ only through two vectors (`Re` and `Im` of the basis at the sample, up to
 //! sign). A *cluster* is such a set of blocks: the connected component of blocks that share local
 //! columns, with the blocks joined to it (orphan rows and rows on a shared vector, see
-//! [`Clusters::new`]). With `Ĝ = W⁻¹ [G_S  E]` on the cluster's rows (`G_S` its local columns, `E` the
-//! factors `c_r` of the row's distinct dense vector `v_g`), stacked over `[P_SS^{1/2}  0]`, the
-//! QR factor `[[R₁₁, R₁₂], [0, R₂₂]]` gives everything of the cluster:
+//! [`Clusters::new`]). With `Ĝ = W⁻¹ [G_S  E]` on the cluster's rows (`G_S` its local columns,
+//! `E` the factors `c_r` of the row's distinct dense vector `v_g`), stacked over
+//! `[P_SS^{1/2}  0]`, the QR factor `[[R₁₁, R₁₂], [0, R₂₂]]` gives everything of the cluster:
 //!
 //! - `M_SS = R₁₁ᵀR₁₁`, `M_SD = R₁₁ᵀR₁₂ V` (`V` the distinct vectors as rows),
 //! - its share of the Schur complement `M_DD - M_DS M_SS⁻¹ M_SD` is `Vᵀ R₂₂ᵀ R₂₂ V`: at most
