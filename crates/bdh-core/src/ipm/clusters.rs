@@ -195,19 +195,10 @@ fn gram_segments(
         segments = keyed_segments(list, v_hulls, false);
     }
     if segments.len() > MAX_SEGMENTS {
-        let mut rows = Vec::new();
-        for (c, cl) in list.iter_mut().enumerate() {
-            cl.cut = cl.d();
-            rows.extend((0..cl.d()).map(|t| RowRef {
-                cluster: c as u32,
-                t: t as u16,
-                g0: t as u16,
-                g1: cl.d() as u16,
-            }));
-        }
+        // The segments without cuts (none has a partner), as one over all columns.
         segments = vec![GramSegment {
             cols: 0..nd,
-            rows,
+            rows: segments.into_iter().flat_map(|seg| seg.rows).collect(),
             cross: None,
         }];
     }

@@ -2201,7 +2201,7 @@ mod tests {
             let b = Clarabel::default().solve(&problem);
             assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
             assert!(b.status.is_usable());
-            let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+            let rel = relative_difference(&a, &b);
             assert!(
                 rel < 1e-6,
                 "seed {seed}: {} vs {}",
@@ -2237,7 +2237,7 @@ mod tests {
             let warm = Ipm::default().solve_from(&moved, Some(&restart));
             assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
             assert!(!cold.restarted && warm.restarted, "seed {seed}");
-            let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            let rel = relative_difference(&warm, &cold);
             assert!(rel < 1e-7, "seed {seed}: {rel:e}");
             fewer += usize::from(warm.iterations < cold.iterations);
             // A start of another shape is ignored.
@@ -2274,7 +2274,7 @@ mod tests {
                 assert!(warm.status.is_usable(), "seed {seed} step {step}");
                 assert!(cold.status.is_usable(), "seed {seed} step {step}");
                 assert!(warm.restarted, "seed {seed} step {step}");
-                let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+                let rel = relative_difference(&warm, &cold);
                 assert!(rel < 1e-7, "seed {seed} step {step}: {rel:e}");
                 point = warm.restart.clone().expect("a restart point");
                 let mu = dot(&point.s, &point.z);
@@ -2351,7 +2351,7 @@ mod tests {
             let warm = Ipm::default().solve_from(&other, Some(&restart));
             assert_eq!(cold.status, SolveStatus::Solved, "seed {seed}");
             assert_eq!(warm.status, cold.status, "seed {seed}");
-            let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            let rel = relative_difference(&warm, &cold);
             assert!(rel < 1e-7, "seed {seed}: {rel:e}");
             assert!(
                 warm.iterations <= cold.iterations + 2 * RESTART_TRIAL,
@@ -2532,7 +2532,7 @@ mod tests {
             assert_eq!(general.status, SolveStatus::Solved, "seed {seed}");
             assert!(b.status.is_usable(), "seed {seed}");
             for other in [&general, &b] {
-                let rel = (a.objective - other.objective).abs() / other.objective.abs().max(1.0);
+                let rel = relative_difference(&a, other);
                 assert!(
                     rel < 1e-6,
                     "seed {seed}: {} vs {}",
@@ -2570,6 +2570,11 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `|a - b| / max(|b|, 1)` of two solutions' objectives.
+    fn relative_difference(a: &ConicSolution, b: &ConicSolution) -> f64 {
+        (a.objective - b.objective).abs() / b.objective.abs().max(1.0)
     }
 
     /// NT scalings of random interior points of `st`'s cones (symmetric cones only).
@@ -2661,7 +2666,7 @@ mod tests {
                 Clarabel::default().solve(&problem),
             );
             assert_eq!(a.status, SolveStatus::Solved, "seed {seed}");
-            let rel = (a.objective - c.objective).abs() / c.objective.abs().max(1.0);
+            let rel = relative_difference(&a, &c);
             assert!(
                 rel < 1e-6,
                 "seed {seed}: {} vs {}",
@@ -2741,7 +2746,7 @@ mod tests {
             assert_eq!(first.status, SolveStatus::Solved, "seed {seed}");
             assert_eq!(reused.status, SolveStatus::Solved, "seed {seed}");
             assert_eq!(reused.iterations, cold.iterations, "seed {seed}");
-            let rel = (reused.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            let rel = relative_difference(&reused, &cold);
             assert!(
                 rel < 1e-12,
                 "seed {seed}: {} vs {}",
@@ -2826,7 +2831,7 @@ mod tests {
             let cold = Ipm::default().solve(kept.problem());
             assert_eq!(edited.status, SolveStatus::Solved, "seed {seed}");
             assert_eq!(edited.iterations, cold.iterations, "seed {seed}");
-            let rel = (edited.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+            let rel = relative_difference(&edited, &cold);
             assert!(rel < 1e-12, "seed {seed}: {rel:e}");
             // The rewritten structure is the one built afresh.
             let st = prepared
@@ -2933,7 +2938,7 @@ mod tests {
             // then AlmostSolved, and still agrees.
             assert!(a.status.is_usable(), "seed {seed}: {:?}", a.status);
             solved += usize::from(a.status == SolveStatus::Solved);
-            let rel = (a.objective - b.objective).abs() / b.objective.abs().max(1.0);
+            let rel = relative_difference(&a, &b);
             assert!(
                 rel < 1e-6,
                 "seed {seed}: {} vs {}",
