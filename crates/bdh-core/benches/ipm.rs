@@ -170,8 +170,9 @@ fn ipm(c: &mut Criterion) {
                 )
             });
         }
-        // Lν (exponential cones, through the IPM's nonsymmetric scaling): one drag printed at
-        // both sizes, sampled at the small one.
+        // Lν: the first drag after a projection (whose solves were on the exponential cones,
+        // through the IPM's nonsymmetric scaling), printed at both sizes, sampled at the small
+        // one.
         let warm = warmed("lnu", &disc, &g);
         let moved = bent(&g, 331.0);
         let start = std::time::Instant::now();
@@ -191,9 +192,10 @@ fn ipm(c: &mut Criterion) {
         }
         // A drag after drags (the editor's steady state: every update of a drag starts from
         // the last one's discretization): 330° -> 331° -> 332° -> 333°, and 333° -> 334°
-        // sampled. The first drag after a projection solves Lν's chord problem from the
-        // default start (no restart point exists for it yet); later ones restart from the last
-        // one's point.
+        // sampled. The first drag after a projection restarts its chord problem from the point
+        // the projection left (a projection that ends on the exponential cones solves the
+        // chord problem once more for it, `l_nu::leave_chord_restart`); later ones restart from
+        // the last one's point.
         let mut steady = warm.clone();
         for degrees in [331.0, 332.0, 333.0] {
             drag("lnu", &mut steady, &bent(&g, degrees));

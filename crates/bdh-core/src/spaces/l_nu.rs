@@ -28,7 +28,12 @@
 //! (`working_set::adopt_restart_set`), so that it restarts (at cage 150 the set had shrunk by
 //! one sample, and every drag began from the default start), else the samples with a centre if
 //! not much larger (`adopt_set`). The objective stays within 1e-6 of the cones' optimum on a
-//! 1° drag of the test bend (tested).
+//! 1° drag of the test bend (tested). A projection whose last solve was on the cones (the
+//! first one, or a drag whose set took samples without a centre) solves the chord problem once
+//! more, on the set the next drag will start from, for its restart point alone
+//! (`leave_chord_restart`): the first drag after a projection then restarts like any other
+//! (bench bend: 23 -> 9 iterations at cage 50, 30 -> 8 at cage 150, for about one cold chord
+//! solve more in the projection).
 //!
 //! The chord problem is kept between drags (`working_set::Carried::kept`, a slot shared by
 //! clones of the discretization) as a [`crate::conic::EditableProblem`]: a drag on the same
@@ -586,11 +591,40 @@ fn nu_and_radius(disc: &Discretization, x: &[f64], bounds: &Bounds) -> (Vec<f64>
     (abs_nu, radius)
 }
 
+/// The initial working set of a solve: the samples where `|g_z|` comes within 10% of σ or Σ and
+/// those where the bounds were active, replaced by the carried restart point's set where that
+/// covers them (the drag restarts), else by the samples with a centre where those cover them
+/// and are not too many more (the chords apply: [`super::working_set::adopt_set`]).
+fn initial_set(
+    refs: &ReferenceSamples,
+    bounds: &Bounds,
+    hint: &super::working_set::Carried,
+    na: usize,
+) -> Vec<bool> {
+    let mut start = vec![false; na];
+    for (i, gz) in refs.gz_a.iter().enumerate() {
+        let r = gz.norm();
+        start[i] = r < 1.1 * bounds.sigma || r > bounds.big_sigma / 1.1;
+    }
+    for &i in hint.active.iter() {
+        if i < na {
+            start[i] = true;
+        }
+    }
+    let with_centre: Vec<usize> = (0..hint.centres.len().min(na))
+        .filter(|&i| hint.centres[i].is_finite())
+        .collect();
+    let restart_set = hint.restart.as_ref().map(|(set, _)| set.as_slice());
+    if !super::working_set::adopt_restart_set(&mut start, restart_set) && !with_centre.is_empty() {
+        super::working_set::adopt_set(&mut start, Some(&with_centre));
+    }
+    start
+}
+
 /// The problem (22) on a working set of A (see [`super::working_set`]): the bounds (20) at the
 /// samples where they may be active, checked at the rest; with none imposed the problem has no
-/// exponential cone and the interior-point back end solves it alone. Starts from `hint` (the
-/// previous projection's active samples) and the samples where `|g_z|` comes within 10% of σ or
-/// Σ; updates `hint`.
+/// exponential cone and the interior-point back end solves it alone. Starts from
+/// [`initial_set`]; updates `hint`.
 fn solve_problem(
     disc: &Discretization,
     refs: &ReferenceSamples,
@@ -607,25 +641,7 @@ fn solve_problem(
         bounds,
     };
     let na = disc.a.len();
-    let mut start = vec![false; na];
-    for (i, gz) in refs.gz_a.iter().enumerate() {
-        let r = gz.norm();
-        start[i] = r < 1.1 * bounds.sigma || r > bounds.big_sigma / 1.1;
-    }
-    for &i in hint.active.iter() {
-        if i < na {
-            start[i] = true;
-        }
-    }
-    let with_centre: Vec<usize> = (0..hint.centres.len().min(na))
-        .filter(|&i| hint.centres[i].is_finite())
-        .collect();
-    // The set of the restart point first (where it covers the start, the drag restarts), else
-    // the samples with a centre (the chords apply).
-    let restart_set = hint.restart.as_ref().map(|(set, _)| set.as_slice());
-    if !super::working_set::adopt_restart_set(&mut start, restart_set) && !with_centre.is_empty() {
-        super::working_set::adopt_set(&mut start, Some(&with_centre));
-    }
+    let start = initial_set(refs, bounds, hint, na);
     let (restart, centres, prepared, kept) = (
         &mut hint.restart,
         &mut hint.centres,
@@ -722,6 +738,44 @@ fn solve_problem(
     Ok(solved.value)
 }
 
+/// After a projection whose last solve was on the exponential cones (one from nothing, or a
+/// drag whose working set took samples without a centre), the chord problem on the working set
+/// the next drag starts from, around the solution, solved from the default start for its
+/// restart point alone: the next drag then restarts from it instead of solving its chord
+/// problem from the default start. The projection's map stays the cones'. Nothing to do where
+/// the carried restart point is already one of the chord problem on that set or a sample of it
+/// has no centre.
+fn leave_chord_restart(
+    d: Data,
+    hint: &mut super::working_set::Carried,
+    solver: &dyn ConicSolver,
+    records: &mut Vec<SolveRecord>,
+) {
+    let (na, ns) = (d.disc.a.len(), d.disc.interior_subsample.len());
+    let marks = initial_set(d.refs, d.bounds, hint, na);
+    let set: Vec<usize> = (0..na).filter(|&i| marks[i]).collect();
+    let set = set.as_slice();
+    let chord_rows = rows(na, set.len(), ns, true).total;
+    let has = hint
+        .restart
+        .as_ref()
+        .is_some_and(|(s, p)| s.as_slice() == set && p.s.len() == chord_rows);
+    let Some(c) = known_centres(&hint.centres, set).filter(|_| !has) else {
+        return;
+    };
+    let prob = chord_problem(&hint.kept, d, set, &c);
+    super::working_set::solve_restarted(
+        "lnu_chords_restart",
+        solver,
+        &prob.problem,
+        set,
+        &mut hint.restart,
+        &hint.prepared,
+        records,
+    );
+    hint.kept.put(prob);
+}
+
 fn solve_once(
     disc: &Discretization,
     refs: &ReferenceSamples,
@@ -798,6 +852,27 @@ pub fn project(
         },
     );
     p.diagnostics.argument_ms = Some(zeros.ms);
+    // The first drag after a projection that ended on the cones (the bench bend: 30 iterations
+    // at cage 150 from the default start, 8 from the restart point left here).
+    let on_cones = p.solves.last().is_some_and(|r| r.name == "lnu_socp");
+    if p.result.is_some() && on_cones {
+        let started = std::time::Instant::now();
+        let refs = ReferenceSamples::new(disc, g);
+        let arg = zeros.branch(disc, &refs);
+        let imposed = super::tightened(bounds, p.margin);
+        let mut hint = std::mem::take(&mut disc.warm.nu_active);
+        let data = Data {
+            disc,
+            refs: &refs,
+            theta: &arg.theta,
+            bounds: &imposed,
+        };
+        leave_chord_restart(data, &mut hint, solver, &mut p.solves);
+        disc.warm.nu_active = hint;
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        p.timings.solve += ms;
+        p.timings.total += ms;
+    }
     p
 }
 
@@ -930,6 +1005,34 @@ mod tests {
         );
         let fresh = problem_on(data(&disc, &refs, &theta, &other), &set, Some(&centres));
         assert!(*kept.problem() == fresh);
+    }
+
+    /// A projection that ends on the exponential cones (the first at 330°) leaves the chord
+    /// problem's restart point for the next drag (`leave_chord_restart`): the drag to 331°
+    /// restarts and takes fewer iterations than the same drag without it, to the same map.
+    #[test]
+    fn a_projection_on_the_cones_leaves_the_next_drag_a_restart_point() {
+        let (mut disc, g) = bent(330.0);
+        disc.set_interior_subsample(100);
+        let ipm = Ipm::default();
+        let first = project(&mut disc, &g, &BOUNDS, &ipm);
+        assert!(first.result.is_some());
+        let names: Vec<&str> = first.solves.iter().map(|r| r.name).collect();
+        assert_eq!(names.last(), Some(&"lnu_chords_restart"), "{names:?}");
+        assert!(names.contains(&"lnu_socp"), "{names:?}");
+        let (_, moved) = bent(331.0);
+        let mut without = disc.clone();
+        without.warm.nu_active.restart = None;
+        let drag = project(&mut disc, &moved, &BOUNDS, &ipm);
+        let cold = project(&mut without, &moved, &BOUNDS, &ipm);
+        let (a, b) = (&drag.solves[0], &cold.solves[0]);
+        assert_eq!((a.name, b.name), ("lnu_chords", "lnu_chords"));
+        assert!(a.iterations < b.iterations, "{a:?} against {b:?}");
+        let (fa, fb) = (drag.result.unwrap(), cold.result.unwrap());
+        let scale = fb.map.l.iter().map(|v| v.norm()).fold(1.0, f64::max);
+        for (u, v) in fa.map.l.iter().zip(&fb.map.l) {
+            assert!((u - v).norm() <= 1e-4 * scale, "{u} against {v}");
+        }
     }
 
     /// A solve's restart point on a working set, grown to a superset (`grown_start`): the
