@@ -432,12 +432,20 @@ fn chord_loss(
     loss
 }
 
+/// A set more than this many times its restart point's is solved from the default start
+/// instead of [`grown_start`]: in the editor's tight-bounds nudge at cage 150 the set grew from
+/// 494 samples to all 1033 of A, and the solve from the grown point took 45-53 iterations
+/// against 33 from the default start. (Growths of a few samples, as in the long drags, are far
+/// below it.)
+const GROWN_START_MAX: f64 = 1.5;
+
 /// A start for the chord problem on `set`, a working set grown from `old` (a strict subset), from
 /// `p`, a point of the chord problem on `old` (its restart point): the shared variables and rows
 /// as they were, each added sample's `t` just above `|ν|` there and its rows' slacks `h - G x`
 /// (at least `√μ`, so that the point is interior; its residual is the constraint's violation),
 /// their multipliers `μ / s` (`μ s⁻¹` on the second-order cone): centred at the point's `μ`.
-/// `None` when `old` is not a strict subset of `set` or `p` is not of its problem. Used where
+/// `None` when `old` is not a strict subset of `set`, `set` is more than [`GROWN_START_MAX`]
+/// times as large or `p` is not of its problem. Used where
 /// a working set grows within a projection, and at a drag's first solve when the carried
 /// restart point's set is a strict subset of the drag's (the set of the samples with a centre,
 /// when the restart's does not cover the initial set). Without it, the solve after a working
@@ -462,6 +470,9 @@ fn grown_start(
     let (lay0, lay) = (layout(ml, mn, na, nw0, ns), layout(ml, mn, na, nw, ns));
     let (rows0, rows1) = (rows(na, nw0, ns, true), rows(na, nw, ns, true));
     if nw0 >= nw || p.x.len() != lay0.total || p.s.len() != rows0.total || p.z.len() != p.s.len() {
+        return None;
+    }
+    if nw as f64 > GROWN_START_MAX * nw0 as f64 {
         return None;
     }
     // Each sample of `set`, its position in `old` (both sorted).
@@ -1054,6 +1065,10 @@ mod tests {
         let p = first.restart.expect("a restart point");
         assert!(grown_start(d, &small, &small, &p, &centre(&small)).is_none());
         assert!(grown_start(d, &big, &small, &p, &centre(&small)).is_none());
+        // A set more than GROWN_START_MAX times as large starts from the default start.
+        let all: Vec<usize> = (0..na).collect();
+        assert!(grown_start(d, &small, &all, &p, &centre(&all)).is_none());
+        assert!(big.len() as f64 <= GROWN_START_MAX * small.len() as f64);
         let grown = grown_start(d, &small, &big, &p, &centre(&big)).expect("a grown point");
         let problem = problem_on(d, &big, Some(&centre(&big)));
         assert_eq!(
