@@ -40,9 +40,12 @@
 //!
 //! Restarts: a solve from a restart point skips the default initial point, takes a first step
 //! that only centres (σ = 1) and leaves the iterate after it as the next restart point, so that
-//! a drag's restart points follow the drag at the carried μ. A restart whose first steps are
-//! shorter than 0.01 is abandoned, retried from its point shifted into the cones' interior,
-//! and then solved from the default start.
+//! a drag's restart points follow the drag at the carried μ; where that iterate is still far
+//! from its own problem's feasible set (a restart whose first steps were short), the first
+//! later iterate within relative residuals of 1e-3, down to a relative gap of 1e-5. A restart
+//! whose first steps are shorter than 0.01 (1e-3 where it starts within a relative residual of
+//! 0.02) is abandoned, retried from its point shifted into the cones' interior, and then solved
+//! from the default start.
 //!
 //! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
 //! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`
@@ -1656,10 +1659,65 @@ fn iterate(
 /// steps) a restart at 1e-4 took the H and ψ solves from 9-14 to 2-7 iterations; at 1e-3 to
 /// 5-8; at 1e-6 some solves took more than from cold.
 const RESTART_GAP: f64 = 1e-4;
+/// And at relative primal and dual residuals of at most this. A restart whose first steps
+/// crawl (steps of 0.02-0.2 on Lν's chord problem) leaves the iterate after its first step,
+/// which still carries most of the last drag's residual, and the next drag restarts with that
+/// residual and its own: crawls came in runs. An iterate this close to its own problem's
+/// feasible set is a point whose residual for the next problem is that drag's change alone.
+/// Lν drags of the bench bend from 330°, mean iterations after the first (40 drags at cage 50
+/// in steps of 0.5°, 0.75°, 1°, 1.5°, 2°, 2.5°, 3°; 25 at cage 150 in steps of 1° and 2°):
+/// without it 9.9, 11.1, 11.5, 12.9, 14.1, 16.6, 17.2 and 11.5, 15.6; with it 9.5, 9.7, 10.1,
+/// 12.7, 13.3, 17.2, 16.9 and 11.1, 15.2 (at 3e-3 and 5e-4 no better than without); with
+/// [`RESTART_MIN_STEP_NEAR`] as well 9.2, 9.7, 10.1, 10.9, 11.8, 15.2, 16.1 and 10.3,
+/// 15.1. H and Lψ drags take the same iterations either way.
+const RESTART_RESIDUAL: f64 = 1e-3;
+/// Below this relative gap the first iterate at [`RESTART_GAP`] stays the restart point, so
+/// that restart points do not creep towards the optimum (a restart far below its problem's
+/// central path crawls).
+const RESTART_FLOOR: f64 = 1e-5;
+/// Which iterate of a solve becomes its restart point: the first at [`RESTART_GAP`], replaced
+/// once by the first within [`RESTART_RESIDUAL`] above [`RESTART_FLOOR`].
+#[derive(Debug, Default)]
+struct RestartChoice {
+    /// Whether an iterate has been kept.
+    kept: bool,
+    /// Whether the choice is final (an iterate within the residual bound kept, or the floor
+    /// passed).
+    done: bool,
+}
+
+impl RestartChoice {
+    /// Whether the iterate at relative gap `rel_gap` and relative residual `residual` (the
+    /// larger of primal and dual) replaces the restart point kept so far.
+    fn offer(&mut self, rel_gap: f64, residual: f64) -> bool {
+        if self.done || rel_gap > RESTART_GAP {
+            return false;
+        }
+        let near = residual <= RESTART_RESIDUAL && rel_gap >= RESTART_FLOOR;
+        let take = !self.kept || near;
+        self.kept |= take;
+        self.done = near || rel_gap < RESTART_FLOOR;
+        take
+    }
+}
+
 /// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this
 /// (the crawl it guards against, a ψ step in the editor, took steps of 1e-7; at 0.05 a second
-/// Lν drag gave up a restart at a step of 0.045 for a cold solve of 28 iterations instead of 11).
+/// Lν drag gave up a restart at a step of 0.045 for a cold solve of 28 iterations instead of
+/// 11), or than [`RESTART_MIN_STEP_NEAR`] where it starts near its problem.
 const RESTART_MIN_STEP: f64 = 0.01;
+/// A restart whose relative residual at its start is at most this is near its problem: its
+/// first steps may be as short as [`RESTART_MIN_STEP_NEAR`]. Lν's drags start at 5e-3 to
+/// 1e-2, and restarts with first steps of 1e-3 to 1e-2 mostly recover within a few
+/// iterations. Farther restarts with such steps do not: the random problems' restarts far
+/// from their problem took 26 iterations against 8 cold, and Lν's point grown to a larger
+/// working set (3.3e-2) 35 against 19.
+const RESTART_NEAR: f64 = 0.02;
+/// The bench bend's 40-drag series (with [`RESTART_RESIDUAL`]) took 9.7, 10.1, 10.9, 13.3,
+/// 16.9 iterations a drag in steps of 0.75°, 1°, 1.5°, 2°, 3° with the restarts near their
+/// problem abandoned at 0.01 as the far ones are; at 1e-3 9.7, 10.1, 10.9, 11.8, 16.1 (at 3e-3
+/// 9.7, 9.7, 11.5, 13.0, 16.0; at 1e-4 as at 1e-3 but 15.6 at 3°).
+const RESTART_MIN_STEP_NEAR: f64 = 1e-3;
 const RESTART_TRIAL: u32 = 3;
 
 /// How far [`shifted`] moves an abandoned restart point, in units of `√μ`.
@@ -1752,6 +1810,9 @@ fn iterate_from(
     let (mut best_gap, mut since_best) = (f64::INFINITY, 0u32);
     // `G x` and `Gᵀ z` carried from the last step (see its end).
     let mut carried: Option<(Vec<f64>, Vec<f64>)> = None;
+    let mut choice = RestartChoice::default();
+    // The start's relative residual (see RESTART_NEAR).
+    let mut start_residual = f64::INFINITY;
     // On a numerical failure or the iteration cap: the last iterate within the reduced
     // tolerances, if any.
     let give_up = |best: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, iteration: u32| match best {
@@ -1786,13 +1847,16 @@ fn iterate_from(
             (rx, rz, pres, dres_scale, dres)
         };
         let (mut rx, mut rz, mut pres, mut dres_scale, mut dres) = residuals(&gx, &gtz);
+        if iteration == 0 {
+            start_residual = pres.max(dres);
+        }
         let gap_met = gap <= settings.tol_gap || rel_gap <= settings.tol_gap;
         if was_carried && gap_met && pres <= settings.tol_feas && dres <= settings.tol_feas {
             // A solve ends on products computed afresh, not on carried ones.
             (gx, gtz) = (st.gx(&x), st.gtz(&z));
             (rx, rz, pres, dres_scale, dres) = residuals(&gx, &gtz);
         }
-        if restart.is_none() && iteration > 0 && rel_gap <= RESTART_GAP && !exponential {
+        if iteration > 0 && !exponential && choice.offer(rel_gap, pres.max(dres)) {
             *restart = Some(StartPoint {
                 x: x.clone(),
                 s: s.clone(),
@@ -2058,7 +2122,12 @@ fn iterate_from(
         // A restart far from the new problem's central path shows in short steps at once (in
         // the editor, tight bounds moved the ψ step's radii so far that a restart crawled at
         // steps of 1e-7 for 50 iterations): start again from the default point.
-        if restarted && iteration < RESTART_TRIAL && alpha < RESTART_MIN_STEP {
+        let min_step = if start_residual <= RESTART_NEAR {
+            RESTART_MIN_STEP_NEAR
+        } else {
+            RESTART_MIN_STEP
+        };
+        if restarted && iteration < RESTART_TRIAL && alpha < min_step {
             if settings.trace {
                 eprintln!("ipm: the restart point is abandoned (step {alpha:e})");
             }
@@ -2291,6 +2360,34 @@ mod tests {
                 "seed {seed}: {chained} > {from_first}"
             );
         }
+    }
+
+    /// The restart point is the first iterate at the restart gap, replaced once by the first
+    /// within the residual bound; none is taken below the floor once one is kept.
+    #[test]
+    fn the_restart_point_is_the_first_iterate_near_its_problem() {
+        let offers = |iterates: &[(f64, f64)]| {
+            let mut choice = RestartChoice::default();
+            iterates
+                .iter()
+                .map(|&(gap, residual)| choice.offer(gap, residual))
+                .collect::<Vec<_>>()
+        };
+        // Above the restart gap nothing; the first at the gap within the bound, kept.
+        assert_eq!(
+            offers(&[(1e-3, 0.1), (5e-5, 1e-4), (3e-5, 1e-5), (1e-7, 1e-8)]),
+            [false, true, false, false]
+        );
+        // The first at the gap, replaced by the first later one within the bound.
+        assert_eq!(
+            offers(&[(5e-5, 5e-3), (2e-5, 2e-3), (1.5e-5, 5e-4), (1.2e-5, 1e-4)]),
+            [true, false, true, false]
+        );
+        // Below the floor the first at the gap stays.
+        assert_eq!(
+            offers(&[(5e-5, 5e-3), (5e-6, 1e-4), (1e-6, 1e-6)]),
+            [true, false, false]
+        );
     }
 
     /// The random problem of `seed` (12 columns, 10 orthant rows, 8 cones) and the restart
