@@ -44,8 +44,8 @@
 //! from its own problem's feasible set (a restart whose first steps were short), the first
 //! later iterate within relative residuals of 1e-3, down to a relative gap of 1e-5. A restart
 //! whose first steps are shorter than 0.01 (1e-3 where it starts within a relative residual of
-//! 0.02) is abandoned, retried from its point shifted into the cones' interior, and then solved
-//! from the default start.
+//! 0.02) is abandoned, retried from its point shifted into the cones' interior (abandoned in
+//! turn at steps under 1e-3), and then solved from the default start.
 //!
 //! Infeasibility without a homogeneous embedding: at each iterate, `z` with `‖Gᵀz‖ ≤ ε |hᵀz|`,
 //! `hᵀz < 0` certifies primal infeasibility, and `x` with `‖Px‖, ‖Gx + s‖ ≤ ε |qᵀx|`, `qᵀx < 0`
@@ -1586,36 +1586,37 @@ impl Ipm {
             }
             let start = start.filter(|p| fits(&st, p));
             // Iterations are counted from `first` (a failed restart's).
-            let run =
-                |start: Option<&StartPoint>, first: u32| match iterate(self, problem, &st, start) {
-                    Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
-                        status,
-                        objective: problem.objective(&x),
-                        x,
-                        z,
-                        s,
-                        iterations: first + iterations,
-                        seconds: clock.elapsed().as_secs_f64(),
-                        backend: "ipm",
-                        restart,
-                        restarted: start.is_some(),
-                    },
-                    Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
-                };
+            let run = |start: Option<&StartPoint>, first: u32, shifted: bool| match iterate(
+                self, problem, &st, start, shifted,
+            ) {
+                Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
+                    status,
+                    objective: problem.objective(&x),
+                    x,
+                    z,
+                    s,
+                    iterations: first + iterations,
+                    seconds: clock.elapsed().as_secs_f64(),
+                    backend: "ipm",
+                    restart,
+                    restarted: start.is_some(),
+                },
+                Err(iterations) => fail(SolveStatus::NumericalError, first + iterations),
+            };
             let failed = |s: &ConicSolution| {
                 matches!(
                     s.status,
                     SolveStatus::MaxIterations | SolveStatus::NumericalError
                 )
             };
-            let mut own = run(start, 0);
+            let mut own = run(start, 0, false);
             // A restart that fails is retried from its point moved into the cones' interior
             // (`shifted`), then from the default start, before the fallback.
             if let Some(p) = start.filter(|_| failed(&own)) {
-                own = run(Some(&shifted(&st, p)), own.iterations);
+                own = run(Some(&shifted(&st, p)), own.iterations, true);
             }
             if start.is_some() && failed(&own) {
-                own = run(None, own.iterations);
+                own = run(None, own.iterations, false);
             }
             prepared.put(Box::new(st));
             if self.fallback_on_failure && failed(&own) {
@@ -1637,15 +1638,17 @@ type Point = (Vec<f64>, Vec<f64>, Vec<f64>);
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
 /// the first iterate after the start whose relative gap fell below [`RESTART_GAP`], to start
-/// later solves of problems of the same shape.
+/// later solves of problems of the same shape. `shifted`: the start is an abandoned restart
+/// point moved into the cones' interior ([`shifted`]).
 fn iterate(
     settings: &Ipm,
     problem: &ConicProblem,
     st: &Structure,
     start: Option<&StartPoint>,
+    shifted: bool,
 ) -> Result<(Iterate, Option<StartPoint>), u32> {
     let mut restart = None;
-    let result = iterate_from(settings, problem, st, start, &mut restart)?;
+    let result = iterate_from(settings, problem, st, start, shifted, &mut restart)?;
     Ok((result, restart))
 }
 
@@ -1704,10 +1707,15 @@ impl RestartChoice {
 /// A restart is abandoned when one of its first [`RESTART_TRIAL`] steps is shorter than this
 /// (the crawl it guards against, a ψ step in the editor, took steps of 1e-7; at 0.05 a second
 /// Lν drag gave up a restart at a step of 0.045 for a cold solve of 28 iterations instead of
-/// 11), or than [`RESTART_MIN_STEP_NEAR`] where it starts near its problem.
+/// 11), or than [`RESTART_MIN_STEP_NEAR`] where it starts near its problem or from a
+/// [`shifted`] point.
 const RESTART_MIN_STEP: f64 = 0.01;
 /// A restart whose relative residual at its start is at most this is near its problem: its
-/// first steps may be as short as [`RESTART_MIN_STEP_NEAR`]. Lν's drags start at 5e-3 to
+/// first steps may be as short as [`RESTART_MIN_STEP_NEAR`], as may a [`shifted`] point's,
+/// whose dual residual the shift makes large (0.33 where its point started at 9e-3; the
+/// editor's tight-bounds nudge at cage 50, whose restart an L1 pair's flip blocked at a step of
+/// 4e-7, then took 25 iterations instead of 31, abandoning the shifted point at 5e-3 for a
+/// cold solve). Lν's drags start at 5e-3 to
 /// 1e-2, and restarts with first steps of 1e-3 to 1e-2 mostly recover within a few
 /// iterations. Farther restarts with such steps do not: the random problems' restarts far
 /// from their problem took 26 iterations against 8 cold, and Lν's point grown to a larger
@@ -1729,7 +1737,9 @@ const RESTART_SHIFT: f64 = 10.0;
 /// nudges of a cage vertex of the bench bend (Lν, bounds 0.7/1.3/0.2, the `drag_timing`
 /// example) restarts were abandoned at steps of 9e-3 for cold solves of 25-29 iterations; from
 /// the shifted point they take 17-19 (10√μ; √μ: no better than cold, 100√μ: 20-22). In the
-/// editor's own nudge test the shifted point is abandoned too.
+/// editor's tight-bounds nudge at cage 50 its first step was 5e-3, short of the 0.01 asked of
+/// other starts that far from their problem: it is abandoned only below 1e-3 (see
+/// [`RESTART_NEAR`]).
 fn shifted(st: &Structure, p: &StartPoint) -> StartPoint {
     let mu = dot(&p.s, &p.z) / p.s.len().max(1) as f64;
     let delta = RESTART_SHIFT * mu.max(0.0).sqrt();
@@ -1784,6 +1794,7 @@ fn iterate_from(
     problem: &ConicProblem,
     st: &Structure,
     start: Option<&StartPoint>,
+    shifted: bool,
     restart: &mut Option<StartPoint>,
 ) -> Result<Iterate, u32> {
     let (n, m) = (st.n, st.m);
@@ -2122,7 +2133,7 @@ fn iterate_from(
         // A restart far from the new problem's central path shows in short steps at once (in
         // the editor, tight bounds moved the ψ step's radii so far that a restart crawled at
         // steps of 1e-7 for 50 iterations): start again from the default point.
-        let min_step = if start_residual <= RESTART_NEAR {
+        let min_step = if shifted || start_residual <= RESTART_NEAR {
             RESTART_MIN_STEP_NEAR
         } else {
             RESTART_MIN_STEP
