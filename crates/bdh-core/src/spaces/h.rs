@@ -181,7 +181,15 @@ fn solve_once(
         .map(|&r| r.max(bounds.sigma * (1.0 - 1e-9)).ln())
         .collect();
     let theta = refs.gz_anchor.arg();
-    let l = fit_log(disc, &ln_r, theta, bounds, solver, records)?;
+    let l = fit_log(
+        disc,
+        &ln_r,
+        theta,
+        bounds,
+        &mut warm.log_fit,
+        solver,
+        records,
+    )?;
     let r_fixed: Vec<f64> = disc.l_at_a(&l).iter().map(|l| l.re.exp()).collect();
     let xi = solve_psi_given_r(
         disc,

@@ -1205,12 +1205,15 @@ pub(crate) fn timed_solve_from<'a>(
 /// Eq. (15), with the bounds kept: `min Σ_A (Re l(p_i) - ln r_i)²` subject to
 /// `ln σ <= Re l(p_i) <= ln Σ` (so that `r_i = e^{Re l(p_i)}` admits the constraints of the
 /// ψ step) and `Im l(z0) = θ`. Without active bounds this is (15) exactly, solved in closed form
-/// on the orthonormal basis; otherwise a small QP.
+/// on the orthonormal basis; otherwise a small QP, from the restart point and with the analysis
+/// its last solve left in `carried` (a drag changes only its linear term: in the editor's
+/// tight-bounds H nudge at cage 150 it took 10-12 iterations a drag from the default start).
 pub(crate) fn fit_log(
     disc: &Discretization,
     ln_r: &[f64],
     theta: f64,
     bounds: &Bounds,
+    carried: &mut working_set::Carried,
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Vec<Complex64>, SolveStatus> {
@@ -1243,7 +1246,16 @@ pub(crate) fn fit_log(
             h,
             cones: vec![Cone::Nonnegative(2 * m)],
         };
-        let sol = timed_solve("log_fit", solver, &prob, records);
+        let all: Vec<usize> = (0..m).collect();
+        let sol = working_set::solve_restarted(
+            "log_fit",
+            solver,
+            &prob,
+            &all,
+            &mut carried.restart,
+            &carried.prepared,
+            records,
+        );
         if !sol.status.is_usable() {
             return Err(sol.status);
         }
@@ -1507,6 +1519,85 @@ fn gamma_at_samples(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bounded log fit (15) of a drag restarts from the point its last solve left, in
+    /// fewer iterations, at the optimum a solve from the default start finds.
+    #[test]
+    fn the_bounded_log_fit_restarts_at_the_same_optimum() {
+        let (disc, _) = test_bend::bent(250.0);
+        let bounds = Bounds {
+            sigma: 0.7,
+            big_sigma: 1.3,
+            k: 0.2,
+        };
+        let ipm = crate::ipm::Ipm::default().interactive();
+        // ln r_i beyond both bounds, so that the bounds are active.
+        let ln_r = |shift: f64| -> Vec<f64> {
+            (0..disc.a.len())
+                .map(|i| 0.5 * (i as f64 * 0.05 + shift).sin())
+                .collect()
+        };
+        let mut carried = working_set::Carried::default();
+        let mut records = Vec::new();
+        fit_log(
+            &disc,
+            &ln_r(0.0),
+            0.3,
+            &bounds,
+            &mut carried,
+            &ipm,
+            &mut records,
+        )
+        .unwrap();
+        assert!(carried.restart.is_some());
+        for step in 1..4 {
+            let target = ln_r(0.01 * step as f64);
+            let mut cold_records = Vec::new();
+            let cold = fit_log(
+                &disc,
+                &target,
+                0.3,
+                &bounds,
+                &mut working_set::Carried::default(),
+                &ipm,
+                &mut cold_records,
+            )
+            .unwrap();
+            let mut warm_records = Vec::new();
+            let warm = fit_log(
+                &disc,
+                &target,
+                0.3,
+                &bounds,
+                &mut carried,
+                &ipm,
+                &mut warm_records,
+            )
+            .unwrap();
+            let (c, w) = (&cold_records[0], &warm_records[0]);
+            assert_eq!((c.name, w.name), ("log_fit", "log_fit"));
+            assert!(
+                w.iterations < c.iterations,
+                "step {step}: {} against {}",
+                w.iterations,
+                c.iterations
+            );
+            // The fit's objective Σ_A (Re l - ln r)² and Re l at A.
+            let fitted = |l: &[Complex64]| -> (f64, Vec<f64>) {
+                let re: Vec<f64> = disc.l_at_a(l).iter().map(|v| v.re).collect();
+                let e = re.iter().zip(&target).map(|(a, b)| (a - b).powi(2)).sum();
+                (e, re)
+            };
+            let ((ec, rc), (ew, rw)) = (fitted(&cold), fitted(&warm));
+            assert!((ec - ew).abs() <= 1e-6 * ec, "step {step}: {ec} vs {ew}");
+            let worst = rc
+                .iter()
+                .zip(&rw)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-4, "step {step}: Re l differs by {worst:e}");
+        }
+    }
 
     #[test]
     fn the_branch_from_the_cauchy_matrices_is_the_branch_from_closed_forms() {

@@ -41,6 +41,8 @@ pub struct WarmStart {
     pub(crate) h_active: Carried,
     pub(crate) psi_active: Carried,
     pub(crate) nu_active: Carried,
+    /// H's log fit (15) with its bounds: its restart point and analysis (its set is all of A).
+    pub(crate) log_fit: Carried,
     /// The last optimal vertex of the Lψ LP (28) and its exact-penalty weight.
     pub(crate) lp_vertex: Option<crate::piecewise_linear::Vertex>,
     pub(crate) lp_penalty: f64,
@@ -73,6 +75,7 @@ impl WarmStart {
         self.h_active = Carried::default();
         self.psi_active = Carried::default();
         self.nu_active = Carried::default();
+        self.log_fit = Carried::default();
         self.lp_vertex = None;
     }
 }
