@@ -1637,8 +1637,7 @@ type Point = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
-/// the first iterate after the start whose relative gap fell below [`RESTART_GAP`], to start
-/// later solves of problems of the same shape. `shifted`: the start is an abandoned restart
+/// the iterate [`RestartChoice`] keeps, to start later solves of problems of the same shape. `shifted`: the start is an abandoned restart
 /// point moved into the cones' interior ([`shifted`]).
 fn iterate(
     settings: &Ipm,
@@ -1711,15 +1710,15 @@ impl RestartChoice {
 /// [`shifted`] point.
 const RESTART_MIN_STEP: f64 = 0.01;
 /// A restart whose relative residual at its start is at most this is near its problem: its
-/// first steps may be as short as [`RESTART_MIN_STEP_NEAR`], as may a [`shifted`] point's,
-/// whose dual residual the shift makes large (0.33 where its point started at 9e-3; the
-/// editor's tight-bounds nudge at cage 50, whose restart an L1 pair's flip blocked at a step of
-/// 4e-7, then took 25 iterations instead of 31, abandoning the shifted point at 5e-3 for a
-/// cold solve). Lν's drags start at 5e-3 to
-/// 1e-2, and restarts with first steps of 1e-3 to 1e-2 mostly recover within a few
-/// iterations. Farther restarts with such steps do not: the random problems' restarts far
-/// from their problem took 26 iterations against 8 cold, and Lν's point grown to a larger
-/// working set (3.3e-2) 35 against 19.
+/// first steps may be as short as [`RESTART_MIN_STEP_NEAR`]. Lν's drags start at 5e-3 to 1e-2,
+/// and restarts with first steps of 1e-3 to 1e-2 mostly recover within a few iterations.
+/// Farther restarts with such steps do not: the random problems' restarts far from their
+/// problem took 26 iterations against 8 cold, and Lν's point grown to a larger working set
+/// (3.3e-2) 35 against 19. A [`shifted`] point, whose dual residual the shift makes large
+/// (0.33 where its point started at 9e-3), is held to the near threshold too: the editor's
+/// tight-bounds nudge at cage 50, whose restart an L1 pair's flip blocked at a step of 4e-7,
+/// then took 25 iterations instead of 31 (the shifted point had been abandoned at a step of
+/// 5e-3 for a cold solve).
 const RESTART_NEAR: f64 = 0.02;
 /// The bench bend's 40-drag series (with [`RESTART_RESIDUAL`]) took 9.7, 10.1, 10.9, 13.3,
 /// 16.9 iterations a drag in steps of 0.75°, 1°, 1.5°, 2°, 3° with the restarts near their
