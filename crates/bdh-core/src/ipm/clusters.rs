@@ -909,7 +909,7 @@ impl Clusters {
         out: &mut [f64],
     ) -> Result<(), String> {
         let base = self.f_at[range.start];
-        let mut a = Vec::new();
+        let (mut a, mut t) = (Vec::new(), Vec::new());
         for ci in range {
             let cl = &self.list[ci];
             let (p, q, d) = (cl.p(), cl.q(), cl.d());
@@ -950,8 +950,9 @@ impl Clusters {
                         .flat_map(|j| (0..d).map(move |i| (i, j)))
                         .map(|(i, j)| r[(q + i) * cols + q + k + j]),
                 );
-                let mut t = [0.0; MAX_ROWS * MAX_ROWS];
-                householder_r(&mut a, d, d2, &mut t[..d2 * d2]);
+                t.clear();
+                t.resize(d2 * d2, 0.0);
+                householder_r(&mut a, d, d2, &mut t);
                 for i in 0..d2 {
                     for j in 0..d2 {
                         r[(q + k + i) * cols + q + k + j] = t[i * d2 + j];
