@@ -1586,8 +1586,12 @@ impl Ipm {
             }
             let start = start.filter(|p| fits(&st, p));
             // Iterations are counted from `first` (a failed restart's).
-            let run = |start: Option<&StartPoint>, first: u32, shifted: bool| match iterate(
-                self, problem, &st, start, shifted,
+            let run = |start: Option<&StartPoint>, first: u32, from_shifted: bool| match iterate(
+                self,
+                problem,
+                &st,
+                start,
+                from_shifted,
             ) {
                 Ok(((status, x, s, z, iterations), restart)) => ConicSolution {
                     status,
@@ -1637,17 +1641,18 @@ type Point = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// The predictor-corrector iteration from `start` (when it fits: the same sizes, `s` and `z`
 /// interior) or the default start; `Err(iterations)` on a numerical failure. With the result,
-/// the iterate [`RestartChoice`] keeps, to start later solves of problems of the same shape. `shifted`: the start is an abandoned restart
-/// point moved into the cones' interior ([`shifted`]).
+/// the iterate [`RestartChoice`] keeps, to start later solves of problems of the same shape.
+/// `from_shifted`: the start is an abandoned restart point moved into the cones' interior
+/// ([`shifted`]).
 fn iterate(
     settings: &Ipm,
     problem: &ConicProblem,
     st: &Structure,
     start: Option<&StartPoint>,
-    shifted: bool,
+    from_shifted: bool,
 ) -> Result<(Iterate, Option<StartPoint>), u32> {
     let mut restart = None;
-    let result = iterate_from(settings, problem, st, start, shifted, &mut restart)?;
+    let result = iterate_from(settings, problem, st, start, from_shifted, &mut restart)?;
     Ok((result, restart))
 }
 
@@ -1793,7 +1798,7 @@ fn iterate_from(
     problem: &ConicProblem,
     st: &Structure,
     start: Option<&StartPoint>,
-    shifted: bool,
+    from_shifted: bool,
     restart: &mut Option<StartPoint>,
 ) -> Result<Iterate, u32> {
     let (n, m) = (st.n, st.m);
@@ -2132,7 +2137,7 @@ fn iterate_from(
         // A restart far from the new problem's central path shows in short steps at once (in
         // the editor, tight bounds moved the ψ step's radii so far that a restart crawled at
         // steps of 1e-7 for 50 iterations): start again from the default point.
-        let min_step = if shifted || start_residual <= RESTART_NEAR {
+        let min_step = if from_shifted || start_residual <= RESTART_NEAR {
             RESTART_MIN_STEP_NEAR
         } else {
             RESTART_MIN_STEP

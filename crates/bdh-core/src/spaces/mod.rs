@@ -1537,44 +1537,19 @@ mod tests {
                 .map(|i| 0.5 * (i as f64 * 0.05 + shift).sin())
                 .collect()
         };
+        // One fit from `carried`: the map and its solve's record.
+        let fit = |target: &[f64], carried: &mut working_set::Carried| {
+            let mut records = Vec::new();
+            let l = fit_log(&disc, target, 0.3, &bounds, carried, &ipm, &mut records).unwrap();
+            (l, records.remove(0))
+        };
         let mut carried = working_set::Carried::default();
-        let mut records = Vec::new();
-        fit_log(
-            &disc,
-            &ln_r(0.0),
-            0.3,
-            &bounds,
-            &mut carried,
-            &ipm,
-            &mut records,
-        )
-        .unwrap();
+        fit(&ln_r(0.0), &mut carried);
         assert!(carried.restart.is_some());
         for step in 1..4 {
             let target = ln_r(0.01 * step as f64);
-            let mut cold_records = Vec::new();
-            let cold = fit_log(
-                &disc,
-                &target,
-                0.3,
-                &bounds,
-                &mut working_set::Carried::default(),
-                &ipm,
-                &mut cold_records,
-            )
-            .unwrap();
-            let mut warm_records = Vec::new();
-            let warm = fit_log(
-                &disc,
-                &target,
-                0.3,
-                &bounds,
-                &mut carried,
-                &ipm,
-                &mut warm_records,
-            )
-            .unwrap();
-            let (c, w) = (&cold_records[0], &warm_records[0]);
+            let (cold, c) = fit(&target, &mut working_set::Carried::default());
+            let (warm, w) = fit(&target, &mut carried);
             assert_eq!((c.name, w.name), ("log_fit", "log_fit"));
             assert!(
                 w.iterations < c.iterations,
