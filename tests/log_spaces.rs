@@ -214,9 +214,9 @@ fn interior_subsample_barely_changes_the_optimum() {
     }
 }
 
-/// The interactive tolerances (`Ipm::interactive`, 1e-7: the editor's and the drag benches')
+/// The interactive tolerances (`Ipm::interactive`, 1e-6: the editor's and the drag benches')
 /// against the default 1e-8: on Lν's problem (22) and H's SOCP (13) of a strong bend the optima
-/// agree to 1e-6 relative (H's in no more iterations), and drags projected with them hold their
+/// agree to 1e-5 relative (H's in no more iterations), and drags projected with them hold their
 /// bounds in every space.
 #[test]
 fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
@@ -241,10 +241,10 @@ fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
         assert!(a.status.is_usable() && b.status.is_usable(), "{name}");
         let rel = (a.objective - b.objective).abs() / a.objective.abs().max(1.0);
         eprintln!(
-            "{name}: {} iterations at 1e-8, {} at 1e-7, objectives {:.10e} and {:.10e}",
+            "{name}: {} iterations at 1e-8, {} at 1e-6, objectives {:.10e} and {:.10e}",
             a.iterations, b.iterations, a.objective, b.objective
         );
-        assert!(rel < 1e-6, "{name}: {rel:e}");
+        assert!(rel < 1e-5, "{name}: {rel:e}");
         // The exponential cones' end game, where the gap closes slowly, follows another path
         // (here 32 iterations at 1e-7 against 25 at 1e-8; on the bench bend's first
         // projections 23-36 at 1e-7 against 31-45 at 1e-8).

@@ -146,14 +146,14 @@ impl Default for Ipm {
 }
 
 /// The gap (absolute or relative) and relative residual tolerance of [`Ipm::interactive`],
-/// against the default 1e-8 (clarabel's). A solve's last one or two iterations only take the
-/// gap and residuals from about 1e-7 to 1e-8, and the last needs the most refinement of its
-/// Newton step (up to six solves). On Lν's drags of the bench bend (a loop of the drags, one
-/// run each, not criterion): 16 progressive 1° drags at cage 50 took 9.9 iterations each
-/// instead of 12.0, the bench's drag after drags 41 ms instead of 46 at cage 50 and 268
-/// instead of 313 at cage 150. The optimum moves by less than 1e-6 relative (tested) and the
-/// certificate checks the bounds to 1e-4.
-pub const INTERACTIVE_TOL: f64 = 1e-7;
+/// against the default 1e-8 (clarabel's). The last iterations of a solve only take the gap
+/// and residuals from about 1e-6 to 1e-8, and they need the most refinement of their Newton
+/// steps (up to six solves). Drag series of the bench bend, 20 progressive drags after the
+/// first, mean iterations at 1e-7 and at 1e-6: Lν at cage 50, 1° steps 10.3 -> 9.2, 2° steps
+/// 12.8 -> 11.6; H, 1° steps 9.6 -> 7.3 (at 1e-8 Lν's 1° series took 11.2). The optimum moves
+/// by less than 1e-5 relative (tested), less than the subsampling of `E_ν` moves it (+0.33% at
+/// cage 50), and the certificate checks the bounds to 1e-4.
+pub const INTERACTIVE_TOL: f64 = 1e-6;
 
 impl Ipm {
     /// These settings with the interactive tolerances ([`INTERACTIVE_TOL`], also the

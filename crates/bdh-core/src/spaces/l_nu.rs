@@ -369,8 +369,8 @@ fn build_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (ConicProblem, V
 const CHORDS: usize = 6;
 /// Chord problems tried before the exponential cones, and the largest first-order cost of the
 /// chords relative to the objective that a solution keeps (see [`chord_loss`]). 1e-7 is ten
-/// times the interior-point method's default relative gap and equal to its interactive one
-/// (`Ipm::interactive`): a second round below it re-solves for no more than the first round's
+/// times the interior-point method's default relative gap (and a tenth of its interactive one,
+/// `Ipm::interactive`): a second round below it re-solves for no more than the first round's
 /// own inaccuracy.
 const CHORD_ROUNDS: usize = 3;
 const CHORD_LOSS: f64 = 1e-7;
