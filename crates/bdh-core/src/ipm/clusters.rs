@@ -547,8 +547,19 @@ impl Clusters {
             .map(|g| hull(&all_vectors[g * nd..(g + 1) * nd]))
             .collect();
         let (v_order, v_support) = by_support(&v_hulls, nd);
-        let v_sorted =
-            faer::Mat::<f64>::from_fn(dense_rows, nd, |k, c| all_vectors[v_order[k] * nd + c]);
+        // V's rows in that order, column-major: filled by blocks of rows, so that each block's
+        // rows stay in cache while every column takes their entries (element by element it
+        // read a new cache line per entry: 36 ms for the 3800 × 600 V of a cage-150 chord
+        // problem).
+        let mut v_sorted = faer::Mat::<f64>::zeros(dense_rows, nd);
+        for k0 in (0..dense_rows).step_by(16) {
+            let k1 = (k0 + 16).min(dense_rows);
+            for c in 0..nd {
+                for k in k0..k1 {
+                    v_sorted[(k, c)] = all_vectors[v_order[k] * nd + c];
+                }
+            }
+        }
         // The rows of R and their segments (see [`GramSegment`]).
         let (gram, gram_work) = gram_segments(&mut list, &v_hulls, nd);
         let v_work: usize = v_support

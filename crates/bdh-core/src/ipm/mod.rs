@@ -587,51 +587,70 @@ impl Structure {
         if row != m {
             return Err(format!("the cones cover {row} rows but G has {m}"));
         }
-        // Rows by a counting pass (the entries come in any order), each row's entries sorted by
-        // column and duplicates summed.
-        let mut count = vec![0usize; m + 1];
+        // Rows by a counting pass (the entries come in any order) that scatters them straight
+        // into the CSR arrays, then each row sorted by column where it is not (Lν's cones
+        // interleave their rows) and duplicates summed, compacting in place. (Through a
+        // buffer of (column, value, entry) triples, the 3.4M entries of a cage-150 chord
+        // problem took 80 ms, most of it in the first touch of the buffer's pages.)
+        let mut row_ptr = vec![0usize; m + 1];
         for e in &problem.g.entries {
-            count[e.0 + 1] += 1;
+            row_ptr[e.0 + 1] += 1;
         }
         for i in 0..m {
-            count[i + 1] += count[i];
+            row_ptr[i + 1] += row_ptr[i];
         }
-        let mut slot = count.clone();
         let entries = problem.g.entries.len();
-        let mut flat = vec![(0usize, 0.0f64, 0usize); entries];
-        for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
-            flat[slot[i]] = (j, v, k);
-            slot[i] += 1;
-        }
-        // G by rows (CSR), written straight from the rows' sorted entries.
-        let mut row_ptr = Vec::with_capacity(m + 1);
-        row_ptr.push(0);
-        let mut col_idx: Vec<u32> = Vec::with_capacity(entries);
-        let mut vals: Vec<f64> = Vec::with_capacity(entries);
-        let mut col_nnz = vec![0usize; n];
+        let mut col_idx = vec![0u32; entries];
+        let mut vals = vec![0.0f64; entries];
+        // The entry (index into `problem.g.entries`) at each position.
+        let mut entry_at = vec![0u32; entries];
         let mut origin = (entries < u32::MAX as usize).then(|| vec![0u32; entries]);
-        for i in 0..m {
-            let part = &mut flat[count[i]..count[i + 1]];
-            if !part.is_sorted_by_key(|e| e.0) {
-                part.sort_unstable_by_key(|e| e.0);
+        {
+            let mut slot = row_ptr.clone();
+            for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
+                let p = slot[i];
+                col_idx[p] = j as u32;
+                vals[p] = v;
+                entry_at[p] = k as u32;
+                slot[i] += 1;
             }
-            let row_start = col_idx.len();
-            for &(j, v, k) in part.iter() {
-                if col_idx.len() > row_start && col_idx.last() == Some(&(j as u32)) {
-                    *vals.last_mut().expect("an entry") += v;
-                    origin = None;
-                } else {
-                    if let Some(o) = origin.as_mut() {
-                        o[k] = col_idx.len() as u32;
-                    }
-                    col_idx.push(j as u32);
-                    vals.push(v);
-                    col_nnz[j] += 1;
+        }
+        let mut col_nnz = vec![0usize; n];
+        let mut written = 0;
+        let mut row_buffer: Vec<(u32, f64, u32)> = Vec::new();
+        for i in 0..m {
+            let (a, b) = (row_ptr[i], row_ptr[i + 1]);
+            if !col_idx[a..b].is_sorted() {
+                row_buffer.clear();
+                row_buffer.extend((a..b).map(|e| (col_idx[e], vals[e], entry_at[e])));
+                row_buffer.sort_unstable_by_key(|e| e.0);
+                for (e, &(c, v, k)) in (a..b).zip(&row_buffer) {
+                    (col_idx[e], vals[e], entry_at[e]) = (c, v, k);
                 }
             }
-            row_ptr.push(col_idx.len());
+            // Compaction: `written <= e`, so every entry is read before its place is reused.
+            let row_start = written;
+            for e in a..b {
+                let (c, v, k) = (col_idx[e], vals[e], entry_at[e]);
+                if written > row_start && col_idx[written - 1] == c {
+                    vals[written - 1] += v;
+                    origin = None;
+                } else {
+                    col_idx[written] = c;
+                    vals[written] = v;
+                    if let Some(o) = origin.as_mut() {
+                        o[k as usize] = written as u32;
+                    }
+                    col_nnz[c as usize] += 1;
+                    written += 1;
+                }
+            }
+            row_ptr[i] = row_start;
         }
-        drop(flat);
+        row_ptr[m] = written;
+        col_idx.truncate(written);
+        vals.truncate(written);
+        drop(entry_at);
         let row_cols = |r: usize| {
             col_idx[row_ptr[r]..row_ptr[r + 1]]
                 .iter()
@@ -2275,6 +2294,54 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// G's rows from triplets in any order, with entries split in two: the same CSR (each row
+    /// sorted, duplicates summed) and the same optimum as from the triplets in row order; only
+    /// the problem without duplicates keeps the entry-to-position map (`origin`) that restarts
+    /// with rewritten values need.
+    #[test]
+    fn rows_of_g_come_sorted_and_summed_from_any_order() {
+        let problem = random_problem(5, 6, 9, 3);
+        let st = Structure::new(&problem, true).expect("a structure");
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let mut scrambled = problem.clone();
+        // Reversed, then each entry split into two parts at a random fraction.
+        scrambled.g.entries = problem
+            .g
+            .entries
+            .iter()
+            .rev()
+            .flat_map(|&(i, j, v)| {
+                let f = rng.random_range(0.2..0.8);
+                [(i, j, f * v), (i, j, (1.0 - f) * v)]
+            })
+            .collect();
+        let sc = Structure::new(&scrambled, true).expect("a structure");
+        assert_eq!(sc.row_ptr, st.row_ptr);
+        assert_eq!(sc.col_idx, st.col_idx);
+        for (a, b) in sc.vals.iter().zip(&st.vals) {
+            assert!((a - b).abs() <= 1e-15 * b.abs().max(1.0), "{a} {b}");
+        }
+        for r in 0..st.m {
+            assert!(st.col_idx[st.row_ptr[r]..st.row_ptr[r + 1]].is_sorted());
+        }
+        assert!(st.origin.is_some() && sc.origin.is_none());
+        let origin = st.origin.as_ref().expect("origin");
+        for (k, &(i, j, v)) in problem.g.entries.iter().enumerate() {
+            let at = origin[k] as usize;
+            assert!(st.row_ptr[i] <= at && at < st.row_ptr[i + 1]);
+            assert_eq!((st.col_idx[at] as usize, st.vals[at]), (j, v));
+        }
+        let (a, b) = (
+            Ipm::default().solve(&problem),
+            Ipm::default().solve(&scrambled),
+        );
+        assert_eq!(
+            (a.status, b.status),
+            (SolveStatus::Solved, SolveStatus::Solved)
+        );
+        assert!(relative_difference(&a, &b) < 1e-8);
     }
 
     #[test]
