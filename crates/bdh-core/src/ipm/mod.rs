@@ -2297,34 +2297,39 @@ mod tests {
     }
 
     /// G's rows from triplets in any order, with entries split in two: the same CSR (each row
-    /// sorted, duplicates summed) and the same optimum as from the triplets in row order; only
-    /// the problem without duplicates keeps the entry-to-position map (`origin`) that restarts
-    /// with rewritten values need.
+    /// sorted, duplicates summed, the same dense columns) and the same optimum as from the
+    /// triplets in row order; only the problem without duplicates keeps the entry-to-position
+    /// map (`origin`) that restarts with rewritten values need.
     #[test]
     fn rows_of_g_come_sorted_and_summed_from_any_order() {
         let problem = random_problem(5, 6, 9, 3);
         let st = Structure::new(&problem, true).expect("a structure");
         let mut rng = rand::rngs::StdRng::seed_from_u64(9);
         let mut scrambled = problem.clone();
-        // Reversed, then each entry split into two parts at a random fraction.
-        scrambled.g.entries = problem
+        // Each entry split into two parts at a random fraction, all parts shuffled (so that
+        // a row's entries and an entry's parts come apart).
+        let mut parts: Vec<(usize, usize, f64)> = problem
             .g
             .entries
             .iter()
-            .rev()
             .flat_map(|&(i, j, v)| {
                 let f = rng.random_range(0.2..0.8);
                 [(i, j, f * v), (i, j, (1.0 - f) * v)]
             })
             .collect();
+        for k in (1..parts.len()).rev() {
+            parts.swap(k, rng.random_range(0..=k));
+        }
+        scrambled.g.entries = parts;
         let sc = Structure::new(&scrambled, true).expect("a structure");
         assert_eq!(sc.row_ptr, st.row_ptr);
         assert_eq!(sc.col_idx, st.col_idx);
+        assert_eq!((&sc.is_dense, &sc.dense), (&st.is_dense, &st.dense));
         for (a, b) in sc.vals.iter().zip(&st.vals) {
             assert!((a - b).abs() <= 1e-15 * b.abs().max(1.0), "{a} {b}");
         }
-        for r in 0..st.m {
-            assert!(st.col_idx[st.row_ptr[r]..st.row_ptr[r + 1]].is_sorted());
+        for r in 0..sc.m {
+            assert!(sc.col_idx[sc.row_ptr[r]..sc.row_ptr[r + 1]].is_sorted());
         }
         assert!(st.origin.is_some() && sc.origin.is_none());
         let origin = st.origin.as_ref().expect("origin");
