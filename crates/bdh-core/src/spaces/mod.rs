@@ -597,30 +597,38 @@ impl Discretization {
     /// Adds dense samples (by index) to A, keeping A ordered along the boundary, and rebuilds
     /// what depends on A. Samples already in A are skipped; returns how many were added.
     pub fn add_dense_samples(&mut self, indices: &[usize]) -> usize {
+        self.insert_dense_samples(indices)
+            .map_or(0, |from| from.iter().filter(|f| f.is_none()).count())
+    }
+
+    /// [`Self::add_dense_samples`], returning for each sample of the new A the index it had
+    /// in the old one (`None` for an added sample); `None` when nothing was added.
+    pub(crate) fn insert_dense_samples(&mut self, indices: &[usize]) -> Option<Vec<Option<usize>>> {
         let existing: std::collections::HashSet<u64> =
             self.a_arclength.iter().map(|s| s.to_bits()).collect();
-        let mut merged: Vec<(f64, Complex64)> = self
+        let mut merged: Vec<(f64, Complex64, Option<usize>)> = self
             .a_arclength
             .iter()
             .copied()
             .zip(self.a.iter().copied())
+            .enumerate()
+            .map(|(i, (s, p))| (s, p, Some(i)))
             .collect();
         let before = merged.len();
         for &i in indices {
             let s = self.dense_arclength[i];
             if !existing.contains(&s.to_bits()) && !merged[before..].iter().any(|m| m.0 == s) {
-                merged.push((s, self.dense[i]));
+                merged.push((s, self.dense[i], None));
             }
         }
-        let added = merged.len() - before;
-        if added == 0 {
-            return 0;
+        if merged.len() == before {
+            return None;
         }
         merged.sort_by(|x, y| x.0.total_cmp(&y.0));
         self.a_arclength = merged.iter().map(|m| m.0).collect();
         self.a = merged.iter().map(|m| m.1).collect();
         self.rebuild_a();
-        added
+        Some(merged.iter().map(|m| m.2).collect())
     }
 
     /// The boundary between consecutive samples of A: for each `i`, the polygon vertices passed
@@ -1119,10 +1127,10 @@ pub(crate) fn project_with_resampling(
         }
         let step = cert.violated_dense.len().div_ceil(cap);
         let picked: Vec<usize> = cert.violated_dense.iter().copied().step_by(step).collect();
-        if disc.add_dense_samples(&picked) == 0 {
+        let Some(from) = disc.insert_dense_samples(&picked) else {
             break Some(projected);
-        }
-        warm.samples_changed();
+        };
+        warm.samples_inserted(&from);
         let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
         margin = (1.5 * margin.max(excess)).min(0.05);
         let t = Instant::now();

@@ -31,7 +31,8 @@ const MAX_ROUNDS: usize = 4;
 /// What a projection leaves on its discretization for the next one (a drag): the margin the
 /// bounds imposed at A were tightened by at the end, and the samples where the ψ problems'
 /// constraints were active. Used only when the space and the bounds are the same; dropped when
-/// A changes.
+/// A changes, but for the active samples where a resampling round inserts samples
+/// ([`WarmStart::samples_inserted`]).
 #[derive(Debug, Clone, Default)]
 pub struct WarmStart {
     key: Option<(Space, [u64; 3])>,
@@ -68,6 +69,45 @@ impl WarmStart {
                 ..Default::default()
             }
         }
+    }
+
+    /// A grew by samples inserted along the boundary (`from[j]`: the old index of the new
+    /// sample `j`, `None` for an added one), as a resampling round does: the active samples
+    /// follow their samples into the next round's initial working sets; restart points,
+    /// analyses, Lν's chord centres and the LP's vertex are of the old A and go. On the bench
+    /// bend's Lν projection at cage 50 the second round then starts on its active samples
+    /// instead of solving without bounds first (113 -> 99 iterations); at cage 150, and for H
+    /// and Lψ, the same iterations. (Carrying the chord centres too, an added sample's the mean
+    /// of its neighbours', took the editor's tight-bounds projection at cage 150 from 296 to
+    /// about 185 iterations, but the bench bend's from 113 to 184 at cage 50 and from 187 to
+    /// over 270 at cage 150: with the bounds tightened by the round's margin the centres are
+    /// off, and three chord rounds fail before the cones.)
+    pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>]) {
+        let mut to = vec![usize::MAX; from.len()];
+        for (j, f) in from.iter().enumerate() {
+            if let Some(i) = *f
+                && i < to.len()
+            {
+                to[i] = j;
+            }
+        }
+        for carried in [
+            &mut self.h_active,
+            &mut self.psi_active,
+            &mut self.nu_active,
+        ] {
+            let active: Vec<usize> = carried
+                .active
+                .iter()
+                .filter_map(|&i| to.get(i).copied().filter(|&j| j != usize::MAX))
+                .collect();
+            *carried = Carried {
+                active,
+                ..Carried::default()
+            };
+        }
+        self.log_fit = Carried::default();
+        self.lp_vertex = None;
     }
 
     /// Forgets the active samples (A changed).
@@ -257,6 +297,31 @@ pub(crate) fn active(abs_psi: &[f64], radius: &[f64], set: &[usize]) -> Vec<usiz
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Inserted samples: the active samples keep their samples, the rest of what was carried
+    /// (of the old A) goes.
+    #[test]
+    fn active_samples_follow_their_samples_when_samples_are_inserted() {
+        let mut warm = WarmStart::default();
+        let point = StartPoint {
+            x: vec![1.0],
+            s: vec![1.0],
+            z: vec![1.0],
+        };
+        warm.nu_active = Carried {
+            active: vec![0, 2, 3],
+            centres: vec![0.1, 0.2, 0.3, 0.4],
+            restart: Some((vec![0, 2], point)),
+            ..Carried::default()
+        };
+        warm.h_active.active = vec![1];
+        // Old samples 0..4 at new places 0, 2, 3, 5; new samples at 1 and 4.
+        warm.samples_inserted(&[Some(0), None, Some(1), Some(2), None, Some(3)]);
+        assert_eq!(warm.nu_active.active, vec![0, 3, 5]);
+        assert_eq!(warm.h_active.active, vec![2]);
+        assert!(warm.psi_active.active.is_empty());
+        assert!(warm.nu_active.restart.is_none() && warm.nu_active.centres.is_empty());
+    }
 
     #[test]
     fn a_carried_set_is_taken_when_it_covers_the_start_and_fits_the_limit() {
