@@ -32,7 +32,7 @@ const MAX_ROUNDS: usize = 4;
 /// bounds imposed at A were tightened by at the end, and the samples where the ψ problems'
 /// constraints were active. Used only when the space and the bounds are the same; dropped when
 /// A changes, but for the active samples where a resampling round inserts samples
-/// ([`WarmStart::samples_inserted`]).
+/// (`samples_inserted`).
 #[derive(Debug, Clone, Default)]
 pub struct WarmStart {
     key: Option<(Space, [u64; 3])>,
