@@ -746,6 +746,7 @@ fn solve_problem(
     )?;
     let (abs_nu, radius) = nu_and_radius(disc, &solved.value, bounds);
     hint.active = super::working_set::active(&abs_nu, &radius, &solved.working_set);
+    hint.set = solved.working_set.clone();
     Ok(solved.value)
 }
 

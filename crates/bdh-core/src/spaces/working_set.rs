@@ -72,16 +72,19 @@ impl WarmStart {
     }
 
     /// A grew by samples inserted along the boundary (`from[j]`: the old index of the new
-    /// sample `j`, `None` for an added one), as a resampling round does: the active samples
-    /// follow their samples into the next round's initial working sets; restart points,
-    /// analyses, Lν's chord centres and the LP's vertex are of the old A and go. On the bench
-    /// bend's Lν projection at cage 50 the second round then starts on its active samples
-    /// instead of solving without bounds first (113 -> 99 iterations); at cage 150, and for H
-    /// and Lψ, the same iterations. (Carrying the chord centres too, an added sample's the mean
-    /// of its neighbours', took the editor's tight-bounds projection at cage 150 from 296 to
-    /// about 185 iterations, but the bench bend's from 113 to 184 at cage 50 and from 187 to
-    /// over 270 at cage 150: with the bounds tightened by the round's margin the centres are
-    /// off, and three chord rounds fail before the cones.)
+    /// sample `j`, `None` for an added one), as a resampling round does. The next round's
+    /// initial working sets start from what the last round found: each problem's active
+    /// samples, moved to their new indices, or where the problem keeps its last working set
+    /// (Lν), that set and the added samples (which lie where the certificate found the bounds
+    /// violated). Restart points, analyses, Lν's chord centres and the LP's vertex are of the old
+    /// A and go. Lν's projections then solve once per round instead of growing their set in
+    /// each: the bench bend's 113 -> 98 iterations at cage 50 and 187 -> 137 at cage 150
+    /// (4.1 s instead of 5.9), the editor's tight-bounds scene at cage 150 296 -> 218 (6.4 s
+    /// instead of 7.9); H and Lψ take the same iterations. (Carrying the chord centres too, an
+    /// added sample's the mean of its neighbours', took the tight-bounds projection to about 185
+    /// iterations but the bench bend's to 184 at cage 50 and over 270 at cage 150: with the
+    /// bounds tightened by the round's margin the centres are off, and three chord rounds fail
+    /// before the cones.)
     pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>]) {
         let mut to = vec![usize::MAX; from.len()];
         for (j, f) in from.iter().enumerate() {
@@ -96,11 +99,17 @@ impl WarmStart {
             &mut self.psi_active,
             &mut self.nu_active,
         ] {
-            let active: Vec<usize> = carried
-                .active
-                .iter()
-                .filter_map(|&i| to.get(i).copied().filter(|&j| j != usize::MAX))
-                .collect();
+            let moved = |list: &[usize]| -> Vec<usize> {
+                list.iter()
+                    .filter_map(|&i| to.get(i).copied().filter(|&j| j != usize::MAX))
+                    .collect()
+            };
+            let mut active = moved(&carried.active);
+            if !carried.set.is_empty() {
+                active = moved(&carried.set);
+                active.extend((0..from.len()).filter(|&j| from[j].is_none()));
+                active.sort_unstable();
+            }
             *carried = Carried {
                 active,
                 ..Carried::default()
@@ -136,6 +145,9 @@ pub(crate) struct Carried {
     /// it (right-hand side and chord slopes) instead of building it again. Shared by clones,
     /// like `prepared`: a solve takes it and puts it back.
     pub kept: Prepared,
+    /// The working set of the last solve, where the problem keeps it (Lν's: a resampling
+    /// round starts from it, see [`WarmStart::samples_inserted`]).
+    pub set: Vec<usize>,
 }
 
 /// The initial working set `start`, replaced by the set of the carried restart point when that
@@ -298,8 +310,9 @@ pub(crate) fn active(abs_psi: &[f64], radius: &[f64], set: &[usize]) -> Vec<usiz
 mod tests {
     use super::*;
 
-    /// Inserted samples: the active samples keep their samples, the rest of what was carried
-    /// (of the old A) goes.
+    /// Inserted samples: the active samples keep their samples (or, where a problem kept its
+    /// working set, that set and the added samples start the next round); the rest of what was
+    /// carried (of the old A) goes.
     #[test]
     fn active_samples_follow_their_samples_when_samples_are_inserted() {
         let mut warm = WarmStart::default();
@@ -315,11 +328,18 @@ mod tests {
             ..Carried::default()
         };
         warm.h_active.active = vec![1];
+        warm.psi_active = Carried {
+            active: vec![3],
+            set: vec![1, 3],
+            ..Carried::default()
+        };
         // Old samples 0..4 at new places 0, 2, 3, 5; new samples at 1 and 4.
         warm.samples_inserted(&[Some(0), None, Some(1), Some(2), None, Some(3)]);
         assert_eq!(warm.nu_active.active, vec![0, 3, 5]);
         assert_eq!(warm.h_active.active, vec![2]);
-        assert!(warm.psi_active.active.is_empty());
+        // A kept working set, moved, with the added samples.
+        assert_eq!(warm.psi_active.active, vec![1, 2, 4, 5]);
+        assert!(warm.psi_active.set.is_empty());
         assert!(warm.nu_active.restart.is_none() && warm.nu_active.centres.is_empty());
     }
 
