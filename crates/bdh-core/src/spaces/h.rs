@@ -163,6 +163,7 @@ fn solve_socp(
     let (xi, r) = solved.value;
     let radii: Vec<f64> = r.iter().map(|&ri| radius(bounds, ri)).collect();
     hint.active = working_set::active(&basis.abs_at_a(&xi), &radii, &solved.working_set);
+    hint.set = solved.working_set.clone();
     Ok((xi, r))
 }
 

@@ -1368,6 +1368,7 @@ pub(crate) fn solve_psi_given_r(
         |xi, set| working_set::violations(&basis.abs_at_a(xi), &radius, set, bounds.sigma),
     )?;
     hint.active = working_set::active(&basis.abs_at_a(&solved.value), &radius, &solved.working_set);
+    hint.set = solved.working_set.clone();
     Ok(solved.value)
 }
 

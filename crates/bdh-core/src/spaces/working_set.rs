@@ -31,7 +31,7 @@ const MAX_ROUNDS: usize = 4;
 /// What a projection leaves on its discretization for the next one (a drag): the margin the
 /// bounds imposed at A were tightened by at the end, and the samples where the ψ problems'
 /// constraints were active. Used only when the space and the bounds are the same; dropped when
-/// A changes, but for the active samples where a resampling round inserts samples
+/// A changes, but for each problem's working set where a resampling round inserts samples
 /// (`samples_inserted`).
 #[derive(Debug, Clone, Default)]
 pub struct WarmStart {
@@ -73,18 +73,18 @@ impl WarmStart {
 
     /// A grew by samples inserted along the boundary (`from[j]`: the old index of the new
     /// sample `j`, `None` for an added one), as a resampling round does. The next round's
-    /// initial working sets start from what the last round found: each problem's active
-    /// samples, moved to their new indices, or where the problem keeps its last working set
-    /// (Lν), that set and the added samples (which lie where the certificate found the bounds
-    /// violated). Restart points, analyses, Lν's chord centres and the LP's vertex are of the old
-    /// A and go. Lν's projections then solve once per round instead of growing their set in
-    /// each: the bench bend's 113 -> 98 iterations at cage 50 and 187 -> 137 at cage 150
-    /// (4.1 s instead of 5.9), the editor's tight-bounds scene at cage 150 296 -> 218 (6.4 s
-    /// instead of 7.9); H and Lψ take the same iterations. (Carrying the chord centres too, an
-    /// added sample's the mean of its neighbours', took the tight-bounds projection to about 185
-    /// iterations but the bench bend's to 184 at cage 50 and over 270 at cage 150: with the
-    /// bounds tightened by the round's margin the centres are off, and three chord rounds fail
-    /// before the cones.)
+    /// initial working sets start from what the last round found: each problem's last working
+    /// set, moved to its samples' new indices, and the added samples (which lie where the
+    /// certificate found the bounds violated); a problem that kept no set, its active samples.
+    /// Restart points, analyses, Lν's chord centres and the LP's vertex are of the old A and
+    /// go. Lν's projections then solve once per round instead of growing their set in each:
+    /// the bench bend's 113 -> 98 iterations at cage 50 and 187 -> 137 at cage 150 (4.1 s
+    /// instead of 5.9), the editor's tight-bounds scene at cage 150 296 -> 218 (6.4 s instead
+    /// of 7.9); Lψ's second round at cage 150 one ψ solve instead of two; H the same
+    /// iterations. (Carrying the chord centres too, an added sample's the mean of its
+    /// neighbours', took the tight-bounds projection to about 185 iterations but the bench
+    /// bend's to 184 at cage 50 and over 270 at cage 150: with the bounds tightened by the
+    /// round's margin the centres are off, and three chord rounds fail before the cones.)
     pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>]) {
         let mut to = vec![usize::MAX; from.len()];
         for (j, f) in from.iter().enumerate() {
@@ -145,8 +145,8 @@ pub(crate) struct Carried {
     /// it (right-hand side and chord slopes) instead of building it again. Shared by clones,
     /// like `prepared`: a solve takes it and puts it back.
     pub kept: Prepared,
-    /// The working set of the last solve, where the problem keeps it (Lν's: a resampling
-    /// round starts from it, see [`WarmStart::samples_inserted`]).
+    /// The working set of the last solve (a resampling round starts from it, see
+    /// [`WarmStart::samples_inserted`]).
     pub set: Vec<usize>,
 }
 
