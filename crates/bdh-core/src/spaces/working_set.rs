@@ -104,14 +104,17 @@ impl WarmStart {
                     .filter_map(|&i| to.get(i).copied().filter(|&j| j != usize::MAX))
                     .collect()
             };
-            let mut active = moved(&carried.active);
-            if !carried.set.is_empty() {
-                active = moved(&carried.set);
-                active.extend((0..from.len()).filter(|&j| from[j].is_none()));
-                active.sort_unstable();
-            }
+            // The initial sets take `active` as the samples to start from.
+            let start = if carried.set.is_empty() {
+                moved(&carried.active)
+            } else {
+                let mut start = moved(&carried.set);
+                start.extend((0..from.len()).filter(|&j| from[j].is_none()));
+                start.sort_unstable();
+                start
+            };
             *carried = Carried {
-                active,
+                active: start,
                 ..Carried::default()
             };
         }
