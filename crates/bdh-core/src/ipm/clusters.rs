@@ -548,9 +548,10 @@ impl Clusters {
             .collect();
         let (v_order, v_support) = by_support(&v_hulls, nd);
         // V's rows in that order, column-major: filled by blocks of rows, so that each block's
-        // rows stay in cache while every column takes their entries (element by element it
-        // read a new cache line per entry: 36 ms for the 3800 × 600 V of a cage-150 chord
-        // problem).
+        // rows stay in cache while every column takes their entries (element by element, each
+        // column read every row of V once; this step with V's hulls took 36 ms for a
+        // cage-150 chord problem, and the analysis as a whole went with the CSR change of
+        // `Structure::new` from 224-267 to 192-214 ms).
         let mut v_sorted = faer::Mat::<f64>::zeros(dense_rows, nd);
         for k0 in (0..dense_rows).step_by(16) {
             let k1 = (k0 + 16).min(dense_rows);

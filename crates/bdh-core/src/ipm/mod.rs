@@ -590,8 +590,8 @@ impl Structure {
         // Rows by a counting pass (the entries come in any order) that scatters them straight
         // into the CSR arrays, then each row sorted by column where it is not (Lν's cones
         // interleave their rows) and duplicates summed, compacting in place. (Through a
-        // buffer of (column, value, entry) triples, the 3.4M entries of a cage-150 chord
-        // problem took 80 ms, most of it in the first touch of the buffer's pages.)
+        // buffer of (column, value, entry) triples, 24 bytes an entry, the scatter and the rows
+        // of the 3.4M entries of a cage-150 chord problem took 80 ms.)
         let mut row_ptr = vec![0usize; m + 1];
         for e in &problem.g.entries {
             row_ptr[e.0 + 1] += 1;
@@ -2203,6 +2203,7 @@ fn iterate_from(
 mod tests {
     use super::*;
     use crate::conic::Triplets;
+    use rand::seq::SliceRandom;
     use rand::{Rng, SeedableRng};
 
     /// A random objective: `P = AᵀA/10 + ridge I` (upper triangle) and `q` uniform in [-1, 1].
@@ -2317,9 +2318,7 @@ mod tests {
                 [(i, j, f * v), (i, j, (1.0 - f) * v)]
             })
             .collect();
-        for k in (1..parts.len()).rev() {
-            parts.swap(k, rng.random_range(0..=k));
-        }
+        parts.shuffle(&mut rng);
         scrambled.g.entries = parts;
         let sc = Structure::new(&scrambled, true).expect("a structure");
         assert_eq!(sc.row_ptr, st.row_ptr);
