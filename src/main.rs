@@ -15,9 +15,10 @@ use bdh_core::mesh::{Mesh, MeshParams};
 use bdh_core::obj;
 use bdh_core::polygon::Polygon;
 use bdh_core::scene::Scene;
-use bdh_core::spaces::l_psi::PositionalConstraint;
 use bdh_core::spaces::{self, ProjectionSettings, Space};
 use clap::{Args, Parser, Subcommand};
+
+mod corpus;
 
 #[derive(Parser)]
 #[command(
@@ -36,10 +37,44 @@ enum Command {
     Mesh(MeshArgs),
     /// Project a scene's reference map onto bounded-distortion harmonic maps and certify it.
     Project(ProjectArgs),
+    /// Generate or run the seeded corpus of random scenes.
+    #[command(subcommand)]
+    Corpus(CorpusCommand),
     /// Print a shape's vertex count, area, perimeter, orientation and bounding box.
     Info {
         /// Shape file: `.json` (`[[x, y], ...]`) or `.obj` (one `f` loop or `l` elements).
         shape: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum CorpusCommand {
+    /// Write N random scenes (shapes, references, bounds, spaces, sizes drawn from SEED) and
+    /// a manifest into DIR.
+    Generate {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 100)]
+        n: usize,
+        #[arg(long)]
+        out: PathBuf,
+        /// Folders of shape files (`.svg`, `.obj`, `.json`, and `*/cage.obj`) the corpus also
+        /// draws shapes from; folders that do not exist are skipped.
+        #[arg(long, default_values = ["assets/shapes", "../shared/cages"])]
+        library: Vec<PathBuf>,
+    },
+    /// Project every scene in DIR, print one row per case and a summary; exit 1 unless every
+    /// case is certified without fallbacks or failed solves.
+    Run {
+        dir: PathBuf,
+        /// Run only the first N cases (in name order).
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Write the rows here as JSON.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
+        solver: SolverArg,
     },
 }
 
@@ -135,6 +170,18 @@ fn main() -> ExitCode {
         Command::Mesh(args) => mesh(&args),
         Command::Project(args) => project(&args),
         Command::Info { shape } => info(&shape),
+        Command::Corpus(CorpusCommand::Generate {
+            seed,
+            n,
+            out,
+            library,
+        }) => corpus::generate(seed, n, &out, &library),
+        Command::Corpus(CorpusCommand::Run {
+            dir,
+            limit,
+            report,
+            solver,
+        }) => corpus::run(&dir, limit, report.as_deref(), solver),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -321,11 +368,6 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     if let Some(b) = &bar {
         b.set_message("certifying the reference");
     }
-    let t = Instant::now();
-    let reference_cert = setup
-        .discretization
-        .certify_reference(setup.reference.as_ref(), &setup.bounds);
-    let reference_cert_ms = t.elapsed().as_secs_f64() * 1e3;
     if let Some(b) = &bar {
         b.set_message(format!("projecting via {}", scene.space.name()));
     }
@@ -334,26 +376,27 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         SolverArg::Ipm => &ipm,
         SolverArg::Clarabel => &clarabel,
     };
-    let handles: Vec<PositionalConstraint> = scene
-        .handles
-        .iter()
-        .zip(&setup.handle_vertices)
-        .map(|(h, &vertex)| PositionalConstraint {
-            vertex,
-            target: Complex64::new(h.target[0], h.target[1]),
-        })
-        .collect();
+    let handles = scene.positional_constraints(&setup.handle_vertices);
     let (disc, g, bounds) = (
         &mut setup.discretization,
         setup.reference.as_ref(),
         &setup.bounds,
     );
-    let projection = match scene.space {
-        Space::H => Some(spaces::h::project(disc, g, bounds, solver)),
-        Space::Lnu => Some(spaces::l_nu::project(disc, g, bounds, solver)),
-        Space::Lpsi => Some(spaces::l_psi::project(disc, g, &handles, bounds, solver)),
-        Space::None => None,
-    };
+    // The reference's certificate beside the projection, on a thread of its own (it reads a
+    // copy of the discretization as it was before the projection added samples).
+    let before = disc.clone();
+    let ((reference_cert, reference_cert_ms), projection) = std::thread::scope(|s| {
+        let certify = s.spawn(|| {
+            let t = Instant::now();
+            let c = before.certify_reference(g, bounds);
+            (c, t.elapsed().as_secs_f64() * 1e3)
+        });
+        let projection = spaces::project(scene.space, disc, g, &handles, bounds, solver);
+        (
+            certify.join().expect("the reference certificate"),
+            projection,
+        )
+    });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -447,7 +490,11 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
                 "total": total_ms,
             },
             "solver": {
-                "backend": "clarabel",
+                "backend": projection.as_ref().map_or("none", |p| p.backend()),
+                "backends": projection.as_ref().map_or(serde_json::json!({}), |p| {
+                    p.backends().into_iter().map(|(b, c)| (b.to_owned(), serde_json::json!(c))).collect::<serde_json::Map<_, _>>().into()
+                }),
+                "fallbacks": projection.as_ref().map_or(0, |p| p.fallbacks()),
                 "status": status,
                 "iterations": projection.as_ref().map_or(0, |p| p.iterations()),
                 "solves": projection.as_ref().map_or(vec![], |p| p.solves.iter().map(|s| serde_json::json!({

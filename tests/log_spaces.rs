@@ -322,3 +322,46 @@ mod feasibility {
         }
     }
 }
+
+/// A bar stretched as `e^{0.35x}`, turned 240° and sheared by `|f_z̄| = 0.6`, in Lψ with the
+/// paper's bounds on a 50-vertex cage (the kind of scene whose ψ step (29) once had cones
+/// without interior wherever the LP (28) rested on a bound): every solve is finished by the
+/// interior-point method or the simplex, none takes more than 40 iterations, and the result is
+/// certified.
+#[test]
+fn lpsi_on_a_stretched_sheared_bar_needs_no_fallback() {
+    let poly = bar();
+    let mut disc = discretize(&poly, 50, 300, vec![c(3.0, 0.5)]);
+    // The reference on a finer cage of its own.
+    let own = bdh_core::cage::Cage::offset(
+        &poly,
+        &bdh_core::cage::CageParams {
+            min_vertices: 120,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let w = c(0.35, 240f64.to_radians() / 6.0);
+    let g = bdh_core::harmonic_map::HarmonicMap {
+        cage: own.vertices().to_vec(),
+        phi: own
+            .vertices()
+            .iter()
+            .map(|&z| ((w * z).exp() - 1.0) / w)
+            .collect(),
+        psi: own.vertices().iter().map(|&z| 0.6 * z).collect(),
+    };
+    let p = l_psi::project(
+        &mut disc,
+        &g,
+        &[],
+        &PAPER_BOUNDS,
+        &bdh_core::ipm::Ipm::default(),
+    );
+    holds(&p);
+    assert_eq!(p.fallbacks(), 0, "{:?}", p.solves);
+    for s in &p.solves {
+        assert!(matches!(s.backend, "ipm" | "simplex"), "{s:?}");
+        assert!(s.iterations <= 40, "{s:?}");
+    }
+}

@@ -129,6 +129,11 @@ fn product(m: &DMatrix<Complex64>, v: &[Complex64], adjoint: bool) -> Vec<Comple
 
 /// The dense |points| × n matrix of `C_j`, `C'_j` or `C''_j` at each point (complex).
 pub fn matrix(cage: &[Complex64], points: &[Complex64], order: Order) -> DMatrix<Complex64> {
+    match order {
+        Order::Value => return build(cage, points, true, false).0.expect("asked for"),
+        Order::First => return build(cage, points, false, true).1.expect("asked for"),
+        Order::Second => {}
+    }
     let n = cage.len();
     let mut m = DMatrix::zeros(points.len(), n);
     let mut buf = vec![Complex64::new(0.0, 0.0); n];
@@ -139,6 +144,112 @@ pub fn matrix(cage: &[Complex64], points: &[Complex64], order: Order) -> DMatrix
         }
     }
     m
+}
+
+/// Sets with at least this many matrix entries are split by points between two threads.
+const SPLIT_BUILD: usize = 20_000;
+
+/// `C_j` (when `value`) and `C'_j` (when `first`) at each point, written point by point into
+/// the row-major buffers (n entries a point). One logarithm per edge and point serves both:
+/// `log(B_j/B_{j-1}) = ln|B_j| - ln|B_{j-1}| + i arg(B_j conj(B_{j-1}))`, one `ln` per vertex and
+/// one `atan2` per edge (the angle the edge subtends, in `(-π, π)`, as the principal logarithm
+/// of the ratio gives it).
+fn rows_into(
+    cage: &[Complex64],
+    points: &[Complex64],
+    mut value: Option<&mut [Complex64]>,
+    mut first: Option<&mut [Complex64]>,
+) {
+    let n = cage.len();
+    // 1/A_j, A_j = z_j - z_{j-1}.
+    let inv_a: Vec<Complex64> = (0..n)
+        .map(|j| 1.0 / (cage[j] - cage[(j + n - 1) % n]))
+        .collect();
+    let mut b = vec![Complex64::new(0.0, 0.0); n];
+    let mut ln_abs = vec![0.0; n];
+    // log_j = log(B_j / B_{j-1}).
+    let mut log = vec![Complex64::new(0.0, 0.0); n];
+    for (i, &z) in points.iter().enumerate() {
+        for j in 0..n {
+            b[j] = cage[j] - z;
+            ln_abs[j] = 0.5 * b[j].norm_sqr().ln();
+        }
+        for j in 0..n {
+            let prev = (j + n - 1) % n;
+            let (p, c) = (b[prev], b[j]);
+            let angle = (c.im * p.re - c.re * p.im).atan2(c.re * p.re + c.im * p.im);
+            log[j] = Complex64::new(ln_abs[j] - ln_abs[prev], angle);
+        }
+        if let Some(v) = value.as_deref_mut() {
+            let row = &mut v[i * n..(i + 1) * n];
+            for j in 0..n {
+                let (next, prev) = ((j + 1) % n, (j + n - 1) % n);
+                row[j] =
+                    INV_2PI_I * (b[next] * inv_a[next] * log[next] - b[prev] * inv_a[j] * log[j]);
+            }
+        }
+        if let Some(d) = first.as_deref_mut() {
+            let row = &mut d[i * n..(i + 1) * n];
+            for j in 0..n {
+                let next = (j + 1) % n;
+                row[j] = INV_2PI_I * (log[j] * inv_a[j] - log[next] * inv_a[next]);
+            }
+        }
+    }
+}
+
+/// The |points| × n matrices of `C_j` and `C'_j` (each where asked for), built by
+/// [`rows_into`] in two halves of the points on the crate's two threads for large sets.
+fn build(
+    cage: &[Complex64],
+    points: &[Complex64],
+    value: bool,
+    first: bool,
+) -> (Option<DMatrix<Complex64>>, Option<DMatrix<Complex64>>) {
+    let n = cage.len();
+    let zero = Complex64::new(0.0, 0.0);
+    let buffer = |on: bool| {
+        if on {
+            vec![zero; points.len() * n]
+        } else {
+            vec![]
+        }
+    };
+    let (mut v, mut d) = (buffer(value), buffer(first));
+    let mid = points.len() / 2;
+    // Each buffer in the rows of the two halves of the points.
+    fn halves(buf: &mut [Complex64], at: usize, on: bool) -> [Option<&mut [Complex64]>; 2] {
+        if !on {
+            return [None, None];
+        }
+        let (a, b) = buf.split_at_mut(at);
+        [Some(a), Some(b)]
+    }
+    let [v0, v1] = halves(&mut v, mid * n, value);
+    let [d0, d1] = halves(&mut d, mid * n, first);
+    let split = points.len() * n >= SPLIT_BUILD;
+    crate::parallel::install(|| {
+        crate::parallel::join(
+            split,
+            || rows_into(cage, &points[..mid], v0, d0),
+            || rows_into(cage, &points[mid..], v1, d1),
+        )
+    });
+    // Row-major |points| × n is column-major n × |points|.
+    let matrix = |on: bool, buf: Vec<Complex64>| {
+        on.then(|| DMatrix::from_vec(n, points.len(), buf).transpose())
+    };
+    (matrix(value, v), matrix(first, d))
+}
+
+/// The |points| × n matrices of `C_j` and `C'_j` at each point, in one pass over the points:
+/// one logarithm per edge and point serves both.
+pub fn value_and_first(
+    cage: &[Complex64],
+    points: &[Complex64],
+) -> (DMatrix<Complex64>, DMatrix<Complex64>) {
+    let (v, d) = build(cage, points, true, true);
+    (v.expect("asked for"), d.expect("asked for"))
 }
 
 /// `Σ_j basis_j(z) coeffs_j` for one point.
@@ -259,6 +370,31 @@ mod tests {
                             (fd2 - factor * d2[j]).norm() < 1e-5 * scale2,
                             "C''_{j} at {z}"
                         );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The one-pass matrices of `C_j` and `C'_j` (split between threads above
+    /// `SPLIT_BUILD` entries) are the rows of [`row`], point by point.
+    #[test]
+    fn one_pass_matrices_are_the_rows() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        for cage in cages() {
+            let n = cage.len();
+            for count in [7, SPLIT_BUILD / n + 31] {
+                let points = random_inside(&cage, &mut rng, count);
+                let (v, d) = value_and_first(&cage, &points);
+                assert_eq!((v.shape(), d.shape()), ((count, n), (count, n)));
+                let mut buf = vec![Complex64::new(0.0, 0.0); n];
+                for (i, &z) in points.iter().enumerate() {
+                    for (order, m) in [(Order::Value, &v), (Order::First, &d)] {
+                        row(&cage, z, order, &mut buf);
+                        for j in 0..n {
+                            let e = (m[(i, j)] - buf[j]).norm();
+                            assert!(e <= 1e-12 * (1.0 + buf[j].norm()), "{order:?} ({i}, {j})");
+                        }
                     }
                 }
             }

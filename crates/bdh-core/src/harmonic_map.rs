@@ -55,8 +55,7 @@ impl HarmonicMap {
     /// `f` at many points, through the |points| × n matrix of `C_j`.
     pub fn eval_many(&self, points: &[Complex64]) -> Vec<Complex64> {
         let c = cauchy::matrix(&self.cage, points, Order::Value);
-        let phi = &c * nalgebra::DVector::from_column_slice(&self.phi);
-        let psi = &c * nalgebra::DVector::from_column_slice(&self.psi);
+        let (phi, psi) = (cauchy::apply(&c, &self.phi), cauchy::apply(&c, &self.psi));
         phi.iter()
             .zip(psi.iter())
             .map(|(a, b)| a + b.conj())
@@ -66,8 +65,7 @@ impl HarmonicMap {
     /// `(f_z, f_z̄)` at many points, through the matrix of `C'_j`.
     pub fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         let d1 = cauchy::matrix(&self.cage, points, Order::First);
-        let fz = &d1 * nalgebra::DVector::from_column_slice(&self.phi);
-        let psi_prime = &d1 * nalgebra::DVector::from_column_slice(&self.psi);
+        let (fz, psi_prime) = (cauchy::apply(&d1, &self.phi), cauchy::apply(&d1, &self.psi));
         fz.iter()
             .zip(psi_prime.iter())
             .map(|(&fz, p)| Wirtinger {
@@ -150,10 +148,8 @@ impl LogHarmonicMap {
 
     /// `(f_z, f_z̄)` at many points.
     pub fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
-        self.derivatives_from(
-            &cauchy::matrix(&self.cage, points, Order::Value),
-            &cauchy::matrix(&self.cage, points, Order::First),
-        )
+        let (c, d) = cauchy::value_and_first(&self.cage, points);
+        self.derivatives_from(&c, &d)
     }
 }
 

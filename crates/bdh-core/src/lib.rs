@@ -23,6 +23,7 @@
 //! - [`certificate`]: distortion measured where the bounds were not imposed.
 //! - [`spaces`]: the projections via H, Lν and Lψ (Algorithms 1-3) and their precomputation.
 //! - [`scene`]: the scene format `bdh-scene/1`.
+//! - [`corpus`]: seeded random scenes for evaluation.
 //! - [`obj`]: Wavefront OBJ output of meshes and their deformations.
 //!
 //! Points of the plane are complex numbers `z = x + iy` ([`num_complex::Complex64`]) throughout.
@@ -32,6 +33,7 @@ pub mod cage;
 pub mod cauchy;
 pub mod certificate;
 pub mod conic;
+pub mod corpus;
 mod denormals;
 pub mod distortion;
 pub mod harmonic_map;

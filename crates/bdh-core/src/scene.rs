@@ -260,6 +260,22 @@ impl Scene {
         Self::from_json_str(&text)
     }
 
+    /// The handles as Lψ's positional constraints, `handle_vertices` being the mesh vertex of
+    /// each handle's source ([`SceneSetup::handle_vertices`]).
+    pub fn positional_constraints(
+        &self,
+        handle_vertices: &[u32],
+    ) -> Vec<crate::spaces::l_psi::PositionalConstraint> {
+        self.handles
+            .iter()
+            .zip(handle_vertices)
+            .map(|(h, &vertex)| crate::spaces::l_psi::PositionalConstraint {
+                vertex,
+                target: cx(h.target),
+            })
+            .collect()
+    }
+
     /// Writes the scene atomically (temporary file, then rename).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).expect("scenes serialize");

@@ -17,7 +17,6 @@ use std::time::Instant;
 use bdh_core::Complex64;
 use bdh_core::distortion::PointDistortion;
 use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
-use bdh_core::spaces::l_psi::PositionalConstraint;
 use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
 
 /// What the UI asks for.
@@ -211,25 +210,9 @@ fn solve(
     let mut disc = discretization;
     // The interactive tolerances (`ipm::INTERACTIVE_TOL`): any request may be a drag's update.
     let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone()).interactive();
-    let handles: Vec<PositionalConstraint> = req
-        .scene
-        .handles
-        .iter()
-        .zip(&handle_vertices)
-        .map(|(h, &vertex)| PositionalConstraint {
-            vertex,
-            target: Complex64::new(h.target[0], h.target[1]),
-        })
-        .collect();
+    let handles = req.scene.positional_constraints(&handle_vertices);
     let g = reference.as_ref();
-    let projection = match req.scene.space {
-        Space::H => Some(spaces::h::project(&mut disc, g, &bounds, &solver)),
-        Space::Lnu => Some(spaces::l_nu::project(&mut disc, g, &bounds, &solver)),
-        Space::Lpsi => Some(spaces::l_psi::project(
-            &mut disc, g, &handles, &bounds, &solver,
-        )),
-        Space::None => None,
-    };
+    let projection = spaces::project(req.scene.space, &mut disc, g, &handles, &bounds, &solver);
     let mesh = &disc.mesh;
     let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection
     {

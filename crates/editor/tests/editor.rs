@@ -195,13 +195,45 @@ fn window_snapshot() {
     h.snapshot("editor_built_in");
 }
 
+/// The document on an offset cage of `cage` vertices with |A| `samples` and 10k triangles, its
+/// reference the cage bent by 250° along the bar.
+fn bend_at(doc: &mut editor::document::Document, cage: usize, samples: usize) {
+    use bdh_core::scene::{CageSpec, ReferenceSpec, SamplesSpec};
+    doc.scene.cage = Some(CageSpec {
+        offset: Some(0.001),
+        min_vertices: Some(cage),
+        points: None,
+    });
+    doc.scene.samples = Some(SamplesSpec { boundary: samples });
+    doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 10_000 });
+    doc.scene.reference = ReferenceSpec::Cage { targets: vec![] };
+    let cage_vertices = {
+        let poly = doc.polygon().unwrap();
+        doc.scene.cage(&poly).unwrap().vertices().to_vec()
+    };
+    let theta = 250f64.to_radians();
+    let r = 6.0 / theta;
+    let targets = cage_vertices
+        .iter()
+        .map(|z| {
+            let w = bdh_core::c(0.0, r)
+                + (r - z.im)
+                    * bdh_core::Complex64::from_polar(
+                        1.0,
+                        z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2,
+                    );
+            [w.re, w.im]
+        })
+        .collect();
+    doc.scene.reference = ReferenceSpec::Cage { targets };
+}
+
 /// Not a check but a measurement (`cargo test --release -p editor --test editor -- --ignored
 /// --nocapture`): UI frame times while the worker solves, and the time from an edit to its
 /// result on screen, at cage 150 / |A| 1000 and cage 50 / |A| 300, in each space.
 #[test]
 #[ignore]
 fn measure_frames_and_latency() {
-    use bdh_core::scene::{CageSpec, ReferenceSpec, SamplesSpec};
     use bdh_core::spaces::Space;
     let cases = [Space::H, Space::Lpsi, Space::Lnu]
         .into_iter()
@@ -209,34 +241,7 @@ fn measure_frames_and_latency() {
     for (space, cage, samples) in cases {
         let mut h = harness();
         let mut doc = h.state().doc.clone();
-        doc.scene.cage = Some(CageSpec {
-            offset: Some(0.001),
-            min_vertices: Some(cage),
-            points: None,
-        });
-        doc.scene.samples = Some(SamplesSpec { boundary: samples });
-        doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 10_000 });
-        doc.scene.reference = ReferenceSpec::Cage { targets: vec![] };
-        let cage_vertices = {
-            let poly = doc.polygon().unwrap();
-            doc.scene.cage(&poly).unwrap().vertices().to_vec()
-        };
-        // A bend of the cage so that the reference violates the bounds.
-        let theta = 250f64.to_radians();
-        let r = 6.0 / theta;
-        let targets = cage_vertices
-            .iter()
-            .map(|z| {
-                let w = bdh_core::c(0.0, r)
-                    + (r - z.im)
-                        * bdh_core::Complex64::from_polar(
-                            1.0,
-                            z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2,
-                        );
-                [w.re, w.im]
-            })
-            .collect();
-        doc.scene.reference = ReferenceSpec::Cage { targets };
+        bend_at(&mut doc, cage, samples);
         // Bounds the bent reference breaks (σ_f reaches 0.47 and Σ_f 1.6 along the bend), so
         // every drag goes through the solver.
         doc.scene.bounds = bdh_core::scene::BoundsSpec {
@@ -294,6 +299,81 @@ fn measure_frames_and_latency() {
             sorted[sorted.len() / 2],
             sorted[sorted.len() - 1]
         );
+    }
+}
+
+/// Pushes `command` and steps frames until its result is on screen: the milliseconds from
+/// the edit to the result, and the worst frame meanwhile.
+fn time_to_result(
+    h: &mut Harness<'static, EditorApp>,
+    command: editor::command::Command,
+) -> (f64, f64) {
+    let t0 = Instant::now();
+    h.state_mut().pending.push(command);
+    let mut worst: f64 = 0.0;
+    loop {
+        let t = Instant::now();
+        h.step();
+        worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
+        let s = h.state();
+        if s.pending.is_empty()
+            && s.solution
+                .as_ref()
+                .is_some_and(|x| x.generation == s.generation)
+        {
+            return (t0.elapsed().as_secs_f64() * 1e3, worst);
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Not a check but a measurement (`cargo test --release -p editor --test editor
+/// measure_space_toggle_and_bounds_change -- --ignored --nocapture`): the time from a space
+/// toggle and from a bounds change to the result on screen (a projection from nothing), at
+/// the editor's default scene and at cage 150 / |A| 1000, with the worst UI frame meanwhile.
+#[test]
+#[ignore]
+fn measure_space_toggle_and_bounds_change() {
+    use bdh_core::spaces::Space;
+    use editor::command::Command;
+    for large in [false, true] {
+        let mut h = harness();
+        if large {
+            let mut doc = h.state().doc.clone();
+            bend_at(&mut doc, 150, 1000);
+            h.state_mut().pending.push(Command::Load(Box::new(doc)));
+            settle(&mut h);
+        }
+        let label = if large {
+            "cage 150 |A| 1000"
+        } else {
+            "default scene"
+        };
+        for space in [Space::Lpsi, Space::Lnu, Space::H] {
+            let (ms, worst) = time_to_result(&mut h, Command::SetSpace(space));
+            let s = h.state().solution.as_ref().unwrap();
+            eprintln!(
+                "{label}: toggle to {space:?} {ms:.0} ms (worst frame {worst:.1} ms); {}; {} iterations",
+                s.timings, s.iterations
+            );
+            let b = h.state().doc.scene.bounds;
+            let (ms, worst) = time_to_result(
+                &mut h,
+                Command::SetBounds {
+                    sigma_min: b.sigma_min * 1.2,
+                    sigma_max: b.sigma_max,
+                    k: b.k,
+                },
+            );
+            let s = h.state().solution.as_ref().unwrap();
+            eprintln!(
+                "{label}: {space:?} σ {:.3} -> {:.3}: {ms:.0} ms (worst frame {worst:.1} ms); {}; {} iterations",
+                b.sigma_min,
+                b.sigma_min * 1.2,
+                s.timings,
+                s.iterations
+            );
+        }
     }
 }
 

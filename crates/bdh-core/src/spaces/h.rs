@@ -10,7 +10,8 @@
 //!    compressed exactly into `ξᵀ P_B ξ - 2 linᵀ ξ`. `Ψ(z0) = 0` is met by the additive constant
 //!    of Ψ, invisible to `Ψ'`.
 //! 3. Solve (15) for `l = Σ C_j l_j` with `Im l(z0) = Arg g_z(z0)`, keeping
-//!    `ln σ <= Re l <= ln Σ` on A.
+//!    `ln σ <= Re l <= ln Σ` on A (pulled in by [`super::conformal_bounds`], so that step 4's
+//!    cones keep an interior).
 //! 4. (15) only fits `ln r`: `e^{Re l}` differs from `r`, and with the ψ of step 2 the returned
 //!    map could break the bounds at the very samples where (13) imposed them. So ψ is solved
 //!    again with `r_i = e^{Re l(p_i)}` fixed (an SOCP of the form of (29)); the bounds then hold
@@ -186,7 +187,7 @@ fn solve_once(
         disc,
         &ln_r,
         theta,
-        bounds,
+        &super::conformal_bounds(bounds),
         &mut warm.log_fit,
         solver,
         records,

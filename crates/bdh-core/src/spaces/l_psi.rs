@@ -3,7 +3,9 @@
 //!
 //! 1. Evaluate `g_z`, `conj(g_z̄)` on A and B; `θ_i` by argument extraction (Algorithm 4).
 //! 2. Solve the linear program (28): `min E_l` (Eq. (23), L1) s.t. `ln σ <= Re l(p_i) <= ln Σ`
-//!    on A, for `l = Σ C_j l_j` on the orthonormal value basis.
+//!    on A, for `l = Σ C_j l_j` on the orthonormal value basis, with the bounds pulled in by
+//!    [`super::conformal_bounds`] so that step 4 has room for `Ψ'` wherever (28) rests on a
+//!    bound.
 //! 3. `Φ = ∫ e^{l}` with `Φ(c_1) = f_1` (the first positional constraint; without constraints,
 //!    `Φ(z0) = g(z0)`).
 //! 4. With `r_i = e^{Re l(p_i)}` fixed, the SOCP (29):
@@ -259,7 +261,8 @@ fn solve_once(
     records: &mut Vec<SolveRecord>,
 ) -> Result<Solved, SolveStatus> {
     let ln_gz = log_modulus(&refs.gz_a);
-    let xi = solve_log_lp(disc, &ln_gz, &arg.theta, bounds, warm, solver, records)?;
+    let conformal = super::conformal_bounds(bounds);
+    let xi = solve_log_lp(disc, &ln_gz, &arg.theta, &conformal, warm, solver, records)?;
     let l = disc.l_basis().coefficients(&xi);
     let (pin_vertex, pin_value) = match handles.first() {
         Some(h) => (h.vertex, h.target),

@@ -149,7 +149,7 @@ impl Default for ProjectionSettings {
             certificate_density: 10,
             quadrature_points: 4,
             lambda: 1.0,
-            max_resampling_rounds: 4,
+            max_resampling_rounds: 8,
             tolerance: 1e-4,
         }
     }
@@ -183,7 +183,7 @@ pub(crate) fn complex_gram_real(d: &DMatrix<Complex64>) -> DMatrix<f64> {
             xy[(i, n + j)] = d[(i, j)].im;
         }
     }
-    let a = xy.transpose() * &xy;
+    let a = gram(&xy);
     let mut g = DMatrix::zeros(2 * n, 2 * n);
     for i in 0..n {
         for j in 0..n {
@@ -196,6 +196,41 @@ pub(crate) fn complex_gram_real(d: &DMatrix<Complex64>) -> DMatrix<f64> {
         }
     }
     g
+}
+
+/// Products `XᵀX` with at least this many entries of `X` are split by rows between the two
+/// threads.
+const SPLIT_GRAM: usize = 100_000;
+
+/// `XᵀX` (symmetric), by faer's lower-triangular product over the two halves of the rows of
+/// `X`, one per thread for large `X`, summed.
+fn gram(x: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, k) = x.shape();
+    let xf = faer::MatRef::from_column_major_slice(x.as_slice(), m, k);
+    let lower = |rows: std::ops::Range<usize>| {
+        let block = xf.subrows(rows.start, rows.len());
+        let mut out = faer::Mat::<f64>::zeros(k, k);
+        faer::linalg::matmul::triangular::matmul(
+            out.as_mut(),
+            faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            block.transpose(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            block,
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            1.0,
+            faer::Par::Seq,
+        );
+        out
+    };
+    let mid = m / 2;
+    let (a, b) = crate::parallel::install(|| {
+        crate::parallel::join(m * k >= SPLIT_GRAM, || lower(0..mid), || lower(mid..m))
+    });
+    DMatrix::from_fn(k, k, |i, j| {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        a[(i, j)] + b[(i, j)]
+    })
 }
 
 /// `x ∈ ℝ²ⁿ` back to `ψ ∈ ℂⁿ`.
@@ -468,7 +503,8 @@ pub struct Discretization {
     pub(crate) quadrature: Arc<TreeQuadrature>,
     pub(crate) c_quadrature: Arc<DMatrix<Complex64>>,
     pub(crate) psi_basis: PsiBasis,
-    pub(crate) log_basis: LogBasis,
+    /// The basis of (15), built on first use (H only) and dropped when A changes.
+    log_basis: std::sync::OnceLock<LogBasis>,
     /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread:
     /// [`INTERIOR_PER_DOF`] samples per real degree of freedom of ν, at most
     /// [`INTERIOR_SUBSAMPLE_MAX`], unless set ([`Discretization::set_interior_subsample`]).
@@ -509,25 +545,25 @@ impl Discretization {
         let mut dense_arclength = dense_samples.arclength;
         dense.extend_from_slice(polygon.vertices());
         dense_arclength.extend_from_slice(&corner_arclength);
-        let d_b = cauchy::matrix(&z, &b, Order::First);
+        let (c_b, d_b) = cauchy::value_and_first(&z, &b);
         let gram_b = complex_gram_real(&d_b);
         let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points);
-        let c_a = cauchy::matrix(&z, &a, Order::Value);
-        let d_a = cauchy::matrix(&z, &a, Order::First);
+        let (c_a, d_a) = cauchy::value_and_first(&z, &a);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
-        let log_basis = LogBasis::new(&c_a);
         let (interior_subsample, interior_weights) = farthest_points(
             &b,
             (INTERIOR_PER_DOF * 2 * z.len()).min(INTERIOR_SUBSAMPLE_MAX),
         );
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
+        let (c_vertices, d_vertices) = cauchy::value_and_first(&z, mesh.vertices());
+        let (c_dense, d_dense) = cauchy::value_and_first(&z, &dense);
         Self {
-            c_vertices: Arc::new(cauchy::matrix(&z, mesh.vertices(), Order::Value)),
-            d_vertices: Arc::new(cauchy::matrix(&z, mesh.vertices(), Order::First)),
-            c_dense: Arc::new(cauchy::matrix(&z, &dense, Order::Value)),
-            d_dense: Arc::new(cauchy::matrix(&z, &dense, Order::First)),
-            c_b: Arc::new(cauchy::matrix(&z, &b, Order::Value)),
+            c_vertices: Arc::new(c_vertices),
+            d_vertices: Arc::new(d_vertices),
+            c_dense: Arc::new(c_dense),
+            d_dense: Arc::new(d_dense),
+            c_b: Arc::new(c_b),
             c_quadrature: Arc::new(cauchy::matrix(&z, &quadrature.nodes, Order::Value)),
             quadrature: Arc::new(quadrature),
             polygon,
@@ -548,7 +584,7 @@ impl Discretization {
             gram_b: Arc::new(gram_b),
             c_anchor,
             psi_basis,
-            log_basis,
+            log_basis: std::sync::OnceLock::new(),
             interior_subsample,
             interior_weights,
             log_bases: LogSpaceBases::default(),
@@ -658,10 +694,9 @@ impl Discretization {
 
     fn rebuild_a(&mut self) {
         let z = self.cage.vertices().to_vec();
-        self.c_a = cauchy::matrix(&z, &self.a, Order::Value);
-        self.d_a = cauchy::matrix(&z, &self.a, Order::First);
+        (self.c_a, self.d_a) = cauchy::value_and_first(&z, &self.a);
         self.psi_basis = PsiBasis::new(&self.d_a, &self.gram_b, self.b.len());
-        self.log_basis = LogBasis::new(&self.c_a);
+        self.log_basis = std::sync::OnceLock::new();
         self.log_bases = LogSpaceBases::default();
         self.warm.samples_changed();
     }
@@ -677,6 +712,11 @@ impl Discretization {
         self.log_bases = LogSpaceBases::default();
         // Lν's carried problem and restart point are of the old subsample.
         self.warm.samples_changed();
+    }
+
+    /// The basis of `l` in H's fit (15): `Re l(A) = u ξ` with orthonormal `u`.
+    pub(crate) fn log_basis(&self) -> &LogBasis {
+        self.log_basis.get_or_init(|| LogBasis::new(&self.c_a))
     }
 
     /// The basis for `l` of Lν and Lψ: values at A.
@@ -879,16 +919,51 @@ impl Discretization {
         )
     }
 
-    /// The certificate of a reference map, evaluated in its own representation.
+    /// `g` as a harmonic map on this discretization's own cage, when it is one: its values
+    /// and derivatives at the sample sets are then products with the precomputed matrices.
+    fn on_own_cage<'g>(
+        &self,
+        g: &'g dyn ReferenceMap,
+    ) -> Option<&'g crate::harmonic_map::HarmonicMap> {
+        g.as_harmonic()
+            .filter(|m| m.cage.as_slice() == self.cage.vertices())
+    }
+
+    /// `(g_z, g_z̄)` at `points`, whose matrix of `C'_j` for this cage is `d`.
+    fn reference_derivatives(
+        &self,
+        g: &dyn ReferenceMap,
+        points: &[Complex64],
+        d: &DMatrix<Complex64>,
+    ) -> Vec<Wirtinger> {
+        match self.on_own_cage(g) {
+            Some(m) => harmonic_derivatives(d, m),
+            None => g.derivatives_many(points),
+        }
+    }
+
+    /// The certificate of a reference map, evaluated in its own representation (by the
+    /// precomputed matrices where it is harmonic on this cage).
     pub fn certify_reference(&self, g: &dyn ReferenceMap, bounds: &Bounds) -> Certificate {
+        let vertices = self.mesh.vertices();
+        let deformed = match self.on_own_cage(g) {
+            Some(m) => {
+                let (phi, psi) = (
+                    cauchy::apply(&self.c_vertices, &m.phi),
+                    cauchy::apply(&self.c_vertices, &m.psi),
+                );
+                phi.iter().zip(&psi).map(|(a, b)| a + b.conj()).collect()
+            }
+            None => g.eval_many(vertices),
+        };
         Certificate::new(
             CertificateInput {
                 dense: &self.dense,
-                dense_derivatives: &g.derivatives_many(&self.dense),
-                interior_derivatives: &g.derivatives_many(&self.b),
-                vertex_derivatives: &g.derivatives_many(self.mesh.vertices()),
-                source: self.mesh.vertices(),
-                deformed: &g.eval_many(self.mesh.vertices()),
+                dense_derivatives: &self.reference_derivatives(g, &self.dense, &self.d_dense),
+                interior_derivatives: &self.reference_derivatives(g, &self.b, &self.d_b),
+                vertex_derivatives: &self.reference_derivatives(g, vertices, &self.d_vertices),
+                source: vertices,
+                deformed: &deformed,
                 triangles: self.mesh.triangles(),
                 boundary: Some(self.mesh.boundary()),
             },
@@ -896,6 +971,22 @@ impl Discretization {
             self.settings.tolerance,
         )
     }
+}
+
+/// `(f_z, f_z̄)` of the harmonic map `m` at the points whose matrix of `C'_j` for its cage is
+/// `d`: `f_z = C' φ`, `conj(f_z̄) = C' ψ`.
+fn harmonic_derivatives(
+    d: &DMatrix<Complex64>,
+    m: &crate::harmonic_map::HarmonicMap,
+) -> Vec<Wirtinger> {
+    let (fz, psi_prime) = (cauchy::apply(d, &m.phi), cauchy::apply(d, &m.psi));
+    fz.iter()
+        .zip(&psi_prime)
+        .map(|(&fz, p)| Wirtinger {
+            fz,
+            fzbar: p.conj(),
+        })
+        .collect()
 }
 
 /// What the reference contributes to a projection, evaluated at the samples.
@@ -918,25 +1009,8 @@ impl ReferenceSamples {
     /// cage (the cage, P2P and har-ARAP references) is evaluated as products with the
     /// precomputed `C'` at A and B: `g_z = C' φ`, `conj(g_z̄) = C' ψ`.
     pub fn new(disc: &Discretization, g: &dyn ReferenceMap) -> Self {
-        let on_cage = g
-            .as_harmonic()
-            .filter(|m| m.cage.as_slice() == disc.cage.vertices());
-        let (a, b) = match on_cage {
-            Some(m) => {
-                let at = |d: &DMatrix<Complex64>| {
-                    let (fz, psi_prime) = (cauchy::apply(d, &m.phi), cauchy::apply(d, &m.psi));
-                    fz.iter()
-                        .zip(psi_prime.iter())
-                        .map(|(&fz, p)| Wirtinger {
-                            fz,
-                            fzbar: p.conj(),
-                        })
-                        .collect::<Vec<_>>()
-                };
-                (at(&disc.d_a), at(&disc.d_b))
-            }
-            None => (g.derivatives_many(&disc.a), g.derivatives_many(&disc.b)),
-        };
+        let a = disc.reference_derivatives(g, &disc.a, &disc.d_a);
+        let b = disc.reference_derivatives(g, &disc.b, &disc.d_b);
         Self {
             gz_a: a.iter().map(|w| w.fz).collect(),
             conj_gzbar_b: b.iter().map(|w| w.fzbar.conj()).collect(),
@@ -944,6 +1018,15 @@ impl ReferenceSamples {
             g_anchor: g.eval(disc.anchor),
             gz_anchor: g.derivatives(disc.anchor).fz,
         }
+    }
+
+    /// `g_z` at A anew after samples were inserted into A (B and z0 stay).
+    pub(crate) fn samples_inserted(&mut self, disc: &Discretization, g: &dyn ReferenceMap) {
+        self.gz_a = disc
+            .reference_derivatives(g, &disc.a, &disc.d_a)
+            .iter()
+            .map(|w| w.fz)
+            .collect();
     }
 }
 
@@ -1031,6 +1114,82 @@ impl Projection {
     pub fn iterations(&self) -> u32 {
         self.solves.iter().map(|s| s.iterations).sum()
     }
+
+    /// How many solves each back end finished, in order of first use (`ipm`, `simplex`,
+    /// `clarabel`, or `ipm+clarabel` for a solve the IPM handed to clarabel).
+    pub fn backends(&self) -> Vec<(&'static str, usize)> {
+        let mut counts: Vec<(&'static str, usize)> = Vec::new();
+        for s in &self.solves {
+            match counts.iter_mut().find(|(b, _)| *b == s.backend) {
+                Some((_, c)) => *c += 1,
+                None => counts.push((s.backend, 1)),
+            }
+        }
+        counts
+    }
+
+    /// The back end that finished every solve, or `mixed`.
+    pub fn backend(&self) -> &'static str {
+        match self.backends().as_slice() {
+            [] => "none",
+            [(b, _)] => b,
+            _ => "mixed",
+        }
+    }
+
+    /// Solves that the IPM could not finish and handed to clarabel.
+    pub fn fallbacks(&self) -> usize {
+        self.solves
+            .iter()
+            .filter(|s| s.backend.ends_with("+clarabel"))
+            .count()
+    }
+
+    /// Solves that ended without a usable solution.
+    pub fn failed_solves(&self) -> usize {
+        self.solves.iter().filter(|s| !s.status.is_usable()).count()
+    }
+}
+
+/// Projects `g` through `space` (`None` for [`Space::None`]); `handles` are Lψ's positional
+/// constraints.
+pub fn project(
+    space: Space,
+    disc: &mut Discretization,
+    g: &dyn ReferenceMap,
+    handles: &[l_psi::PositionalConstraint],
+    bounds: &Bounds,
+    solver: &dyn ConicSolver,
+) -> Option<Projection> {
+    match space {
+        Space::H => Some(h::project(disc, g, bounds, solver)),
+        Space::Lnu => Some(l_nu::project(disc, g, bounds, solver)),
+        Space::Lpsi => Some(l_psi::project(disc, g, handles, bounds, solver)),
+        Space::None => None,
+    }
+}
+
+/// The relative margin, in `ln |f_z|`, by which the conformal steps keep `Re l` inside
+/// `[ln σ, ln Σ]`: see [`conformal_bounds`].
+pub const CONFORMAL_MARGIN: f64 = 0.01;
+
+/// The bounds on `|f_z| = e^{Re l}` that the steps fixing `l` before a ψ step impose (Lψ's LP
+/// (28), H's fit (15)): `σ e^{δ}` and `Σ e^{-δ}` with `δ = min(CONFORMAL_MARGIN, ln(Σ/σ)/4)`,
+/// `k` unchanged. With `r_i` exactly on a bound the ψ step's radius `min(Σ - r_i, r_i - σ)`
+/// is zero and its cones have no interior; wherever (28) rests on a bound along an arc the
+/// problem is then ill-posed (its distance to infeasibility is the radius floor) and
+/// interior-point methods crawl. With the margin every radius is at least about `δσ`, and
+/// the final map may still reach σ and Σ through `|Ψ'|`.
+pub fn conformal_bounds(b: &Bounds) -> Bounds {
+    let delta = CONFORMAL_MARGIN.min((b.big_sigma / b.sigma).ln() / 4.0);
+    if delta.is_nan() || delta <= 0.0 {
+        return *b;
+    }
+    Bounds {
+        sigma: b.sigma * delta.exp(),
+        big_sigma: b.big_sigma * (-delta).exp(),
+        k: b.k,
+    }
 }
 
 /// Bounds tightened by a relative margin `m`: `σ(1 + m)`, `Σ(1 - m)`, `k - m`, kept ordered
@@ -1065,7 +1224,7 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// The loop shared by the spaces: solve on the current samples, integrate, certify; while the
-/// dense check fails, add (up to |A|/2 of) the violated dense samples to A, tighten the bounds
+/// dense check fails, add (up to |A| of) the violated dense samples to A, tighten the bounds
 /// imposed at the samples by a margin of 1.5× the worst relative excess seen so far (see
 /// [`tightened`]), and solve again, at most `max_resampling_rounds` times. The certificate always
 /// measures against the user's bounds.
@@ -1098,7 +1257,6 @@ pub(crate) fn project_with_resampling(
     let t = Instant::now();
     let mut refs = ReferenceSamples::new(disc, g);
     timings.reference += ms(t);
-    let cap = (disc.settings.boundary_samples / 2).max(1);
     let result = loop {
         let t = Instant::now();
         let imposed = tightened(bounds, margin);
@@ -1125,7 +1283,9 @@ pub(crate) fn project_with_resampling(
         {
             break Some(projected);
         }
-        let step = cert.violated_dense.len().div_ceil(cap);
+        // Up to as many samples as A has (A at most doubles in a round), spread evenly over
+        // the violated ones.
+        let step = cert.violated_dense.len().div_ceil(disc.a.len().max(1));
         let picked: Vec<usize> = cert.violated_dense.iter().copied().step_by(step).collect();
         let Some(from) = disc.insert_dense_samples(&picked) else {
             break Some(projected);
@@ -1134,7 +1294,7 @@ pub(crate) fn project_with_resampling(
         let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
         margin = (1.5 * margin.max(excess)).min(0.05);
         let t = Instant::now();
-        refs = ReferenceSamples::new(disc, g);
+        refs.samples_inserted(disc, g);
         timings.reference += ms(t);
         rounds += 1;
     };
@@ -1225,7 +1385,7 @@ pub(crate) fn fit_log(
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) -> Result<Vec<Complex64>, SolveStatus> {
-    let u = &disc.log_basis.u;
+    let u = &disc.log_basis().u;
     let rho = DVector::from_column_slice(ln_r);
     let mut xi = u.tr_mul(&rho);
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
@@ -1269,7 +1429,7 @@ pub(crate) fn fit_log(
         }
         xi = DVector::from_column_slice(&sol.x);
     }
-    let mut l = to_complex(&(&disc.log_basis.w * xi));
+    let mut l = to_complex(&(&disc.log_basis().w * xi));
     disc.anchor_l(&mut l, theta);
     Ok(l)
 }
@@ -1441,15 +1601,15 @@ pub(crate) fn l1_fit_rhs(h: &mut [f64], row0: usize, a: &[f64], theta: &[f64]) {
 pub(crate) fn gamma_of(
     disc: &Discretization,
     g: &dyn ReferenceMap,
-    refs: &ReferenceSamples,
 ) -> crate::argument::CauchyFunction {
     if let Some(f) = g.holomorphic_gz() {
         return f;
     }
+    let gz_a: Vec<Complex64> = g.derivatives_many(&disc.a).iter().map(|w| w.fz).collect();
     let basis = disc.l_basis();
-    let re = DVector::from_iterator(refs.gz_a.len(), refs.gz_a.iter().map(|z| z.re));
-    let im = DVector::from_iterator(refs.gz_a.len(), refs.gz_a.iter().map(|z| z.im));
-    let xi = (basis.re.transpose() * re + basis.im.transpose() * im) / refs.gz_a.len() as f64;
+    let re = DVector::from_iterator(gz_a.len(), gz_a.iter().map(|z| z.re));
+    let im = DVector::from_iterator(gz_a.len(), gz_a.iter().map(|z| z.im));
+    let xi = (basis.re.transpose() * re + basis.im.transpose() * im) / gz_a.len() as f64;
     crate::argument::CauchyFunction {
         cage: disc.cage.vertices().to_vec(),
         coeffs: basis.coefficients(xi.as_slice()),
@@ -1469,8 +1629,7 @@ pub(crate) struct ReferenceZeros {
 
 impl ReferenceZeros {
     pub(crate) fn new(disc: &Discretization, g: &dyn ReferenceMap) -> Self {
-        let refs = ReferenceSamples::new(disc, g);
-        let gamma = gamma_of(disc, g, &refs);
+        let gamma = gamma_of(disc, g);
         let started = Instant::now();
         // The precomputed matrices and skip test are for the discretization's own cage.
         let own_cage = gamma.cage.as_slice() == disc.cage.vertices();
@@ -1580,6 +1739,29 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(worst < 1e-4, "step {step}: Re l differs by {worst:e}");
+        }
+    }
+
+    /// `R(DᴴD)` from one real product (in two halves of the rows, split between threads for
+    /// large `D`) is the real form of the complex Gram matrix formed entry by entry.
+    #[test]
+    fn the_real_gram_is_the_real_form_of_the_complex_gram() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for (m, n) in [(7, 3), (SPLIT_GRAM / 8 + 13, 4)] {
+            let d = DMatrix::from_fn(m, n, |_, _| {
+                Complex64::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+            });
+            let g = complex_gram_real(&d);
+            let h = d.adjoint() * &d;
+            for i in 0..n {
+                for j in 0..n {
+                    let (re, im) = (h[(i, j)].re, h[(i, j)].im);
+                    let tol = 1e-12 * m as f64;
+                    assert!((g[(i, j)] - re).abs() < tol && (g[(n + i, n + j)] - re).abs() < tol);
+                    assert!((g[(i, n + j)] + im).abs() < tol && (g[(n + i, j)] - im).abs() < tol);
+                }
+            }
         }
     }
 

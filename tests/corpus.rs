@@ -1,0 +1,75 @@
+//! The random-scene corpus (`bdh_core::corpus`) in CI: a few dozen cases, drawn with the
+//! project's own shapes in the library, each with its smooth map certified at every sample
+//! (dense boundary, B, vertices), no fallback to clarabel and no failed solve. Meshes are
+//! capped at 3000 triangles to keep the test short; shapes, references, bounds, spaces, cages
+//! and |A| are the corpus's. Flipped triangles of the piecewise-linear mesh map where the
+//! smooth map holds the bounds are printed, not failed: a mesh too coarse for the map.
+
+use std::path::Path;
+
+use bdh_core::corpus::{self, LibraryShape};
+use bdh_core::ipm::Ipm;
+use bdh_core::polygon::Polygon;
+use bdh_core::scene::MeshSpec;
+use bdh_core::spaces::{self, ProjectionSettings};
+
+/// The corpus's shapes from `assets/shapes`.
+fn library() -> Vec<LibraryShape> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/shapes");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    files
+        .into_iter()
+        .map(|path| LibraryShape {
+            name: path.display().to_string(),
+            polygon: Polygon::from_file(&path).unwrap(),
+        })
+        .collect()
+}
+
+#[test]
+fn corpus_cases_are_certified_without_fallbacks() {
+    let ipm = Ipm::default();
+    let mut failures = Vec::new();
+    for case in corpus::generate(2026, 30, &library()) {
+        let mut scene = case.scene;
+        let triangles = scene.mesh.as_ref().map_or(3000, |m| m.triangles.min(3000));
+        scene.mesh = Some(MeshSpec { triangles });
+        let mut setup = scene
+            .setup(Path::new("."), ProjectionSettings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", case.name));
+        let handles = scene.positional_constraints(&setup.handle_vertices);
+        let p = spaces::project(
+            scene.space,
+            &mut setup.discretization,
+            setup.reference.as_ref(),
+            &handles,
+            &setup.bounds,
+            &ipm,
+        )
+        .expect("every corpus case names a space");
+        let outcome = match &p.result {
+            None => format!("no result ({})", p.status.name()),
+            Some(r) if r.certificate.worst.is_some() => r.certificate.describe(),
+            Some(_) if p.fallbacks() > 0 || p.failed_solves() > 0 => {
+                format!(
+                    "{} fallbacks, {} failed solves",
+                    p.fallbacks(),
+                    p.failed_solves()
+                )
+            }
+            Some(r) => {
+                if !r.certificate.bounds_hold {
+                    eprintln!("{}: {}", case.name, r.certificate.describe());
+                }
+                continue;
+            }
+        };
+        failures.push(format!("{}: {outcome}", case.name));
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
