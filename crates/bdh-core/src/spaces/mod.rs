@@ -303,14 +303,30 @@ pub(crate) fn unconstrained_minimiser(p: &DMatrix<f64>, q: &[f64]) -> DVector<f6
 /// `λ^{-1/2}`.
 fn reduced_basis(g: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
     let n = g.nrows();
-    let eig = SymmetricEigen::new(g);
-    let max = eig.eigenvalues.max();
-    let keep: Vec<usize> = (0..n).filter(|&k| eig.eigenvalues[k] > rel * max).collect();
+    // faer's divide-and-conquer eigensolver; nalgebra's QR iteration where it does not
+    // converge.
+    let gf = faer::MatRef::from_column_major_slice(g.as_slice(), n, n);
+    let (values, vectors): (Vec<f64>, DMatrix<f64>) = match gf.self_adjoint_eigen(faer::Side::Lower)
+    {
+        Ok(eig) => {
+            let (s, u) = (eig.S().column_vector(), eig.U());
+            (
+                (0..n).map(|k| s[k]).collect(),
+                DMatrix::from_fn(n, n, |i, k| u[(i, k)]),
+            )
+        }
+        Err(_) => {
+            let eig = SymmetricEigen::new(g);
+            (eig.eigenvalues.iter().copied().collect(), eig.eigenvectors)
+        }
+    };
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let keep: Vec<usize> = (0..n).filter(|&k| values[k] > rel * max).collect();
     let mut t = DMatrix::zeros(n, keep.len());
     for (c, &k) in keep.iter().enumerate() {
-        let s = 1.0 / eig.eigenvalues[k].sqrt();
+        let s = 1.0 / values[k].sqrt();
         for i in 0..n {
-            t[(i, c)] = eig.eigenvectors[(i, k)] * s;
+            t[(i, c)] = vectors[(i, k)] * s;
         }
     }
     t
@@ -433,7 +449,8 @@ pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> (Vec<usize>, V
     }
     let count = count.min(pts.len());
     let mut chosen = vec![0usize];
-    let mut dist: Vec<f64> = pts.iter().map(|p| (p - pts[0]).norm()).collect();
+    // Squared distances: the same order, without a square root per pair.
+    let mut dist: Vec<f64> = pts.iter().map(|p| (p - pts[0]).norm_sqr()).collect();
     let mut owner = vec![0u32; pts.len()];
     while chosen.len() < count {
         let (far, _) = dist
@@ -443,7 +460,7 @@ pub(crate) fn farthest_points(pts: &[Complex64], count: usize) -> (Vec<usize>, V
         let k = chosen.len() as u32;
         chosen.push(far);
         for (i, p) in pts.iter().enumerate() {
-            let d = (p - pts[far]).norm();
+            let d = (p - pts[far]).norm_sqr();
             if d < dist[i] {
                 dist[i] = d;
                 owner[i] = k;
@@ -1210,6 +1227,37 @@ pub fn tightened(b: &Bounds, m: f64) -> Bounds {
     }
 }
 
+/// Dense samples within this many of a violated one along the boundary join it in A.
+const RESAMPLE_REACH: usize = 2;
+
+/// The dense samples a resampling round adds to A, at most `cap` (A's size: it at most
+/// doubles in a round): each violated one with its neighbours within [`RESAMPLE_REACH`]
+/// (cyclically among the `uniform` evenly spaced ones, which come first; the polygon's corners
+/// after them stand alone) where that fits, so that a few spots of violation are refined
+/// around them; else the violated ones alone, spread evenly.
+fn resampled(violated: &[usize], uniform: usize, cap: usize) -> Vec<usize> {
+    if violated.len() * (2 * RESAMPLE_REACH + 1) <= cap {
+        let mut picked: Vec<usize> = violated
+            .iter()
+            .flat_map(|&i| {
+                let reach = if i < uniform { RESAMPLE_REACH } else { 0 };
+                (0..=2 * reach).map(move |d| {
+                    if reach == 0 {
+                        i
+                    } else {
+                        (i + uniform + d - reach) % uniform
+                    }
+                })
+            })
+            .collect();
+        picked.sort_unstable();
+        picked.dedup();
+        return picked;
+    }
+    let step = violated.len().div_ceil(cap);
+    violated.iter().copied().step_by(step).collect()
+}
+
 fn relative_excess(v: &crate::certificate::Violation) -> f64 {
     match v.quantity {
         "sigma_min" => (v.bound - v.value) / v.bound,
@@ -1283,10 +1331,8 @@ pub(crate) fn project_with_resampling(
         {
             break Some(projected);
         }
-        // Up to as many samples as A has (A at most doubles in a round), spread evenly over
-        // the violated ones.
-        let step = cert.violated_dense.len().div_ceil(disc.a.len().max(1));
-        let picked: Vec<usize> = cert.violated_dense.iter().copied().step_by(step).collect();
+        let uniform = disc.dense.len() - disc.polygon.len();
+        let picked = resampled(&cert.violated_dense, uniform, disc.a.len().max(1));
         let Some(from) = disc.insert_dense_samples(&picked) else {
             break Some(projected);
         };
@@ -1740,6 +1786,20 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(worst < 1e-4, "step {step}: Re l differs by {worst:e}");
         }
+    }
+
+    /// A round adds the violated dense samples with their neighbours where few are violated
+    /// (cyclically, corners alone), else an even spread of at most `cap` of them.
+    #[test]
+    fn resampling_widens_few_violations_and_thins_many() {
+        assert_eq!(
+            resampled(&[0, 10, 103], 100, 50),
+            vec![0, 1, 2, 8, 9, 10, 11, 12, 98, 99, 103]
+        );
+        let many: Vec<usize> = (0..60).collect();
+        let picked = resampled(&many, 100, 20);
+        assert_eq!(picked.len(), 20);
+        assert!(picked.iter().all(|i| many.contains(i)));
     }
 
     /// `R(DᴴD)` from one real product (in two halves of the rows, split between threads for
