@@ -365,6 +365,12 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let disc_a0 = setup.discretization.a.len();
+    let requested = scene
+        .samples
+        .as_ref()
+        .map_or(ProjectionSettings::default().boundary_samples, |s| {
+            s.boundary
+        });
     if let Some(b) = &bar {
         b.set_message("certifying the reference");
     }
@@ -472,6 +478,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             "bounds": {"sigma_min": setup.bounds.sigma, "sigma_max": setup.bounds.big_sigma, "k": setup.bounds.k},
             "sizes": {
                 "cage_vertices": disc.cage_len(),
+                "boundary_samples_requested": requested,
                 "boundary_samples": disc_a0,
                 "boundary_samples_final": disc.a.len(),
                 "dense_boundary_samples": disc.dense.len(),
@@ -527,11 +534,19 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))?;
     }
     println!(
-        "{}: space {}, {} cage vertices, |A| {} -> {}, {} triangles",
+        "{}: space {}, {} cage vertices, |A| {}{} -> {}, {} triangles",
         name,
         scene.space.name(),
         disc.cage_len(),
-        disc_a0,
+        requested,
+        if disc_a0 > requested {
+            format!(
+                " raised to {disc_a0} ({} per cage vertex)",
+                spaces::MIN_SAMPLES_PER_CAGE_VERTEX
+            )
+        } else {
+            String::new()
+        },
         disc.a.len(),
         mesh.triangles().len()
     );

@@ -485,6 +485,12 @@ pub const INTERIOR_PER_DOF: usize = 3;
 /// The most interior samples of Lν's `E_ν` (see [`INTERIOR_PER_DOF`]).
 pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;
 
+/// |A| is at least this many samples per cage vertex ([`Discretization::new`] raises it): `Ψ'`
+/// and `l` have two real degrees of freedom per cage vertex, and with fewer samples than a
+/// few per vertex the bounds imposed at A leave the boundary between samples uncontrolled
+/// (rounds of adding samples then chase violations from one gap to the next).
+pub const MIN_SAMPLES_PER_CAGE_VERTEX: usize = 3;
+
 /// Everything a projection needs that depends only on the shape, cage, mesh and samples.
 #[derive(Debug, Clone)]
 pub struct Discretization {
@@ -539,15 +545,19 @@ pub struct Discretization {
 
 impl Discretization {
     /// Precomputes the matrices for `mesh` of `polygon` with `cage`, rooted at mesh vertex
-    /// `anchor_vertex`.
+    /// `anchor_vertex`; |A| is raised to [`MIN_SAMPLES_PER_CAGE_VERTEX`] per cage vertex where
+    /// `settings` ask for fewer (`settings.boundary_samples` then says how many).
     pub fn new(
         polygon: Polygon,
         cage: Cage,
         mesh: Mesh,
         anchor_vertex: u32,
-        settings: ProjectionSettings,
+        mut settings: ProjectionSettings,
     ) -> Self {
         let z = cage.vertices().to_vec();
+        settings.boundary_samples = settings
+            .boundary_samples
+            .max(MIN_SAMPLES_PER_CAGE_VERTEX * z.len());
         let tree = mesh.spanning_tree(anchor_vertex);
         let anchor = mesh.vertices()[anchor_vertex as usize];
         let uniform = BoundarySamples::uniform(&polygon, settings.boundary_samples);
