@@ -303,30 +303,14 @@ pub(crate) fn unconstrained_minimiser(p: &DMatrix<f64>, q: &[f64]) -> DVector<f6
 /// `λ^{-1/2}`.
 fn reduced_basis(g: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
     let n = g.nrows();
-    // faer's divide-and-conquer eigensolver; nalgebra's QR iteration where it does not
-    // converge.
-    let gf = faer::MatRef::from_column_major_slice(g.as_slice(), n, n);
-    let (values, vectors): (Vec<f64>, DMatrix<f64>) = match gf.self_adjoint_eigen(faer::Side::Lower)
-    {
-        Ok(eig) => {
-            let (s, u) = (eig.S().column_vector(), eig.U());
-            (
-                (0..n).map(|k| s[k]).collect(),
-                DMatrix::from_fn(n, n, |i, k| u[(i, k)]),
-            )
-        }
-        Err(_) => {
-            let eig = SymmetricEigen::new(g);
-            (eig.eigenvalues.iter().copied().collect(), eig.eigenvectors)
-        }
-    };
-    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let keep: Vec<usize> = (0..n).filter(|&k| values[k] > rel * max).collect();
+    let eig = SymmetricEigen::new(g);
+    let max = eig.eigenvalues.max();
+    let keep: Vec<usize> = (0..n).filter(|&k| eig.eigenvalues[k] > rel * max).collect();
     let mut t = DMatrix::zeros(n, keep.len());
     for (c, &k) in keep.iter().enumerate() {
-        let s = 1.0 / values[k].sqrt();
+        let s = 1.0 / eig.eigenvalues[k].sqrt();
         for i in 0..n {
-            t[(i, c)] = vectors[(i, k)] * s;
+            t[(i, c)] = eig.eigenvectors[(i, k)] * s;
         }
     }
     t
@@ -1240,17 +1224,16 @@ pub fn tightened(b: &Bounds, m: f64) -> Bounds {
 /// Dense samples within this many of a violated one along the boundary join it in A.
 const RESAMPLE_REACH: usize = 2;
 
-/// The dense samples a resampling round adds to A, at most `cap` (A's size: it at most
-/// doubles in a round): each violated one with its neighbours within [`RESAMPLE_REACH`]
-/// (cyclically among the `uniform` evenly spaced ones, which come first; the polygon's corners
+/// The dense samples a resampling round adds to A, at most `cap` (half of A's size: the
+/// samples a round adds are carried into every later drag): each violated one with its neighbours within `reach` (cyclically among the `uniform` evenly spaced ones, which come first; the polygon's corners
 /// after them stand alone) where that fits, so that a few spots of violation are refined
 /// around them; else the violated ones alone, spread evenly.
-fn resampled(violated: &[usize], uniform: usize, cap: usize) -> Vec<usize> {
-    if violated.len() * (2 * RESAMPLE_REACH + 1) <= cap {
+fn resampled(violated: &[usize], uniform: usize, cap: usize, reach: usize) -> Vec<usize> {
+    if violated.len() * (2 * reach + 1) <= cap {
         let mut picked: Vec<usize> = violated
             .iter()
             .flat_map(|&i| {
-                let reach = if i < uniform { RESAMPLE_REACH } else { 0 };
+                let reach = if i < uniform { reach } else { 0 };
                 (0..=2 * reach).map(move |d| {
                     if reach == 0 {
                         i
@@ -1282,7 +1265,7 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// The loop shared by the spaces: solve on the current samples, integrate, certify; while the
-/// dense check fails, add (up to |A| of) the violated dense samples to A, tighten the bounds
+/// dense check fails, add (up to |A|/2 of) the violated dense samples to A, tighten the bounds
 /// imposed at the samples by a margin of 1.5× the worst relative excess seen so far (see
 /// [`tightened`]), and solve again, at most `max_resampling_rounds` times. The certificate always
 /// measures against the user's bounds.
@@ -1342,7 +1325,15 @@ pub(crate) fn project_with_resampling(
             break Some(projected);
         }
         let uniform = disc.dense.len() - disc.polygon.len();
-        let picked = resampled(&cert.violated_dense, uniform, disc.a.len().max(1));
+        // The first round adds violated samples alone; later ones, whose violations the
+        // last round's samples left, refine around them.
+        let reach = if rounds == 0 { 0 } else { RESAMPLE_REACH };
+        let picked = resampled(
+            &cert.violated_dense,
+            uniform,
+            (disc.a.len() / 2).max(1),
+            reach,
+        );
         let Some(from) = disc.insert_dense_samples(&picked) else {
             break Some(projected);
         };
@@ -1798,16 +1789,17 @@ mod tests {
         }
     }
 
-    /// A round adds the violated dense samples with their neighbours where few are violated
-    /// (cyclically, corners alone), else an even spread of at most `cap` of them.
+    /// A round adds the violated dense samples with their neighbours within `reach` where few
+    /// are violated (cyclically, corners alone), else an even spread of at most `cap` of them.
     #[test]
     fn resampling_widens_few_violations_and_thins_many() {
         assert_eq!(
-            resampled(&[0, 10, 103], 100, 50),
+            resampled(&[0, 10, 103], 100, 50, 2),
             vec![0, 1, 2, 8, 9, 10, 11, 12, 98, 99, 103]
         );
+        assert_eq!(resampled(&[0, 10, 103], 100, 50, 0), vec![0, 10, 103]);
         let many: Vec<usize> = (0..60).collect();
-        let picked = resampled(&many, 100, 20);
+        let picked = resampled(&many, 100, 20, 2);
         assert_eq!(picked.len(), 20);
         assert!(picked.iter().all(|i| many.contains(i)));
     }
