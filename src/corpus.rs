@@ -6,9 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use bdh_core::conic::{Clarabel, ConicSolver};
-use bdh_core::corpus::{self, LibraryShape};
+use bdh_core::corpus;
 use bdh_core::ipm::Ipm;
-use bdh_core::polygon::Polygon;
 use bdh_core::scene::Scene;
 use bdh_core::spaces::{self, ProjectionSettings};
 
@@ -17,48 +16,14 @@ use crate::{Failure, SolverArg, bad_input};
 /// The manifest's name in a corpus folder.
 const MANIFEST: &str = "corpus.json";
 
-/// Shapes for the generator's library: every `.svg`, `.obj` and `.json` shape file in `dirs`
-/// and every `*/cage.obj` one level down, by name.
-fn library(dirs: &[PathBuf]) -> Vec<LibraryShape> {
-    let mut files = Vec::new();
-    for dir in dirs {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            eprintln!("note: no shape library at {}", dir.display());
-            continue;
-        };
-        for e in entries.flatten() {
-            let path = e.path();
-            if path.is_dir() {
-                let cage = path.join("cage.obj");
-                if cage.is_file() {
-                    files.push(cage);
-                }
-            } else if matches!(
-                path.extension().and_then(|x| x.to_str()),
-                Some("svg" | "obj" | "json")
-            ) {
-                files.push(path);
-            }
-        }
-    }
-    files.sort();
-    files
-        .into_iter()
-        .filter_map(|path| match Polygon::from_file(&path) {
-            Ok(polygon) => Some(LibraryShape {
-                name: path.display().to_string(),
-                polygon,
-            }),
-            Err(_) => None,
-        })
-        .collect()
-}
-
 /// Writes `n` cases from `seed` into `out` (created), with the manifest.
 pub fn generate(seed: u64, n: usize, out: &Path, libraries: &[PathBuf]) -> Result<(), Failure> {
     std::fs::create_dir_all(out)
         .map_err(|e| bad_input(format!("cannot create {}: {e}", out.display())))?;
-    let library = library(libraries);
+    for dir in libraries.iter().filter(|d| !d.is_dir()) {
+        eprintln!("note: no shape library at {}", dir.display());
+    }
+    let library = corpus::library(libraries);
     let cases = corpus::generate(seed, n, &library);
     for case in &cases {
         let path = out.join(format!("{}.json", case.name));
@@ -87,7 +52,7 @@ pub fn generate(seed: u64, n: usize, out: &Path, libraries: &[PathBuf]) -> Resul
 }
 
 /// What one case gave.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize)]
 struct Row {
     case: String,
     space: String,
@@ -120,26 +85,8 @@ impl Row {
     fn failed(case: String) -> Self {
         Self {
             case,
-            space: String::new(),
-            cage: 0,
-            samples: 0,
-            samples_final: 0,
-            triangles: 0,
             outcome: "failed",
-            error: None,
-            solves: 0,
-            backends: vec![],
-            fallbacks: 0,
-            failed_solves: 0,
-            iterations: 0,
-            rounds: 0,
-            worst_excess: 0.0,
-            setup_ms: 0.0,
-            reference_ms: 0.0,
-            solve_ms: 0.0,
-            integrate_ms: 0.0,
-            certificate_ms: 0.0,
-            total_ms: 0.0,
+            ..Default::default()
         }
     }
 

@@ -7,35 +7,19 @@
 
 use std::path::Path;
 
-use bdh_core::corpus::{self, LibraryShape};
+use bdh_core::corpus;
 use bdh_core::ipm::Ipm;
-use bdh_core::polygon::Polygon;
 use bdh_core::scene::MeshSpec;
 use bdh_core::spaces::{self, ProjectionSettings};
-
-/// The corpus's shapes from `assets/shapes`.
-fn library() -> Vec<LibraryShape> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/shapes");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .collect();
-    files.sort();
-    files
-        .into_iter()
-        .map(|path| LibraryShape {
-            name: path.display().to_string(),
-            polygon: Polygon::from_file(&path).unwrap(),
-        })
-        .collect()
-}
 
 #[test]
 fn corpus_cases_are_certified_without_fallbacks() {
     let ipm = Ipm::default();
     let mut failures = Vec::new();
-    for case in corpus::generate(2026, 30, &library()) {
+    let shapes = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/shapes");
+    let library = corpus::library(&[shapes]);
+    assert_eq!(library.len(), 5, "the shapes of assets/shapes");
+    for case in corpus::generate(2026, 30, &library) {
         let mut scene = case.scene;
         let triangles = scene.mesh.as_ref().map_or(3000, |m| m.triangles.min(3000));
         scene.mesh = Some(MeshSpec { triangles });

@@ -326,8 +326,8 @@ mod feasibility {
 /// A bar stretched as `e^{0.35x}`, turned 240° and sheared by `|f_z̄| = 0.6`, in Lψ with the
 /// paper's bounds on a 50-vertex cage (the kind of scene whose ψ step (29) once had cones
 /// without interior wherever the LP (28) rested on a bound): every solve is finished by the
-/// interior-point method or the simplex, none takes more than 40 iterations, and the result is
-/// certified.
+/// interior-point method or the simplex, none crawls (an iteration cap well above a healthy
+/// solve's), and the result is certified.
 #[test]
 fn lpsi_on_a_stretched_sheared_bar_needs_no_fallback() {
     let poly = bar();

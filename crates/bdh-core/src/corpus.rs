@@ -30,6 +30,36 @@ pub struct LibraryShape {
     pub polygon: Polygon,
 }
 
+/// Shapes for the generator's library: every `.svg`, `.obj` and `.json` shape file in `dirs`
+/// and every `*/cage.obj` one level down, in path order; folders that cannot be read and
+/// files that are not valid shapes are skipped.
+pub fn library(dirs: &[std::path::PathBuf]) -> Vec<LibraryShape> {
+    let mut files = Vec::new();
+    for entries in dirs.iter().filter_map(|d| std::fs::read_dir(d).ok()) {
+        for path in entries.flatten().map(|e| e.path()) {
+            let cage = path.join("cage.obj");
+            if cage.is_file() {
+                files.push(cage);
+            } else if matches!(
+                path.extension().and_then(|x| x.to_str()),
+                Some("svg" | "obj" | "json")
+            ) {
+                files.push(path);
+            }
+        }
+    }
+    files.sort();
+    files
+        .into_iter()
+        .filter_map(|path| {
+            Some(LibraryShape {
+                polygon: Polygon::from_file(&path).ok()?,
+                name: path.display().to_string(),
+            })
+        })
+        .collect()
+}
+
 /// One generated case.
 #[derive(Debug, Clone)]
 pub struct Case {

@@ -1500,7 +1500,7 @@ fn add_lower_gram(
 }
 
 /// The lower triangle of `A B` (which the callers know to be symmetric), by faer.
-fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
+pub(crate) fn lower_gram(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
     let mut out = faer::Mat::<f64>::zeros(a.nrows(), b.ncols());
     add_lower_gram(out.as_mut(), a, b, 1.0);
     out

@@ -209,19 +209,7 @@ fn gram(x: &DMatrix<f64>) -> DMatrix<f64> {
     let xf = faer::MatRef::from_column_major_slice(x.as_slice(), m, k);
     let lower = |rows: std::ops::Range<usize>| {
         let block = xf.subrows(rows.start, rows.len());
-        let mut out = faer::Mat::<f64>::zeros(k, k);
-        faer::linalg::matmul::triangular::matmul(
-            out.as_mut(),
-            faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
-            faer::Accum::Replace,
-            block.transpose(),
-            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
-            block,
-            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
-            1.0,
-            faer::Par::Seq,
-        );
-        out
+        crate::ipm::lower_gram(block.transpose(), block)
     };
     let mid = m / 2;
     let (a, b) = crate::parallel::install(|| {
