@@ -123,7 +123,7 @@ fn run_case(path: &Path, solver: &dyn ConicSolver) -> Row {
     row.space = scene.space.name().to_owned();
     let base = path.parent().unwrap_or(Path::new("."));
     let clock = Instant::now();
-    let mut setup = match scene.setup(base, ProjectionSettings::default()) {
+    let mut setup = match scene.setup(base, ProjectionSettings::one_shot()) {
         Ok(s) => s,
         Err(e) => {
             row.error = Some(e.to_string());

@@ -303,7 +303,6 @@ fn certificate_json(c: &Certificate) -> serde_json::Value {
         "violated_dense_samples": c.violated_dense.len(),
         "summary": c.describe(),
         "boundary": summary(&c.boundary),
-        "interior": summary(&c.interior),
         "vertices": summary(&c.vertices),
     })
 }
@@ -361,7 +360,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let bar = progress("meshing and precomputing");
     let t = Instant::now();
     let mut setup = scene
-        .setup(base, ProjectionSettings::default())
+        .setup(base, ProjectionSettings::one_shot())
         .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let disc_a0 = setup.discretization.a.len();
@@ -415,7 +414,8 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     } else {
         scene.name.clone()
     };
-    let reference_vertices = setup.reference.eval_many(mesh.vertices());
+    let reference_vertices = reference_cert.vertices;
+    let reference_cert = reference_cert.certificate;
     let (result_vertices, certificate, status) = match &projection {
         None => (
             reference_vertices.clone(),

@@ -32,7 +32,7 @@ fn bent_bar_far_outside_the_bounds_is_brought_inside() {
             big_sigma: 1.5,
             k: 0.3,
         };
-        let reference = disc.certify_reference(&g, &bounds);
+        let reference = disc.certify_reference(&g, &bounds).certificate;
         assert!(
             !reference.bounds_hold && reference.sigma_min < 0.1 && reference.k_max > 0.9,
             "{}",
@@ -58,7 +58,7 @@ fn vanishing_derivative_is_repaired() {
         let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
         let g = square_with_a_zero(disc.cage.vertices());
         let bounds = PAPER_BOUNDS;
-        assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+        assert!(!disc.certify_reference(&g, &bounds).certificate.bounds_hold);
         let p = h::project(&mut disc, &g, &bounds, solver);
         assert_holds(&p);
     }
@@ -119,7 +119,7 @@ fn reference_inside_the_bounds_comes_back_unchanged() {
         // A bend inside the bounds: the fit of ln|g_z| in the Cauchy basis is not exact, but close.
         let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
         let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
-        assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+        assert!(disc.certify_reference(&g, &bounds).certificate.bounds_hold);
         let p = h::project(&mut disc, &g, &bounds, solver);
         let r = assert_holds(&p);
         let expect = g.eval_many(disc.mesh.vertices());

@@ -85,7 +85,7 @@ fn bent_bar_keeps_its_rotation() {
             big_sigma: 5.0,
             k: 0.7,
         };
-        assert!(!disc.certify_reference(&g, &bounds).bounds_hold);
+        assert!(!disc.certify_reference(&g, &bounds).certificate.bounds_hold);
         let (a, b) = (
             disc.mesh.extra_vertices()[1] as usize,
             disc.mesh.extra_vertices()[2] as usize,
@@ -126,7 +126,7 @@ fn lpsi_meets_positional_constraints_of_an_admissible_map() {
             big_sigma: 5.0,
             k: 0.7,
         };
-        assert!(disc.certify_reference(&g, &bounds).bounds_hold);
+        assert!(disc.certify_reference(&g, &bounds).certificate.bounds_hold);
         let handles: Vec<PositionalConstraint> = sources
             .iter()
             .zip(disc.mesh.extra_vertices())

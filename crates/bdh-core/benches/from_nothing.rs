@@ -71,7 +71,7 @@ fn scene(cage: usize, samples: usize, space: Space) -> Scene {
 fn run(scene: &Scene) -> (spaces::Projection, f64) {
     let t = Instant::now();
     let mut setup = scene
-        .setup(Path::new("."), ProjectionSettings::default())
+        .setup(Path::new("."), ProjectionSettings::one_shot())
         .unwrap();
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let p = spaces::project(

@@ -146,14 +146,140 @@ pub fn matrix(cage: &[Complex64], points: &[Complex64], order: Order) -> DMatrix
     m
 }
 
+/// Coefficients (highest first) of `P(s)` with `atan(u) ≈ u + u³ P(u²)` on
+/// `|u| <= tan(π/8)`: the Chebyshev fit of degree 10, absolute error under 3e-18.
+const ATAN_POLY: [f64; 11] = [
+    -0.019_176_887_119_062_26,
+    0.039_231_658_295_587_19,
+    -0.050_854_497_379_402_6,
+    0.058_581_489_128_022_1,
+    -0.066_645_114_473_819_48,
+    0.076_921_831_908_260_87,
+    -0.090_909_045_781_239_03,
+    0.111_111_110_152_563_61,
+    -0.142_857_142_846_665_42,
+    0.199_999_999_999_955_2,
+    -0.333_333_333_333_333_3,
+];
+
+/// `atan2(y, x)` for finite `(y, x) ≠ (0, 0)`, to a few units in the last place of π, with no
+/// special cases: the angle an edge subtends, once per edge and point, is most of the cost of
+/// the Cauchy coordinates. `t = min/max(|x|, |y|)`, folded to `|u| <= tan(π/8)` by
+/// `atan t = π/4 + atan((t - 1)/(t + 1))`, then the octant's symmetries.
+#[inline(always)]
+pub(crate) fn atan2(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, SQRT_2};
+    let (ax, ay) = (x.abs(), y.abs());
+    let steep = ay > ax;
+    let t = if steep { ax / ay } else { ay / ax };
+    let folded = t > SQRT_2 - 1.0;
+    let u = if folded { (t - 1.0) / (t + 1.0) } else { t };
+    let s = u * u;
+    let p = ATAN_POLY.iter().fold(0.0f64, |acc, c| acc * s + c);
+    let mut a = u * s * p + u;
+    if folded {
+        a += FRAC_PI_4;
+    }
+    if steep {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    a.copysign(y)
+}
+
 /// Sets with at least this many matrix entries are split by points between two threads.
 const SPLIT_BUILD: usize = 20_000;
 
+/// The per-point quantities of the one-pass evaluation, in buffers padded cyclically by one
+/// entry at each end (`b[k] = B_{k-1}`, `b[0] = B_{n-1}`, `b[n+1] = B_0`) so that the loops need
+/// no modular indices: `b` and `la[k] = L_{k-1}/A_{k-1}`, with `L_e = log(B_e/B_{e-1})` from
+/// one `ln|B_j|` per vertex and one `atan2` per edge (the angle the edge subtends, in `(-π, π)`,
+/// as the principal logarithm of the ratio gives it).
+struct EdgeLogs {
+    inv_a: Vec<Complex64>,
+    b: Vec<Complex64>,
+    ln_abs: Vec<f64>,
+    la: Vec<Complex64>,
+}
+
+impl EdgeLogs {
+    fn new(cage: &[Complex64]) -> Self {
+        let n = cage.len();
+        let zero = Complex64::new(0.0, 0.0);
+        Self {
+            // 1/A_e, A_e = z_e - z_{e-1}.
+            inv_a: (0..n)
+                .map(|e| 1.0 / (cage[e] - cage[(e + n - 1) % n]))
+                .collect(),
+            b: vec![zero; n + 2],
+            ln_abs: vec![0.0; n + 1],
+            la: vec![zero; n + 2],
+        }
+    }
+
+    fn at(&mut self, cage: &[Complex64], z: Complex64) {
+        let n = cage.len();
+        for ((b, l), c) in self.b[1..=n]
+            .iter_mut()
+            .zip(&mut self.ln_abs[1..])
+            .zip(cage)
+        {
+            *b = c - z;
+            *l = 0.5 * b.norm_sqr().ln();
+        }
+        (self.b[0], self.b[n + 1], self.ln_abs[0]) = (self.b[n], self.b[1], self.ln_abs[n]);
+        for e in 0..n {
+            let (p, c) = (self.b[e], self.b[e + 1]);
+            let angle = atan2(c.im * p.re - c.re * p.im, c.re * p.re + c.im * p.im);
+            self.la[e + 1] =
+                Complex64::new(self.ln_abs[e + 1] - self.ln_abs[e], angle) * self.inv_a[e];
+        }
+        (self.la[0], self.la[n + 1]) = (self.la[n], self.la[1]);
+    }
+
+    /// `C_j = 1/(2πi) [B_{j+1} L_{j+1}/A_{j+1} - B_{j-1} L_j/A_j]` for all j.
+    fn values(&self, row: &mut [Complex64]) {
+        let n = row.len();
+        let (b, la) = (&self.b, &self.la);
+        for (j, o) in row.iter_mut().enumerate() {
+            *o = INV_2PI_I * (b[j + 2] * la[j + 2] - b[j] * la[j + 1]);
+        }
+        debug_assert_eq!(b.len(), n + 2);
+    }
+
+    /// `C'_j = 1/(2πi) [L_j/A_j - L_{j+1}/A_{j+1}]` for all j.
+    fn firsts(&self, row: &mut [Complex64]) {
+        for (o, w) in row.iter_mut().zip(self.la[1..].windows(2)) {
+            *o = INV_2PI_I * (w[0] - w[1]);
+        }
+    }
+
+    /// `Σ_j C_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_{e-1} B_e - c_e B_{e-1})`.
+    fn value_sum(&self, c: &[Complex64]) -> Complex64 {
+        let n = c.len();
+        let (b, la) = (&self.b, &self.la);
+        let first = la[1] * (c[n - 1] * b[1] - c[0] * b[0]);
+        let rest: Complex64 = (1..n)
+            .map(|e| la[e + 1] * (c[e - 1] * b[e + 1] - c[e] * b[e]))
+            .sum();
+        INV_2PI_I * (first + rest)
+    }
+
+    /// `Σ_j C'_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_e - c_{e-1})`.
+    fn first_sum(&self, c: &[Complex64]) -> Complex64 {
+        let n = c.len();
+        let la = &self.la;
+        let first = la[1] * (c[0] - c[n - 1]);
+        let rest: Complex64 = (1..n).map(|e| la[e + 1] * (c[e] - c[e - 1])).sum();
+        INV_2PI_I * (first + rest)
+    }
+}
+
 /// `C_j` (when `value`) and `C'_j` (when `first`) at each point, written point by point into
-/// the row-major buffers (n entries a point). One logarithm per edge and point serves both:
-/// `log(B_j/B_{j-1}) = ln|B_j| - ln|B_{j-1}| + i arg(B_j conj(B_{j-1}))`, one `ln` per vertex and
-/// one `atan2` per edge (the angle the edge subtends, in `(-π, π)`, as the principal logarithm
-/// of the ratio gives it).
+/// the row-major buffers (n entries a point), one logarithm per edge and point serving both
+/// ([`EdgeLogs`]).
 fn rows_into(
     cage: &[Complex64],
     points: &[Complex64],
@@ -161,39 +287,14 @@ fn rows_into(
     mut first: Option<&mut [Complex64]>,
 ) {
     let n = cage.len();
-    // 1/A_j, A_j = z_j - z_{j-1}.
-    let inv_a: Vec<Complex64> = (0..n)
-        .map(|j| 1.0 / (cage[j] - cage[(j + n - 1) % n]))
-        .collect();
-    let mut b = vec![Complex64::new(0.0, 0.0); n];
-    let mut ln_abs = vec![0.0; n];
-    // log_j = log(B_j / B_{j-1}).
-    let mut log = vec![Complex64::new(0.0, 0.0); n];
+    let mut logs = EdgeLogs::new(cage);
     for (i, &z) in points.iter().enumerate() {
-        for j in 0..n {
-            b[j] = cage[j] - z;
-            ln_abs[j] = 0.5 * b[j].norm_sqr().ln();
-        }
-        for j in 0..n {
-            let prev = (j + n - 1) % n;
-            let (p, c) = (b[prev], b[j]);
-            let angle = (c.im * p.re - c.re * p.im).atan2(c.re * p.re + c.im * p.im);
-            log[j] = Complex64::new(ln_abs[j] - ln_abs[prev], angle);
-        }
+        logs.at(cage, z);
         if let Some(v) = value.as_deref_mut() {
-            let row = &mut v[i * n..(i + 1) * n];
-            for j in 0..n {
-                let (next, prev) = ((j + 1) % n, (j + n - 1) % n);
-                row[j] =
-                    INV_2PI_I * (b[next] * inv_a[next] * log[next] - b[prev] * inv_a[j] * log[j]);
-            }
+            logs.values(&mut v[i * n..(i + 1) * n]);
         }
         if let Some(d) = first.as_deref_mut() {
-            let row = &mut d[i * n..(i + 1) * n];
-            for j in 0..n {
-                let next = (j + 1) % n;
-                row[j] = INV_2PI_I * (log[j] * inv_a[j] - log[next] * inv_a[next]);
-            }
+            logs.firsts(&mut d[i * n..(i + 1) * n]);
         }
     }
 }
@@ -252,6 +353,54 @@ pub fn value_and_first(
     (v.expect("asked for"), d.expect("asked for"))
 }
 
+/// `Σ_j C_j(z) c_j` (when `value`) and `Σ_j C'_j(z) c_j` (when `first`) at each point for
+/// each coefficient vector `c`, without forming the matrices. Gathered by edges, with
+/// `L_e = log(B_e/B_{e-1})` the edge from `z_{e-1}` to `z_e` seen from z:
+/// `Σ_j C_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_{e-1} B_e - c_e B_{e-1})` and
+/// `Σ_j C'_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_e - c_{e-1})`. Returns `[set][point]` for each
+/// order asked for (empty otherwise); large sets are split between the pool's two threads.
+pub fn sums(
+    cage: &[Complex64],
+    coefficients: &[&[Complex64]],
+    points: &[Complex64],
+    value: bool,
+    first: bool,
+) -> (Vec<Vec<Complex64>>, Vec<Vec<Complex64>>) {
+    let n = cage.len();
+    assert!(coefficients.iter().all(|c| c.len() == n), "one per vertex");
+    // [set][point] for the points `part`.
+    let part = |part: &[Complex64]| {
+        let sets = coefficients.len();
+        let mut values = vec![Vec::with_capacity(if value { part.len() } else { 0 }); sets];
+        let mut firsts = vec![Vec::with_capacity(if first { part.len() } else { 0 }); sets];
+        let mut logs = EdgeLogs::new(cage);
+        for &z in part {
+            logs.at(cage, z);
+            for (k, c) in coefficients.iter().enumerate() {
+                if value {
+                    values[k].push(logs.value_sum(c));
+                }
+                if first {
+                    firsts[k].push(logs.first_sum(c));
+                }
+            }
+        }
+        (values, firsts)
+    };
+    let mid = points.len() / 2;
+    let split = points.len() * n >= SPLIT_BUILD;
+    let ((mut values, mut firsts), (values_2, firsts_2)) = crate::parallel::install(|| {
+        crate::parallel::join(split, || part(&points[..mid]), || part(&points[mid..]))
+    });
+    for (a, b) in values.iter_mut().zip(values_2) {
+        a.extend(b);
+    }
+    for (a, b) in firsts.iter_mut().zip(firsts_2) {
+        a.extend(b);
+    }
+    (values, firsts)
+}
+
 /// `Σ_j basis_j(z) coeffs_j` for one point.
 pub fn eval(cage: &[Complex64], coeffs: &[Complex64], z: Complex64, order: Order) -> Complex64 {
     let mut buf = vec![Complex64::new(0.0, 0.0); cage.len()];
@@ -264,6 +413,40 @@ mod tests {
     use super::*;
     use crate::c;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn atan2_agrees_with_the_library() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            // Every octant, magnitudes over many decades, and the axes and diagonals.
+            let (x, y): (f64, f64) = match i % 4 {
+                0 => (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)),
+                1 => {
+                    let e = rng.random_range(-30.0..30.0);
+                    (
+                        rng.random_range(-1.0..1.0) * 10f64.powf(e),
+                        rng.random_range(-1.0..1.0),
+                    )
+                }
+                2 => {
+                    let v: f64 = rng.random_range(-1.0..1.0);
+                    let d = [0.0, 1.0, -1.0][rng.random_range(0..3)];
+                    (v, v * d + rng.random_range(-1e-12..1e-12) * v)
+                }
+                _ => (rng.random_range(-1.0..1.0), 0.0),
+            };
+            let (x, y) = if i % 8 >= 4 { (y, x) } else { (x, y) };
+            if x == 0.0 && y == 0.0 {
+                continue;
+            }
+            worst = worst.max((atan2(y, x) - y.atan2(x)).abs());
+        }
+        assert!(worst < 1.5e-15, "worst difference {worst:e}");
+        assert_eq!(atan2(0.0, -1.0), PI);
+        assert_eq!(atan2(-0.0, -1.0), -PI);
+        assert_eq!(atan2(0.0, 1.0), 0.0);
+    }
 
     /// A few cages: convex, star-shaped with reflex corners, and a thin U.
     fn cages() -> Vec<Vec<Complex64>> {
@@ -397,6 +580,39 @@ mod tests {
                         }
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn sums_are_the_matrix_products() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        for cage in cages() {
+            let n = cage.len();
+            let sets: Vec<Vec<Complex64>> = (0..2)
+                .map(|_| {
+                    (0..n)
+                        .map(|_| c(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+                        .collect()
+                })
+                .collect();
+            let refs: Vec<&[Complex64]> = sets.iter().map(|s| s.as_slice()).collect();
+            for count in [5, SPLIT_BUILD / n + 17] {
+                let points = random_inside(&cage, &mut rng, count);
+                let (v, d) = value_and_first(&cage, &points);
+                let (sv, sd) = sums(&cage, &refs, &points, true, true);
+                for (k, set) in sets.iter().enumerate() {
+                    for (m, got) in [(&v, &sv[k]), (&d, &sd[k])] {
+                        let want = apply(m, set);
+                        assert_eq!(got.len(), count);
+                        for (g, w) in got.iter().zip(&want) {
+                            assert!((g - w).norm() <= 1e-12 * (1.0 + w.norm()), "{g} vs {w}");
+                        }
+                    }
+                }
+                // Only what is asked for.
+                let (none, firsts) = sums(&cage, &refs, &points, false, true);
+                assert!(none.iter().all(|v| v.is_empty()) && firsts[0].len() == count);
             }
         }
     }

@@ -2,7 +2,8 @@
 //!
 //! The projections impose the bounds of Definition 1 only at the boundary samples A. The
 //! certificate measures `σ_f`, `Σ_f`, `k_f`, `τ_f` on boundary samples at least 10× denser than
-//! A (plus the polygon's corners), at all interior samples B and at the mesh vertices, and checks
+//! A (plus the polygon's corners) and at the mesh vertices (the interior's samples: by Chen-Weber
+//! Theorem 4 the boundary's bounds imply the interior's where `f_z ≠ 0`), and checks
 //! the piecewise-linear mesh map for flipped triangles and interior vertices whose image angle sum
 //! is not `2π`. It reports whether the bounds hold (up to a relative tolerance) or the worst
 //! violation and where, and which dense samples violate them, so the projection can add those
@@ -19,8 +20,6 @@ pub struct CertificateInput<'a> {
     /// Dense boundary samples and `(f_z, f_z̄)` there.
     pub dense: &'a [Complex64],
     pub dense_derivatives: &'a [Wirtinger],
-    /// `(f_z, f_z̄)` at the interior samples B.
-    pub interior_derivatives: &'a [Wirtinger],
     /// `(f_z, f_z̄)` at the mesh vertices.
     pub vertex_derivatives: &'a [Wirtinger],
     /// Mesh vertices, their images and the triangles (the PL map).
@@ -39,7 +38,7 @@ pub struct Violation {
     pub quantity: &'static str,
     pub value: f64,
     pub bound: f64,
-    /// `"boundary"`, `"interior"` or `"vertices"`.
+    /// `"boundary"` or `"vertices"`.
     pub set: &'static str,
     /// Index of the point in its set.
     pub index: usize,
@@ -49,9 +48,8 @@ pub struct Violation {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Certificate {
     pub boundary: DistortionSummary,
-    pub interior: DistortionSummary,
     pub vertices: DistortionSummary,
-    /// Over all three sets.
+    /// Over both sets.
     pub sigma_min: f64,
     pub sigma_max: f64,
     pub k_max: f64,
@@ -87,13 +85,8 @@ impl Certificate {
         tol: f64,
     ) -> Self {
         let boundary = DistortionSummary::of(input.dense_derivatives);
-        let interior = DistortionSummary::of(input.interior_derivatives);
         let vertices = DistortionSummary::of(input.vertex_derivatives);
-        let sets = [
-            ("boundary", &boundary),
-            ("interior", &interior),
-            ("vertices", &vertices),
-        ];
+        let sets = [("boundary", &boundary), ("vertices", &vertices)];
         // Relative excess of each bound; the largest positive one is the worst violation.
         let mut worst: Option<(f64, Violation)> = None;
         let mut consider = |excess: f64, v: Violation| {
@@ -158,20 +151,13 @@ impl Certificate {
         let bad_angle_vertices = pl.bad_vertices(1e-6).len();
         let flipped_triangles = pl.flipped.len();
         Self {
-            sigma_min: boundary
-                .sigma_min
-                .min(interior.sigma_min)
-                .min(vertices.sigma_min),
-            sigma_max: boundary
-                .sigma_max
-                .max(interior.sigma_max)
-                .max(vertices.sigma_max),
-            k_max: boundary.k_max.max(interior.k_max).max(vertices.k_max),
-            tau_max: boundary.tau_max.max(interior.tau_max).max(vertices.tau_max),
+            sigma_min: boundary.sigma_min.min(vertices.sigma_min),
+            sigma_max: boundary.sigma_max.max(vertices.sigma_max),
+            k_max: boundary.k_max.max(vertices.k_max),
+            tau_max: boundary.tau_max.max(vertices.tau_max),
             bounds_hold: worst.is_none() && flipped_triangles == 0 && bad_angle_vertices == 0,
             worst: worst.map(|w| w.1),
             boundary,
-            interior,
             vertices,
             flipped_triangles,
             bad_angle_vertices,
@@ -229,7 +215,6 @@ mod tests {
         let input = CertificateInput {
             dense: &pts,
             dense_derivatives: &id,
-            interior_derivatives: &id,
             vertex_derivatives: &id,
             source: &pts,
             deformed: &pts,

@@ -52,27 +52,42 @@ impl HarmonicMap {
         }
     }
 
-    /// `f` at many points, through the |points| × n matrix of `C_j`.
+    /// `f` at many points, in one pass over the cage per point ([`cauchy::sums`]).
     pub fn eval_many(&self, points: &[Complex64]) -> Vec<Complex64> {
-        let c = cauchy::matrix(&self.cage, points, Order::Value);
-        let (phi, psi) = (cauchy::apply(&c, &self.phi), cauchy::apply(&c, &self.psi));
-        phi.iter()
-            .zip(psi.iter())
-            .map(|(a, b)| a + b.conj())
-            .collect()
+        self.eval_and_derivatives_many(points, true, false).0
     }
 
-    /// `(f_z, f_z̄)` at many points, through the matrix of `C'_j`.
+    /// `(f_z, f_z̄)` at many points ([`cauchy::sums`]).
     pub fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
-        let d1 = cauchy::matrix(&self.cage, points, Order::First);
-        let (fz, psi_prime) = (cauchy::apply(&d1, &self.phi), cauchy::apply(&d1, &self.psi));
-        fz.iter()
-            .zip(psi_prime.iter())
-            .map(|(&fz, p)| Wirtinger {
-                fz,
-                fzbar: p.conj(),
-            })
-            .collect()
+        self.eval_and_derivatives_many(points, false, true).1
+    }
+
+    /// `f` (when `value`) and `(f_z, f_z̄)` (when `first`) at many points, one logarithm per
+    /// cage edge and point serving all four sums; empty where not asked for.
+    pub fn eval_and_derivatives_many(
+        &self,
+        points: &[Complex64],
+        value: bool,
+        first: bool,
+    ) -> (Vec<Complex64>, Vec<Wirtinger>) {
+        let (v, d) = cauchy::sums(&self.cage, &[&self.phi, &self.psi], points, value, first);
+        let values = if value {
+            v[0].iter().zip(&v[1]).map(|(a, b)| a + b.conj()).collect()
+        } else {
+            Vec::new()
+        };
+        let derivatives = if first {
+            d[0].iter()
+                .zip(&d[1])
+                .map(|(&fz, p)| Wirtinger {
+                    fz,
+                    fzbar: p.conj(),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        (values, derivatives)
     }
 }
 

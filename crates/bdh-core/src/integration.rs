@@ -1,56 +1,52 @@
 //! Integration of `Φ' = e^{l}` along the mesh's spanning tree (Algorithm 1, line 5).
 //!
 //! The paper integrates with the trapezoidal rule from the anchor z0; that has been seen to flip
-//! triangles on coarse meshes, so each tree edge `[a, b]` is integrated with `q`-point
-//! Gauss-Legendre quadrature of the holomorphic integrand:
-//! `∫_a^b F(z) dz ≈ (b - a)/2 · Σ_k w_k F((a + b)/2 + (b - a)/2 · ξ_k)`.
-//! Holomorphic integrands make the result path independent, so the tree is only a schedule.
+//! triangles on coarse meshes, so each tree edge `[a, b]` is integrated with the Gauss-Lobatto
+//! rule of `q` interior nodes, exact for polynomials of degree `2q + 1`:
+//! `∫_a^b F(z) dz ≈ (b - a)/2 · [w_0 (F(a) + F(b)) + Σ_k w_k F((a + b)/2 + (b - a)/2 · ξ_k)]`.
+//! Its end nodes are mesh vertices, where the integrand is evaluated anyway, so an edge costs
+//! `q` new evaluations. Holomorphic integrands make the result path independent, so the tree
+//! is only a schedule.
 
 use num_complex::Complex64;
 
 use crate::mesh::{Mesh, SpanningTree};
 
-/// Gauss-Legendre nodes `ξ_k` and weights `w_k` on `[-1, 1]` for 1 to 5 points.
-pub fn gauss_legendre(points: usize) -> (Vec<f64>, Vec<f64>) {
-    match points {
-        1 => (vec![0.0], vec![2.0]),
+/// The Gauss-Lobatto rule on `[-1, 1]` with `q` interior nodes (1 to 3; more give 3): the end
+/// weight `w_0` (of `±1`), the interior nodes `ξ_k` and their weights `w_k`.
+pub fn gauss_lobatto(q: usize) -> (f64, Vec<f64>, Vec<f64>) {
+    match q {
+        0 | 1 => (1.0 / 3.0, vec![0.0], vec![4.0 / 3.0]),
         2 => {
-            let x = 1.0 / 3f64.sqrt();
-            (vec![-x, x], vec![1.0, 1.0])
-        }
-        3 => {
-            let x = (3.0f64 / 5.0).sqrt();
-            (vec![-x, 0.0, x], vec![5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
-        }
-        4 => {
-            let (a, b) = (0.339_981_043_584_856_3, 0.861_136_311_594_052_6);
-            let (wa, wb) = (0.652_145_154_862_546_1, 0.347_854_845_137_453_9);
-            (vec![-b, -a, a, b], vec![wb, wa, wa, wb])
+            let x = 1.0 / 5f64.sqrt();
+            (1.0 / 6.0, vec![-x, x], vec![5.0 / 6.0, 5.0 / 6.0])
         }
         _ => {
-            let a = 1.0 / 3.0 * (5.0 - 2.0 * (10.0f64 / 7.0).sqrt()).sqrt();
-            let b = 1.0 / 3.0 * (5.0 + 2.0 * (10.0f64 / 7.0).sqrt()).sqrt();
-            let wa = (322.0 + 13.0 * 70f64.sqrt()) / 900.0;
-            let wb = (322.0 - 13.0 * 70f64.sqrt()) / 900.0;
-            (vec![-b, -a, 0.0, a, b], vec![wb, wa, 128.0 / 225.0, wa, wb])
+            let x = (3.0f64 / 7.0).sqrt();
+            (
+                0.1,
+                vec![-x, 0.0, x],
+                vec![49.0 / 90.0, 32.0 / 45.0, 49.0 / 90.0],
+            )
         }
     }
 }
 
-/// Quadrature nodes on every tree edge, in the tree's order: edge `e` (from `parent[v]` to the
-/// vertex `v = order[e + 1]`) owns nodes `e·q .. (e+1)·q`.
+/// Interior quadrature nodes on every tree edge, in the tree's order: edge `e` (from
+/// `parent[v]` to the vertex `v = order[e + 1]`) owns nodes `e·q .. (e+1)·q`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TreeQuadrature {
     pub points_per_edge: usize,
-    /// All nodes, `(|V| - 1) · q` of them.
+    /// All interior nodes, `(|V| - 1) · q` of them.
     pub nodes: Vec<Complex64>,
+    end_weight: f64,
     weights: Vec<f64>,
 }
 
 impl TreeQuadrature {
-    /// Nodes of the `q`-point rule on each edge of `tree`.
+    /// Nodes of the rule with `q` interior nodes on each edge of `tree`.
     pub fn new(mesh: &Mesh, tree: &SpanningTree, q: usize) -> Self {
-        let (xi, w) = gauss_legendre(q);
+        let (end_weight, xi, w) = gauss_lobatto(q);
         let v = mesh.vertices();
         let mut nodes = Vec::with_capacity(tree.order.len().saturating_sub(1) * xi.len());
         for &child in &tree.order[1..] {
@@ -61,33 +57,37 @@ impl TreeQuadrature {
         Self {
             points_per_edge: xi.len(),
             nodes,
+            end_weight,
             weights: w,
         }
     }
 
-    /// `F(v) = F(root) + ∫ F'` along the tree, from the integrand's values at [`Self::nodes`].
-    /// Returns `F` at every mesh vertex.
+    /// `F(v) = F(root) + ∫ F'` along the tree, from the integrand's values at the mesh
+    /// vertices and at [`Self::nodes`]. Returns `F` at every mesh vertex.
     pub fn integrate(
         &self,
         mesh: &Mesh,
         tree: &SpanningTree,
-        integrand: &[Complex64],
+        at_vertices: &[Complex64],
+        at_nodes: &[Complex64],
         root_value: Complex64,
     ) -> Vec<Complex64> {
-        assert_eq!(integrand.len(), self.nodes.len());
+        assert_eq!(at_nodes.len(), self.nodes.len());
         let v = mesh.vertices();
+        assert_eq!(at_vertices.len(), v.len());
         let q = self.points_per_edge;
         let mut out = vec![Complex64::new(f64::NAN, f64::NAN); v.len()];
         out[tree.root as usize] = root_value;
         for (e, &child) in tree.order[1..].iter().enumerate() {
-            let parent = tree.parent[child as usize] as usize;
-            let half = (v[child as usize] - v[parent]) * 0.5;
-            let sum: Complex64 = integrand[e * q..(e + 1) * q]
+            let (child, parent) = (child as usize, tree.parent[child as usize] as usize);
+            let half = (v[child] - v[parent]) * 0.5;
+            let ends = (at_vertices[parent] + at_vertices[child]) * self.end_weight;
+            let sum: Complex64 = at_nodes[e * q..(e + 1) * q]
                 .iter()
                 .zip(&self.weights)
                 .map(|(f, w)| f * *w)
                 .sum();
-            out[child as usize] = out[parent] + half * sum;
+            out[child] = out[parent] + half * (ends + sum);
         }
         out
     }
@@ -101,24 +101,31 @@ mod tests {
 
     #[test]
     fn rules_integrate_polynomials_exactly() {
-        for q in 1..=5 {
-            let (x, w) = gauss_legendre(q);
-            assert!((w.iter().sum::<f64>() - 2.0).abs() < 1e-14);
-            for deg in 0..(2 * q) {
+        for q in 1..=3 {
+            let (w0, x, w) = gauss_lobatto(q);
+            let nodes: Vec<(f64, f64)> = [(-1.0, w0), (1.0, w0)]
+                .into_iter()
+                .chain(x.iter().copied().zip(w.iter().copied()))
+                .collect();
+            for deg in 0..=(2 * q + 1) {
                 let exact = if deg % 2 == 1 {
                     0.0
                 } else {
                     2.0 / (deg as f64 + 1.0)
                 };
-                let got: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
-                assert!((got - exact).abs() < 1e-13, "q={q} deg={deg}");
+                let got: f64 = nodes.iter().map(|(x, w)| w * x.powi(deg as i32)).sum();
+                assert!((got - exact).abs() < 1e-14, "q={q} deg={deg}");
             }
+            // Not exact one degree higher: the rule is what its degree says.
+            let deg = 2 * q + 2;
+            let got: f64 = nodes.iter().map(|(x, w)| w * x.powi(deg as i32)).sum();
+            assert!((got - 2.0 / (deg as f64 + 1.0)).abs() > 1e-6, "q={q}");
         }
     }
 
     #[test]
     fn integrates_exp_along_the_tree() {
-        // F' = e^{z} integrates to F = e^{z} - e^{z0} + F(z0).
+        // F' = e^{2z} integrates to F = (e^{2z} - e^{2z0})/2 + F(z0).
         let poly = Polygon::new(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]).unwrap();
         let mesh = Mesh::build(
             &poly,
@@ -130,17 +137,25 @@ mod tests {
         .unwrap();
         let root = mesh.nearest_vertex(Complex64::new(1.0, 0.5));
         let tree = mesh.spanning_tree(root);
-        let quad = TreeQuadrature::new(&mesh, &tree, 4);
-        let integrand: Vec<Complex64> = quad.nodes.iter().map(|z| z.exp()).collect();
         let z0 = mesh.vertices()[root as usize];
-        let f = quad.integrate(&mesh, &tree, &integrand, Complex64::new(1.0, 2.0));
-        for (i, &z) in mesh.vertices().iter().enumerate() {
-            let exact = z.exp() - z0.exp() + Complex64::new(1.0, 2.0);
-            assert!(
-                (f[i] - exact).norm() < 1e-10,
-                "vertex {i}: {} vs {exact}",
-                f[i]
-            );
+        let f0 = Complex64::new(1.0, 2.0);
+        let exact = |z: Complex64| ((2.0 * z).exp() - (2.0 * z0).exp()) * 0.5 + f0;
+        // Error bounds of the three rules on edges of about 0.1 (degree 3, 5, 7).
+        for (q, tol) in [(1, 1e-4), (2, 1e-7), (3, 1e-10)] {
+            let quad = TreeQuadrature::new(&mesh, &tree, q);
+            assert_eq!(quad.nodes.len(), q * (mesh.vertices().len() - 1));
+            let at_nodes: Vec<Complex64> = quad.nodes.iter().map(|z| (2.0 * z).exp()).collect();
+            let at_vertices: Vec<Complex64> =
+                mesh.vertices().iter().map(|z| (2.0 * z).exp()).collect();
+            let f = quad.integrate(&mesh, &tree, &at_vertices, &at_nodes, f0);
+            let worst = mesh
+                .vertices()
+                .iter()
+                .zip(&f)
+                .map(|(&z, f)| (f - exact(z)).norm())
+                .fold(0.0, f64::max);
+            eprintln!("q={q}: worst error {worst:.2e}");
+            assert!(worst < tol, "q={q}: {worst:.2e}");
         }
     }
 }

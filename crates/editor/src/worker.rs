@@ -217,11 +217,11 @@ fn solve(
     let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection
     {
         None => {
-            let cert = disc.certify_reference(g, &bounds);
+            let r = disc.certify_reference(g, &bounds);
             (
-                g.eval_many(mesh.vertices()),
-                g.derivatives_many(mesh.vertices()),
-                cert,
+                r.vertices,
+                r.derivatives,
+                r.certificate,
                 "reference only".to_owned(),
                 0,
                 String::new(),

@@ -22,6 +22,10 @@ pub trait ReferenceMap: Send + Sync {
     fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         points.iter().map(|&z| self.derivatives(z)).collect()
     }
+    /// `g` and `(g_z, g_z̄)` at many points (one pass where the map can share the work).
+    fn eval_and_derivatives_many(&self, points: &[Complex64]) -> (Vec<Complex64>, Vec<Wirtinger>) {
+        (self.eval_many(points), self.derivatives_many(points))
+    }
     /// `g_z` as a holomorphic function in Cauchy coordinates, when g is harmonic in them
     /// (argument extraction then uses it directly instead of the fit (30)).
     fn holomorphic_gz(&self) -> Option<CauchyFunction> {
@@ -47,6 +51,9 @@ impl ReferenceMap for HarmonicMap {
     }
     fn derivatives_many(&self, points: &[Complex64]) -> Vec<Wirtinger> {
         HarmonicMap::derivatives_many(self, points)
+    }
+    fn eval_and_derivatives_many(&self, points: &[Complex64]) -> (Vec<Complex64>, Vec<Wirtinger>) {
+        HarmonicMap::eval_and_derivatives_many(self, points, true, true)
     }
     fn as_harmonic(&self) -> Option<&HarmonicMap> {
         Some(self)

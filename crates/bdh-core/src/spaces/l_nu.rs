@@ -867,7 +867,7 @@ pub fn project(
     // The first drag after a projection that ended on the cones (the bench bend: 30 iterations
     // at cage 150 from the default start, 8 from the restart point left here).
     let on_cones = p.solves.last().is_some_and(|r| r.name == "lnu_socp");
-    if p.result.is_some() && on_cones {
+    if p.result.is_some() && on_cones && disc.settings.prepare_drag {
         let started = std::time::Instant::now();
         let refs = ReferenceSamples::new(disc, g);
         let arg = zeros.branch(disc, &refs);

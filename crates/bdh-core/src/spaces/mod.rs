@@ -131,7 +131,8 @@ pub struct ProjectionSettings {
     pub boundary_samples: usize,
     /// The certificate checks the boundary at `certificate_density · |A|` points.
     pub certificate_density: usize,
-    /// Gauss-Legendre points per tree edge.
+    /// Interior nodes of the Gauss-Lobatto rule on each tree edge (1 to 3; the rule is exact
+    /// to degree `2q + 1`).
     pub quadrature_points: usize,
     /// λ_H of Eq. (14).
     pub lambda: f64,
@@ -140,6 +141,10 @@ pub struct ProjectionSettings {
     /// Relative tolerance of the certificate (`σ_f >= σ(1 - tol)`, `Σ_f <= Σ(1 + tol)`,
     /// `k_f <= k + tol`).
     pub tolerance: f64,
+    /// Leave what a next drag starts from after a projection that does not need it for its
+    /// own result (Lν's chord restart point after a projection that ended on the cones); a
+    /// one-shot projection, as in the command, has no next drag.
+    pub prepare_drag: bool,
 }
 
 impl Default for ProjectionSettings {
@@ -147,10 +152,21 @@ impl Default for ProjectionSettings {
         Self {
             boundary_samples: 1000,
             certificate_density: 10,
-            quadrature_points: 4,
+            quadrature_points: 2,
             lambda: 1.0,
             max_resampling_rounds: 8,
             tolerance: 1e-4,
+            prepare_drag: true,
+        }
+    }
+}
+
+impl ProjectionSettings {
+    /// The defaults for a projection that no drag follows (`prepare_drag` off).
+    pub fn one_shot() -> Self {
+        Self {
+            prepare_drag: false,
+            ..Self::default()
         }
     }
 }
@@ -494,7 +510,8 @@ pub struct Discretization {
     pub(crate) d_vertices: Arc<DMatrix<Complex64>>,
     pub(crate) c_dense: Arc<DMatrix<Complex64>>,
     pub(crate) d_dense: Arc<DMatrix<Complex64>>,
-    pub(crate) c_b: Arc<DMatrix<Complex64>>,
+    /// `C_j` at B, built on first use (the zero search of a fitted `Γ`).
+    c_b: std::sync::OnceLock<Arc<DMatrix<Complex64>>>,
     pub(crate) quadrature: Arc<TreeQuadrature>,
     pub(crate) c_quadrature: Arc<DMatrix<Complex64>>,
     pub(crate) psi_basis: PsiBasis,
@@ -544,7 +561,7 @@ impl Discretization {
         let mut dense_arclength = dense_samples.arclength;
         dense.extend_from_slice(polygon.vertices());
         dense_arclength.extend_from_slice(&corner_arclength);
-        let (c_b, d_b) = cauchy::value_and_first(&z, &b);
+        let d_b = cauchy::matrix(&z, &b, Order::First);
         let gram_b = complex_gram_real(&d_b);
         let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points);
         let (c_a, d_a) = cauchy::value_and_first(&z, &a);
@@ -562,7 +579,7 @@ impl Discretization {
             d_vertices: Arc::new(d_vertices),
             c_dense: Arc::new(c_dense),
             d_dense: Arc::new(d_dense),
-            c_b: Arc::new(c_b),
+            c_b: std::sync::OnceLock::new(),
             c_quadrature: Arc::new(cauchy::matrix(&z, &quadrature.nodes, Order::Value)),
             quadrature: Arc::new(quadrature),
             polygon,
@@ -592,6 +609,13 @@ impl Discretization {
         }
     }
 
+    /// `C_j` at B (built on first use).
+    pub(crate) fn c_b(&self) -> Arc<DMatrix<Complex64>> {
+        self.c_b
+            .get_or_init(|| Arc::new(cauchy::matrix(self.cage.vertices(), &self.b, Order::Value)))
+            .clone()
+    }
+
     /// The precomputed skip test of the zero search for `Γ` of `order` (`Value` or `First`).
     pub(crate) fn skip_test(&self, order: Order) -> Arc<crate::argument::SkipTest> {
         let slot = usize::from(order != Order::Value);
@@ -599,7 +623,7 @@ impl Discretization {
             .get_or_init(|| {
                 let z = self.cage.vertices();
                 let (value, derivative) = if order == Order::Value {
-                    (self.c_b.clone(), self.d_b.clone())
+                    (self.c_b(), self.d_b.clone())
                 } else {
                     (
                         self.d_b.clone(),
@@ -740,7 +764,8 @@ impl Discretization {
     /// The basis for `ν` of Lν (values at A and at S) with its rows at S.
     pub(crate) fn nu_basis(&self) -> &(ValueBasis, DMatrix<f64>, DMatrix<f64>) {
         self.log_bases.nu.get_or_init(|| {
-            let c_s = self.c_b.select_rows(self.interior_subsample.iter());
+            let s: Vec<Complex64> = self.interior_subsample.iter().map(|&i| self.b[i]).collect();
+            let c_s = cauchy::matrix(self.cage.vertices(), &s, Order::Value);
             let basis = ValueBasis::new(&[&self.c_a, &c_s]);
             let (re, im) = basis.rows_at(&c_s);
             (basis, re, im)
@@ -800,6 +825,15 @@ impl Discretization {
         psi
     }
 
+    /// `e^{l}` at the mesh vertices and at the tree-quadrature nodes.
+    fn fz_at_quadrature(&self, map: &LogHarmonicMap) -> (Vec<Complex64>, Vec<Complex64>) {
+        let exp = |l: Vec<Complex64>| l.into_iter().map(|l| l.exp()).collect();
+        (
+            exp(matvec(&self.c_vertices, &map.l)),
+            exp(matvec(&self.c_quadrature, &map.l)),
+        )
+    }
+
     /// `Φ = ∫ e^{l}` at every vertex along the tree, shifted so that `Φ(vertex) = value`.
     pub(crate) fn integrate_phi(
         &self,
@@ -807,18 +841,26 @@ impl Discretization {
         vertex: u32,
         value: Complex64,
     ) -> Vec<Complex64> {
-        let fz: Vec<Complex64> = matvec(&self.c_quadrature, &map.l)
-            .into_iter()
-            .map(|l| l.exp())
-            .collect();
-        self.integrate_fz(&fz, vertex, value)
+        let (at_vertices, at_nodes) = self.fz_at_quadrature(map);
+        self.integrate_fz(&at_vertices, &at_nodes, vertex, value)
     }
 
-    /// `Φ = ∫ f_z` from `f_z` at the tree-quadrature nodes, with `Φ(vertex) = value`.
-    fn integrate_fz(&self, fz: &[Complex64], vertex: u32, value: Complex64) -> Vec<Complex64> {
-        let mut phi =
-            self.quadrature
-                .integrate(&self.mesh, &self.tree, fz, Complex64::new(0.0, 0.0));
+    /// `Φ = ∫ f_z` from `f_z` at the vertices and the tree-quadrature nodes, with
+    /// `Φ(vertex) = value`.
+    fn integrate_fz(
+        &self,
+        at_vertices: &[Complex64],
+        at_nodes: &[Complex64],
+        vertex: u32,
+        value: Complex64,
+    ) -> Vec<Complex64> {
+        let mut phi = self.quadrature.integrate(
+            &self.mesh,
+            &self.tree,
+            at_vertices,
+            at_nodes,
+            Complex64::new(0.0, 0.0),
+        );
         let shift = value - phi[vertex as usize];
         for p in &mut phi {
             *p += shift;
@@ -841,22 +883,23 @@ impl Discretization {
                 matvec(&self.c_vertices, psi),
             ),
             Antiholomorphic::Nu(nu) => {
-                let fz: Vec<Complex64> = matvec(&self.c_quadrature, &map.l)
-                    .into_iter()
-                    .map(|l| l.exp())
-                    .collect();
-                let n = matvec(&self.c_quadrature, nu);
-                let integrand: Vec<Complex64> = n.iter().zip(&fz).map(|(n, f)| n * f).collect();
+                let (fz_vertices, fz_nodes) = self.fz_at_quadrature(map);
+                let times = |n: Vec<Complex64>, f: &[Complex64]| -> Vec<Complex64> {
+                    n.iter().zip(f).map(|(n, f)| n * f).collect()
+                };
+                let nu_fz_vertices = times(matvec(&self.c_vertices, nu), &fz_vertices);
+                let nu_fz_nodes = times(matvec(&self.c_quadrature, nu), &fz_nodes);
                 // The two walks along the tree, one per thread.
                 crate::parallel::install(|| {
                     crate::parallel::join(
                         true,
-                        || self.integrate_fz(&fz, vertex, value),
+                        || self.integrate_fz(&fz_vertices, &fz_nodes, vertex, value),
                         || {
                             self.quadrature.integrate(
                                 &self.mesh,
                                 &self.tree,
-                                &integrand,
+                                &nu_fz_vertices,
+                                &nu_fz_nodes,
                                 Complex64::new(0.0, 0.0),
                             )
                         },
@@ -881,13 +924,12 @@ impl Discretization {
         bounds: &Bounds,
     ) -> Certificate {
         // The derivatives at the three sets on one thread, the PL map's checks on the other.
-        let ((dense, interior, vertices), pl) = crate::parallel::install(|| {
+        let ((dense, vertices), pl) = crate::parallel::install(|| {
             crate::parallel::join(
                 true,
                 || {
                     (
                         map.derivatives_from(&self.c_dense, &self.d_dense),
-                        map.derivatives_from(&self.c_b, &self.d_b),
                         map.derivatives_from(&self.c_vertices, &self.d_vertices),
                     )
                 },
@@ -905,7 +947,6 @@ impl Discretization {
             CertificateInput {
                 dense: &self.dense,
                 dense_derivatives: &dense,
-                interior_derivatives: &interior,
                 vertex_derivatives: &vertices,
                 source: self.mesh.vertices(),
                 deformed,
@@ -942,25 +983,28 @@ impl Discretization {
     }
 
     /// The certificate of a reference map, evaluated in its own representation (by the
-    /// precomputed matrices where it is harmonic on this cage).
-    pub fn certify_reference(&self, g: &dyn ReferenceMap, bounds: &Bounds) -> Certificate {
+    /// precomputed matrices where it is harmonic on this cage), with `g` and its derivatives
+    /// at the mesh vertices that it measured.
+    pub fn certify_reference(&self, g: &dyn ReferenceMap, bounds: &Bounds) -> CertifiedReference {
         let vertices = self.mesh.vertices();
-        let deformed = match self.on_own_cage(g) {
+        let (deformed, derivatives) = match self.on_own_cage(g) {
             Some(m) => {
                 let (phi, psi) = (
                     cauchy::apply(&self.c_vertices, &m.phi),
                     cauchy::apply(&self.c_vertices, &m.psi),
                 );
-                phi.iter().zip(&psi).map(|(a, b)| a + b.conj()).collect()
+                (
+                    phi.iter().zip(&psi).map(|(a, b)| a + b.conj()).collect(),
+                    harmonic_derivatives(&self.d_vertices, m),
+                )
             }
-            None => g.eval_many(vertices),
+            None => g.eval_and_derivatives_many(vertices),
         };
-        Certificate::new(
+        let certificate = Certificate::new(
             CertificateInput {
                 dense: &self.dense,
                 dense_derivatives: &self.reference_derivatives(g, &self.dense, &self.d_dense),
-                interior_derivatives: &self.reference_derivatives(g, &self.b, &self.d_b),
-                vertex_derivatives: &self.reference_derivatives(g, vertices, &self.d_vertices),
+                vertex_derivatives: &derivatives,
                 source: vertices,
                 deformed: &deformed,
                 triangles: self.mesh.triangles(),
@@ -968,8 +1012,21 @@ impl Discretization {
             },
             bounds,
             self.settings.tolerance,
-        )
+        );
+        CertifiedReference {
+            certificate,
+            vertices: deformed,
+            derivatives,
+        }
     }
+}
+
+/// A reference map's certificate, with `g` and `(g_z, g_z̄)` at the mesh vertices.
+#[derive(Debug, Clone)]
+pub struct CertifiedReference {
+    pub certificate: Certificate,
+    pub vertices: Vec<Complex64>,
+    pub derivatives: Vec<Wirtinger>,
 }
 
 /// `(f_z, f_z̄)` of the harmonic map `m` at the points whose matrix of `C'_j` for its cage is
