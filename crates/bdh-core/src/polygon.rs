@@ -2,7 +2,7 @@
 //!
 //! Parse, don't validate: a [`Polygon`] that exists is finite, has at least three distinct
 //! vertices, positive area, no self-intersections and is oriented counterclockwise. Consecutive
-//! duplicate and exactly collinear vertices are removed on construction; a clockwise input is
+//! duplicate and collinear (up to rounding) vertices are removed on construction; a clockwise input is
 //! reversed and [`Polygon::orientation_fixed`] reports it. Every rejection is a
 //! [`PolygonError`] that names the offending vertex or edge pair by its index in the input.
 
@@ -241,7 +241,7 @@ impl Polygon {
         self.orientation_fixed
     }
 
-    /// How many input vertices were dropped as consecutive duplicates or exactly collinear.
+    /// How many input vertices were dropped as consecutive duplicates or collinear (up to rounding).
     pub fn removed_vertices(&self) -> usize {
         self.removed
     }
@@ -294,8 +294,15 @@ impl Polygon {
     }
 }
 
-/// Drops consecutive duplicates and exactly collinear vertices (cyclically), until none is left.
-/// A vertex where the boundary turns back on itself (collinear, reversing) is an overlap.
+/// Drops consecutive duplicates and collinear vertices (cyclically), until none is left.
+/// Collinear means up to rounding: the boundary turns at the vertex by an angle whose sine is at
+/// most [`COLLINEAR_SINE`] (the vertex is then within that fraction of its edges' lengths of
+/// the line through its neighbours). Such turns are rounding of straight input, and spade's
+/// refinement takes them for needle-sharp input angles that it must not split near, leaving
+/// large and thin triangles. A vertex where the boundary turns back on itself (collinear,
+/// reversing) is an overlap.
+const COLLINEAR_SINE: f64 = 1e-12;
+
 fn remove_degenerate(verts: &mut Vec<(Complex64, usize)>) -> Result<(), PolygonError> {
     loop {
         let n = verts.len();
@@ -315,7 +322,7 @@ fn remove_degenerate(verts: &mut Vec<(Complex64, usize)>) -> Result<(), PolygonE
             let cur = verts[i];
             let next = verts[(i + 1) % n];
             let (u, v) = (cur.0 - prev.0, next.0 - cur.0);
-            if cross(u, v) == 0.0 {
+            if cross(u, v).abs() <= COLLINEAR_SINE * u.norm() * v.norm() {
                 if dot(u, v) > 0.0 {
                     drop = Some(i);
                     break;

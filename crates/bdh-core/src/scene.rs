@@ -316,24 +316,10 @@ impl Scene {
         self.setup_cached(base, settings, &mut ReferenceCache::default())
     }
 
-    /// [`Scene::setup`] that leaves the reference's precomputation in `cache` for later
-    /// [`Scene::reference_map_cached`] calls on the same shape (it is reset first).
-    pub fn setup_cached(
-        &self,
-        base: &Path,
-        mut settings: ProjectionSettings,
-        cache: &mut ReferenceCache,
-    ) -> Result<SceneSetup, SceneError> {
-        *cache = ReferenceCache::default();
-        let bounds = self.bounds()?;
-        let polygon = self.polygon(base)?;
-        let cage = self.cage(&polygon)?;
-        if let Some(s) = &self.samples {
-            if s.boundary < 3 {
-                return Err(SceneError::Samples(s.boundary));
-            }
-            settings.boundary_samples = s.boundary;
-        }
+    /// The mesh parameters of the scene on its `polygon`: its triangle count, and the anchor
+    /// (when given) and the handles' sources as extra vertices, each checked to lie in the
+    /// polygon.
+    pub fn mesh_params(&self, polygon: &Polygon) -> Result<MeshParams, SceneError> {
         let inside = |z: Complex64| polygon.contains(z) || polygon.distance_to_boundary(z) == 0.0;
         let mut extra = Vec::new();
         if let Some(a) = self.anchor {
@@ -352,14 +338,33 @@ impl Scene {
             }
             extra.push(cx(h.source));
         }
-        let mesh = Mesh::build(
-            &polygon,
-            &MeshParams {
-                triangles: self.mesh.as_ref().map_or(10_000, |m| m.triangles),
-                extra_vertices: extra,
-                ..Default::default()
-            },
-        )?;
+        Ok(MeshParams {
+            triangles: self.mesh.as_ref().map_or(10_000, |m| m.triangles),
+            extra_vertices: extra,
+            ..Default::default()
+        })
+    }
+
+    /// [`Scene::setup`] that leaves the reference's precomputation in `cache` for later
+    /// [`Scene::reference_map_cached`] calls on the same shape (it is reset first).
+    pub fn setup_cached(
+        &self,
+        base: &Path,
+        mut settings: ProjectionSettings,
+        cache: &mut ReferenceCache,
+    ) -> Result<SceneSetup, SceneError> {
+        *cache = ReferenceCache::default();
+        let bounds = self.bounds()?;
+        let polygon = self.polygon(base)?;
+        let cage = self.cage(&polygon)?;
+        if let Some(s) = &self.samples {
+            if s.boundary < 3 {
+                return Err(SceneError::Samples(s.boundary));
+            }
+            settings.boundary_samples = s.boundary;
+        }
+        let params = self.mesh_params(&polygon)?;
+        let mesh = Mesh::build(&polygon, &params)?;
         let offset = usize::from(self.anchor.is_some());
         let handle_vertices = mesh.extra_vertices()[offset..].to_vec();
         let anchor_vertex = match self.anchor {

@@ -13,6 +13,9 @@ use thiserror::Error;
 
 use crate::polygon::Polygon;
 
+mod sanity;
+pub use sanity::{FORCING_CORNER_DEG, MeshDefect, MeshQuality, MeshSanity, angles_deg};
+
 /// Parameters of [`Mesh::build`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshParams {
@@ -55,6 +58,8 @@ pub struct Mesh {
     boundary: Vec<u32>,
     polygon_vertices: Vec<u32>,
     extra_vertices: Vec<u32>,
+    /// The largest triangle area the refinement allowed (infinite for a mesh built otherwise).
+    area_bound: f64,
 }
 
 type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
@@ -118,15 +123,35 @@ impl Mesh {
         for &z in &params.extra_vertices {
             extra_handles.push(insert(&mut cdt, z)?);
         }
-        let refinement = RefinementParameters::<f64>::new()
-            .exclude_outer_faces(true)
-            .with_angle_limit(AngleLimit::from_deg(params.min_angle_deg))
-            .with_max_allowed_area(max_area)
-            .with_min_required_area(max_area * 1e-3)
-            .with_max_additional_vertices(4 * params.triangles + 4 * polygon.len());
-        let result = cdt.refine(refinement);
+        let refinement = || {
+            RefinementParameters::<f64>::new()
+                .exclude_outer_faces(true)
+                .with_angle_limit(AngleLimit::from_deg(params.min_angle_deg))
+                .with_max_allowed_area(max_area)
+                .with_min_required_area(max_area * 1e-12)
+                .with_max_additional_vertices(4 * params.triangles + 4 * polygon.len())
+        };
+        let mut result = cdt.refine(refinement());
+        // Spade leaves a triangle above the area bound at a right-angled input corner now and
+        // then (its circumcentre on the corner's segment); its centroid and one more
+        // refinement settle it.
+        for _ in 0..4 {
+            let excluded: HashSet<usize> =
+                result.excluded_faces.iter().map(|f| f.index()).collect();
+            let large: Vec<Point2<f64>> = cdt
+                .inner_faces()
+                .filter(|f| !excluded.contains(&f.fix().index()) && f.area() > max_area)
+                .map(|f| f.center())
+                .collect();
+            if large.is_empty() {
+                break;
+            }
+            for p in large {
+                cdt.insert(p).map_err(MeshError::Insertion)?;
+            }
+            result = cdt.refine(refinement());
+        }
         let excluded: HashSet<usize> = result.excluded_faces.iter().map(|f| f.index()).collect();
-
         // Compact the vertices that inner faces use, in spade's order.
         let mut index = vec![u32::MAX; cdt.num_vertices()];
         let mut vertices = Vec::new();
@@ -156,6 +181,7 @@ impl Mesh {
             boundary,
             polygon_vertices,
             extra_vertices,
+            area_bound: max_area,
         })
     }
 
@@ -177,6 +203,11 @@ impl Mesh {
     /// Mesh index of each polygon vertex.
     pub fn polygon_vertices(&self) -> &[u32] {
         &self.polygon_vertices
+    }
+
+    /// The largest triangle area the refinement allowed.
+    pub fn area_bound(&self) -> f64 {
+        self.area_bound
     }
 
     /// Mesh index of each of [`MeshParams::extra_vertices`], in order.
