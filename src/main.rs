@@ -143,6 +143,11 @@ struct ProjectArgs {
     /// alone.
     #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
     solver: SolverArg,
+    /// Tolerance of the exported mesh's triangles against the bounds: relative for σ and Σ,
+    /// absolute for k. Where the smooth map holds and a triangle misses by more, the mesh is
+    /// refined there.
+    #[arg(long, default_value_t = bdh_core::export::MESH_TOLERANCE)]
+    mesh_tolerance: f64,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -408,7 +413,6 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let disc = &setup.discretization;
     let mesh = &disc.mesh;
     let (lo, hi) = disc.polygon.bounding_box();
-    let tc = obj::normalized_texcoords(mesh.vertices(), lo, hi);
     let name = if scene.name.is_empty() {
         args.scene.display().to_string()
     } else {
@@ -441,13 +445,58 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             }
         },
     };
+    // The mesh that leaves the tool: measured, and refined where the smooth map holds and a
+    // triangle misses.
+    let export_settings = bdh_core::export::ExportSettings {
+        tolerance: args.mesh_tolerance,
+        ..Default::default()
+    };
+    let exported = match projection.as_ref().and_then(|p| p.result.as_ref()) {
+        Some(r) => bdh_core::export::export(
+            &r.map,
+            mesh,
+            &r.vertices,
+            &setup.bounds,
+            r.certificate.bounds_hold,
+            &export_settings,
+        ),
+        None => bdh_core::export::ExportedMesh {
+            source: mesh.vertices().to_vec(),
+            deformed: result_vertices.clone(),
+            triangles: mesh.triangles().to_vec(),
+            certificate: bdh_core::export::MeshCertificate::new(
+                mesh.vertices(),
+                &result_vertices,
+                mesh.triangles(),
+                &setup.bounds,
+                args.mesh_tolerance,
+            ),
+            added_vertices: 0,
+            rounds: 0,
+            budget_spent: false,
+            ms: 0.0,
+        },
+    };
+    let tc = obj::normalized_texcoords(&exported.source, lo, hi);
+    let reference_vertices = if exported.added_vertices == 0 {
+        reference_vertices
+    } else {
+        let mut all = reference_vertices;
+        all.extend(
+            setup
+                .reference
+                .eval_many(&exported.source[mesh.vertices().len()..]),
+        );
+        all
+    };
+    let (result_vertices, triangles) = (&exported.deformed, &exported.triangles);
     if let Some(path) = &args.out {
         write_mesh(
             path,
             &format!("bdh project {name}: space {}", scene.space.name()),
-            &result_vertices,
+            result_vertices,
             &tc,
-            mesh.triangles(),
+            triangles,
         )?;
     }
     if let Some(path) = &args.reference_out {
@@ -456,16 +505,16 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             &format!("bdh project {name}: reference"),
             &reference_vertices,
             &tc,
-            mesh.triangles(),
+            triangles,
         )?;
     }
     if let Some(path) = &args.source_out {
         write_mesh(
             path,
             &format!("bdh project {name}: source"),
-            mesh.vertices(),
+            &exported.source,
             &tc,
-            mesh.triangles(),
+            triangles,
         )?;
     }
     let timings = projection.as_ref().map(|p| p.timings).unwrap_or_default();
@@ -526,6 +575,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             }).collect::<Vec<_>>(),
             "reference_certificate": certificate_json(&reference_cert),
             "certificate": certificate_json(&certificate),
+            "mesh": mesh_json(&exported),
         });
         std::fs::write(
             path,
@@ -599,7 +649,26 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
         }
         println!("result: {}", certificate.describe());
     }
-    if certificate.bounds_hold {
+    println!(
+        "mesh: {}{}",
+        exported.certificate.describe(),
+        if exported.added_vertices > 0 {
+            format!(
+                "; refined where triangles missed: {} vertices added in {} rounds, {:.1} ms{}",
+                exported.added_vertices,
+                exported.rounds,
+                exported.ms,
+                if exported.budget_spent {
+                    " (vertex budget spent)"
+                } else {
+                    ""
+                }
+            )
+        } else {
+            String::new()
+        }
+    );
+    if certificate.bounds_hold && exported.certificate.holds {
         Ok(())
     } else {
         Err(Failure {
@@ -607,4 +676,28 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             message: String::new(),
         })
     }
+}
+
+/// The exported mesh's part of the report.
+fn mesh_json(e: &bdh_core::export::ExportedMesh) -> serde_json::Value {
+    let c = &e.certificate;
+    serde_json::json!({
+        "holds": c.holds,
+        "tolerance": c.tolerance,
+        "triangles": c.triangles.count,
+        "vertices": e.source.len(),
+        "sigma_min": c.triangles.sigma_min,
+        "sigma_max": c.triangles.sigma_max,
+        "k_max": c.triangles.k_max,
+        "flipped": c.flipped,
+        "failing_triangles": c.failing,
+        "worst": c.worst.as_ref().map(|w| serde_json::json!({
+            "quantity": w.quantity, "value": w.value, "bound": w.bound, "triangle": w.index,
+        })),
+        "added_vertices": e.added_vertices,
+        "refinement_rounds": e.rounds,
+        "refinement_ms": e.ms,
+        "budget_spent": e.budget_spent,
+        "summary": c.describe(),
+    })
 }

@@ -36,6 +36,7 @@ pub mod conic;
 pub mod corpus;
 mod denormals;
 pub mod distortion;
+pub mod export;
 pub mod harmonic_map;
 pub mod integration;
 pub mod ipm;
