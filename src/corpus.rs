@@ -60,9 +60,13 @@ struct Row {
     samples: usize,
     samples_final: usize,
     triangles: usize,
-    /// `certified`, `mesh-flip` (the smooth map holds the bounds at every sample, the mesh map
-    /// has flipped triangles or folded vertices), `violated` or `failed`.
+    /// `certified` (the smooth map at every sample and the exported mesh's triangles), `mesh`
+    /// (the smooth map holds at every sample, the exported mesh misses after its refinement),
+    /// `violated` or `failed`.
     outcome: &'static str,
+    /// Vertices the exported mesh's refinement added, and its milliseconds.
+    mesh_added: usize,
+    mesh_ms: f64,
     /// Why a case failed.
     error: Option<String>,
     solves: usize,
@@ -169,14 +173,27 @@ fn run_case(path: &Path, solver: &dyn ConicSolver) -> Row {
     ) = (t.reference, t.solve, t.integrate, t.certificate);
     match &p.result {
         None => row.error = Some(format!("the solver ended {}", p.status.name())),
-        Some(r) if r.certificate.bounds_hold => row.outcome = "certified",
-        Some(r) => {
-            // Bounds held at every sample, but the piecewise-linear mesh map flips or folds.
-            row.outcome = if r.certificate.worst.is_none() {
-                "mesh-flip"
+        Some(r) if r.certificate.worst.is_none() => {
+            // Bounds held at every sample: the exported mesh, refined where it misses.
+            let out = bdh_core::export::export(
+                &r.map,
+                &disc.mesh,
+                &r.vertices,
+                &setup.bounds,
+                true,
+                &bdh_core::export::ExportSettings::default(),
+            );
+            (row.mesh_added, row.mesh_ms) = (out.added_vertices, out.ms);
+            row.total_ms += out.ms;
+            if out.certificate.holds {
+                row.outcome = "certified";
             } else {
-                "violated"
-            };
+                row.outcome = "mesh";
+                row.error = Some(out.certificate.describe());
+            }
+        }
+        Some(r) => {
+            row.outcome = "violated";
             row.error = Some(r.certificate.describe());
         }
     }
@@ -288,10 +305,10 @@ pub fn run(
     let failed_solves: usize = rows.iter().map(|r| r.failed_solves).sum();
     println!();
     println!(
-        "{} cases: {} certified, {} mesh-flip, {} violated, {} failed; {} fallbacks (in {} cases), {} failed solves, {} resampling rounds",
+        "{} cases: {} certified, {} mesh, {} violated, {} failed; {} fallbacks (in {} cases), {} failed solves, {} resampling rounds",
         rows.len(),
         count("certified"),
-        count("mesh-flip"),
+        count("mesh"),
         count("violated"),
         count("failed"),
         fallbacks,

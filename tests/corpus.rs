@@ -1,13 +1,14 @@
 //! The random-scene corpus (`bdh_core::corpus`) in CI: a few dozen cases, drawn with the
 //! project's own shapes in the library, each with its smooth map certified at every sample
-//! (dense boundary, B, vertices), no fallback to clarabel and no failed solve. Meshes are
-//! capped at 3000 triangles to keep the test short; shapes, references, bounds, spaces, cages
-//! and |A| are the corpus's. Flipped triangles of the piecewise-linear mesh map where the
-//! smooth map holds the bounds are printed, not failed: a mesh too coarse for the map.
+//! (dense boundary, vertices), its exported mesh within the bounds up to the mesh tolerance
+//! (refined where needed), no fallback to clarabel and no failed solve. Meshes are capped at
+//! 3000 triangles to keep the test short; shapes, references, bounds, spaces, cages and |A|
+//! are the corpus's.
 
 use std::path::Path;
 
 use bdh_core::corpus;
+use bdh_core::export::{self, ExportSettings};
 use bdh_core::ipm::Ipm;
 use bdh_core::scene::MeshSpec;
 use bdh_core::spaces::{self, ProjectionSettings};
@@ -24,7 +25,7 @@ fn corpus_cases_are_certified_without_fallbacks() {
         let triangles = scene.mesh.as_ref().map_or(3000, |m| m.triangles.min(3000));
         scene.mesh = Some(MeshSpec { triangles });
         let mut setup = scene
-            .setup(Path::new("."), ProjectionSettings::default())
+            .setup(Path::new("."), ProjectionSettings::one_shot())
             .unwrap_or_else(|e| panic!("{}: {e}", case.name));
         let handles = scene.positional_constraints(&setup.handle_vertices);
         let p = spaces::project(
@@ -47,10 +48,25 @@ fn corpus_cases_are_certified_without_fallbacks() {
                 )
             }
             Some(r) => {
-                if !r.certificate.bounds_hold {
-                    eprintln!("{}: {}", case.name, r.certificate.describe());
+                let mesh = &setup.discretization.mesh;
+                let out = export::export(
+                    &r.map,
+                    mesh,
+                    &r.vertices,
+                    &setup.bounds,
+                    true,
+                    &ExportSettings::default(),
+                );
+                if out.certificate.holds {
+                    if out.added_vertices > 0 {
+                        eprintln!(
+                            "{}: mesh refined by {} vertices",
+                            case.name, out.added_vertices
+                        );
+                    }
+                    continue;
                 }
-                continue;
+                out.certificate.describe()
             }
         };
         failures.push(format!("{}: {outcome}", case.name));

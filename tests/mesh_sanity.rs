@@ -128,7 +128,7 @@ fn vertices_collinear_but_for_rounding_mesh_sanely() {
     // A 30 × 5 bar with every side subdivided into unit steps whose points are off the line
     // by rounding (as shapes exported from other tools are): they are dropped as collinear.
     let mut points = Vec::new();
-    let wobble = |k: usize| if k % 2 == 0 { 1e-15 } else { -2e-15 };
+    let wobble = |k: usize| if k.is_multiple_of(2) { 1e-15 } else { -2e-15 };
     for k in 0..30 {
         points.push([k as f64, wobble(k)]);
     }

@@ -341,10 +341,10 @@ fn outer_faces(
             if cdt.is_constraint_edge(e.as_undirected().fix()) {
                 continue;
             }
-            if let Some(g) = e.rev().face().as_inner() {
-                if !outer.contains(&g.fix().index()) {
-                    stack.push(g);
-                }
+            if let Some(g) = e.rev().face().as_inner()
+                && !outer.contains(&g.fix().index())
+            {
+                stack.push(g);
             }
         }
     }

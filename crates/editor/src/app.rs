@@ -66,6 +66,8 @@ pub struct EditorApp {
     pub quantity: Quantity,
     pub colormap: Colormap,
     pub show_edges: bool,
+    /// Colour by each exported triangle's affine map instead of the smooth map at the vertices.
+    pub per_triangle: bool,
     pub show_cage: bool,
     pub show_samples: bool,
     pub show_zeros: bool,
@@ -126,6 +128,7 @@ impl EditorApp {
             quantity: Quantity::Tau,
             colormap: Colormap::Turbo,
             show_edges: true,
+            per_triangle: false,
             show_cage: true,
             show_samples: false,
             show_zeros: true,
@@ -262,14 +265,20 @@ impl EditorApp {
         }
     }
 
-    /// The per-vertex values of the colormap quantity.
+    /// The values of the colormap quantity: per vertex (the smooth map), or per triangle (the
+    /// affine maps of the exported mesh) when `per_triangle` is on.
     pub fn values(&self) -> Option<&[f32]> {
         let s = self.solution.as_ref()?;
+        let d = if self.per_triangle {
+            &s.per_triangle
+        } else {
+            &s.per_vertex
+        };
         Some(match self.quantity {
-            Quantity::Tau => &s.tau,
-            Quantity::K => &s.k,
-            Quantity::Sigma => &s.sigma,
-            Quantity::BigSigma => &s.big_sigma,
+            Quantity::Tau => &d.tau,
+            Quantity::K => &d.k,
+            Quantity::Sigma => &d.sigma,
+            Quantity::BigSigma => &d.big_sigma,
         })
     }
 
@@ -295,24 +304,38 @@ impl EditorApp {
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        let vertices = s
-            .deformed
-            .iter()
-            .zip(&s.source)
-            .zip(&values)
-            .map(|((d, src), &v)| Vertex {
-                position: *d,
+        let vertex = |i: usize, v: f32| {
+            let src = s.source[i];
+            Vertex {
+                position: s.deformed[i],
                 uv: [
                     (src[0] - lo[0]) / (hi[0] - lo[0]).max(1e-9),
                     (src[1] - lo[1]) / (hi[1] - lo[1]).max(1e-9),
                 ],
                 value: if v.is_finite() { v } else { 1e3 },
-            })
-            .collect();
+            }
+        };
+        // Per triangle, each triangle gets its own three vertices (flat colours).
+        let (vertices, indices) = if self.per_triangle {
+            let vertices = s
+                .triangles
+                .iter()
+                .zip(&values)
+                .flat_map(|(t, &v)| t.map(|i| vertex(i as usize, v)))
+                .collect();
+            (vertices, (0..3 * s.triangles.len() as u32).collect())
+        } else {
+            let vertices = values
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| vertex(i, v))
+                .collect();
+            (vertices, s.triangles.iter().flatten().copied().collect())
+        };
         let version = self.mesh.version.wrapping_add(1);
         self.mesh = Arc::new(MeshData {
             vertices,
-            indices: s.triangles.iter().flatten().copied().collect(),
+            indices,
             version,
         });
     }

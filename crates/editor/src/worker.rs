@@ -35,11 +35,13 @@ pub struct Solution {
     pub source: Vec<[f32; 2]>,
     pub deformed: Vec<[f32; 2]>,
     pub triangles: Vec<[u32; 3]>,
-    /// Per vertex: τ_f, k_f, σ_f, Σ_f.
-    pub tau: Vec<f32>,
-    pub k: Vec<f32>,
-    pub sigma: Vec<f32>,
-    pub big_sigma: Vec<f32>,
+    /// The smooth map's distortion at each vertex.
+    pub per_vertex: Distortions,
+    /// Each triangle's affine map's distortion (what an exported OBJ carries).
+    pub per_triangle: Distortions,
+    /// The exported mesh's certificate, in words, and whether it holds.
+    pub mesh_certificate: String,
+    pub mesh_holds: bool,
     /// Where each positional constraint's source went.
     pub handles_reached: Vec<[f64; 2]>,
     pub zeros: Vec<[f64; 2]>,
@@ -51,6 +53,36 @@ pub struct Solution {
     pub bounds_hold: bool,
     /// Milliseconds from receiving the request to sending this.
     pub latency_ms: f64,
+}
+
+/// τ, k, σ and Σ at a set of points or triangles, for the colormap (non-finite values where
+/// the map is not orientation preserving: τ infinite, σ 0).
+#[derive(Debug, Clone, Default)]
+pub struct Distortions {
+    pub tau: Vec<f32>,
+    pub k: Vec<f32>,
+    pub sigma: Vec<f32>,
+    pub big_sigma: Vec<f32>,
+}
+
+impl Distortions {
+    fn of(derivatives: &[bdh_core::harmonic_map::Wirtinger]) -> Self {
+        let mut out = Self::default();
+        for w in derivatives {
+            let d = PointDistortion::new(*w);
+            let preserving = d.orientation_preserving;
+            out.tau.push(if preserving {
+                d.tau as f32
+            } else {
+                f32::INFINITY
+            });
+            out.k.push(d.k.min(1e3) as f32);
+            out.sigma
+                .push(if preserving { d.sigma as f32 } else { 0.0 });
+            out.big_sigma.push(d.big_sigma as f32);
+        }
+        out
+    }
 }
 
 /// The outcome of a request.
@@ -251,33 +283,64 @@ fn solve(
             )
         }
     };
-    let mut tau = Vec::with_capacity(derivatives.len());
-    let (mut k, mut sigma, mut big_sigma) = (vec![], vec![], vec![]);
-    for w in &derivatives {
-        let d = PointDistortion::new(*w);
-        tau.push(if d.orientation_preserving {
-            d.tau as f32
-        } else {
-            f32::INFINITY
-        });
-        k.push(d.k.min(1e3) as f32);
-        sigma.push(if d.orientation_preserving {
-            d.sigma as f32
-        } else {
-            0.0
-        });
-        big_sigma.push(d.big_sigma as f32);
-    }
+    // The exported mesh: the projection's, refined where the smooth map holds and a triangle
+    // misses the bounds beyond the mesh tolerance (the display shows what an export writes).
+    let export_settings = bdh_core::export::ExportSettings::default();
+    let (source, deformed, triangles, derivatives, mesh_certificate, mesh_added) =
+        match projection.as_ref().and_then(|p| p.result.as_ref()) {
+            Some(r) => {
+                let e = bdh_core::export::export(
+                    &r.map,
+                    mesh,
+                    &deformed,
+                    &bounds,
+                    r.certificate.worst.is_none(),
+                    &export_settings,
+                );
+                let mut derivatives = derivatives;
+                derivatives.extend(r.map.derivatives_many(&e.source[mesh.vertices().len()..]));
+                (
+                    e.source,
+                    e.deformed,
+                    e.triangles,
+                    derivatives,
+                    e.certificate,
+                    e.added_vertices,
+                )
+            }
+            None => {
+                let c = bdh_core::export::MeshCertificate::new(
+                    mesh.vertices(),
+                    &deformed,
+                    mesh.triangles(),
+                    &bounds,
+                    export_settings.tolerance,
+                );
+                let t = mesh.triangles().to_vec();
+                (mesh.vertices().to_vec(), deformed, t, derivatives, c, 0)
+            }
+        };
+    let per_vertex = Distortions::of(&derivatives);
+    let per_triangle = Distortions::of(
+        &bdh_core::distortion::PlDistortion::new(&source, &deformed, &triangles).triangles,
+    );
     let solution = Solution {
         generation: req.generation,
         space: req.scene.space,
-        source: mesh.vertices().iter().map(|&z| c32(z)).collect(),
+        source: source.iter().map(|&z| c32(z)).collect(),
         deformed: deformed.iter().map(|&z| c32(z)).collect(),
-        triangles: mesh.triangles().to_vec(),
-        tau,
-        k,
-        sigma,
-        big_sigma,
+        triangles,
+        per_vertex,
+        per_triangle,
+        mesh_holds: mesh_certificate.holds,
+        mesh_certificate: if mesh_added > 0 {
+            format!(
+                "{} (refined by {mesh_added} vertices)",
+                mesh_certificate.describe()
+            )
+        } else {
+            mesh_certificate.describe()
+        },
         handles_reached: handle_vertices
             .iter()
             .map(|&v| [deformed[v as usize].re, deformed[v as usize].im])

@@ -214,7 +214,7 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     ui.checkbox(&mut app.continuous, "solve while dragging");
     ui.separator();
     ui.heading("Display");
-    let before = (app.quantity, app.colormap);
+    let before = (app.quantity, app.colormap, app.per_triangle);
     egui::ComboBox::from_label("colormap of")
         .selected_text(app.quantity.label())
         .show_ui(ui, |ui| {
@@ -232,7 +232,9 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         ui.radio_value(&mut app.colormap, Colormap::Viridis, "viridis");
         ui.radio_value(&mut app.colormap, Colormap::Jet, "jet");
     });
-    if before != (app.quantity, app.colormap) {
+    ui.checkbox(&mut app.per_triangle, "per exported triangle")
+        .on_hover_text("colour by each triangle's affine map, as an exported OBJ carries it");
+    if before != (app.quantity, app.colormap, app.per_triangle) {
         app.rebuild_mesh();
     }
     legend(app, ui);
@@ -371,6 +373,12 @@ pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
                 egui::Color32::from_rgb(220, 140, 40)
             };
             ui.colored_label(color, format!("certificate: {}", s.certificate));
+            let color = if s.mesh_holds {
+                egui::Color32::from_rgb(60, 160, 80)
+            } else {
+                egui::Color32::from_rgb(220, 140, 40)
+            };
+            ui.colored_label(color, format!("exported mesh: {}", s.mesh_certificate));
         }
     }
 }
