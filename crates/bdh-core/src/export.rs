@@ -352,7 +352,8 @@ fn outer_faces(
 }
 
 /// `f` at each `(from, m)`: `f(from) + ∫ f_z dz + conj(∫ conj(f_z̄) dz)` along the segment from
-/// vertex `from` to `m`, by the 5-point Gauss-Lobatto rule.
+/// vertex `from` to `m`, by the 5-point Gauss-Lobatto rule on pieces short against their
+/// distance to the map's cage ([`crate::integration::pieces`]).
 fn values_at(
     map: &LogHarmonicMap,
     source: &[Complex64],
@@ -360,30 +361,38 @@ fn values_at(
     targets: &[(u32, Complex64)],
 ) -> Vec<Complex64> {
     let (end_weight, xi, w) = gauss_lobatto(3);
-    let nodes_per = xi.len() + 2;
-    let mut nodes = Vec::with_capacity(targets.len() * nodes_per);
+    let per_piece = xi.len() + 2;
+    let weights: Vec<f64> = [end_weight, end_weight].into_iter().chain(w).collect();
+    // (start node, pieces) of each target.
+    let mut layout = Vec::with_capacity(targets.len());
+    let mut nodes = Vec::new();
     for &(from, m) in targets {
         let a = source[from as usize];
-        let (mid, half) = ((a + m) * 0.5, (m - a) * 0.5);
-        nodes.push(a);
-        nodes.push(m);
-        nodes.extend(xi.iter().map(|x| mid + half * *x));
+        let s = crate::integration::pieces(&map.cage, a, m);
+        layout.push((nodes.len(), s));
+        for k in 0..s {
+            let pa = a + (m - a) * (k as f64 / s as f64);
+            let pb = a + (m - a) * ((k + 1) as f64 / s as f64);
+            let (mid, half) = ((pa + pb) * 0.5, (pb - pa) * 0.5);
+            nodes.push(pa);
+            nodes.push(pb);
+            nodes.extend(xi.iter().map(|x| mid + half * *x));
+        }
     }
     let d = map.derivatives_many(&nodes);
     targets
         .iter()
-        .enumerate()
-        .map(|(k, &(from, m))| {
+        .zip(&layout)
+        .map(|(&(from, m), &(start, s))| {
             let a = source[from as usize];
-            let half = (m - a) * 0.5;
-            let at = &d[k * nodes_per..(k + 1) * nodes_per];
-            let weights = std::iter::once(end_weight)
-                .chain(std::iter::once(end_weight))
-                .chain(w.iter().copied());
+            let half = (m - a) * (0.5 / s as f64);
             let (mut fz, mut fzbar) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
-            for (wi, wk) in at.iter().zip(weights) {
-                fz += wi.fz * wk;
-                fzbar += wi.fzbar * wk;
+            for (wi, wk) in d[start..start + s * per_piece]
+                .iter()
+                .zip(weights.iter().cycle())
+            {
+                fz += wi.fz * *wk;
+                fzbar += wi.fzbar * *wk;
             }
             deformed[from as usize] + half * fz + half.conj() * fzbar
         })

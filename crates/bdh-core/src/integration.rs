@@ -4,13 +4,42 @@
 //! triangles on coarse meshes, so each tree edge `[a, b]` is integrated with the Gauss-Lobatto
 //! rule of `q` interior nodes, exact for polynomials of degree `2q + 1`:
 //! `∫_a^b F(z) dz ≈ (b - a)/2 · [w_0 (F(a) + F(b)) + Σ_k w_k F((a + b)/2 + (b - a)/2 · ξ_k)]`.
-//! Its end nodes are mesh vertices, where the integrand is evaluated anyway, so an edge costs
-//! `q` new evaluations. Holomorphic integrands make the result path independent, so the tree
-//! is only a schedule.
+//! Its end nodes are mesh vertices, where the integrand is evaluated anyway. The integrand is
+//! analytic up to the cage, where the Cauchy coordinates are singular, and a rule on an
+//! interval of length h at distance δ from its nearest singularity errs by about
+//! `(h / 4δ)^{2q+2}`: an edge near the cage (the boundary's edges, at a cage offset comparable
+//! to the mesh size) is split into `⌈h / (SUBINTERVAL_RATIO · δ)⌉` equal pieces, each
+//! integrated by the rule, so that every piece is short against its distance to the cage.
+//! Holomorphic integrands make the result path independent, so the tree is only a schedule.
 
 use num_complex::Complex64;
 
 use crate::mesh::{Mesh, SpanningTree};
+
+/// A piece of a tree edge is at most this fraction of its distance to the cage.
+pub const SUBINTERVAL_RATIO: f64 = 0.25;
+
+/// The distance from `z` to the closed polygon `cage`.
+pub fn distance_to_polygon(cage: &[Complex64], z: Complex64) -> f64 {
+    let n = cage.len();
+    (0..n)
+        .map(|i| {
+            let (p, q) = (cage[i], cage[(i + 1) % n]);
+            let d = q - p;
+            let t = ((z - p).re * d.re + (z - p).im * d.im) / d.norm_sqr().max(f64::MIN_POSITIVE);
+            (z - (p + d * t.clamp(0.0, 1.0))).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// How many equal pieces the segment `[a, b]` needs so that each is at most
+/// [`SUBINTERVAL_RATIO`] of its distance to `cage` (the distance of the segment bounded below
+/// by its midpoint's minus half its length), capped at 64.
+pub fn pieces(cage: &[Complex64], a: Complex64, b: Complex64) -> usize {
+    let h = (b - a).norm();
+    let delta = (distance_to_polygon(cage, (a + b) * 0.5) - 0.5 * h).max(1e-3 * h);
+    ((h / (SUBINTERVAL_RATIO * delta)).ceil() as usize).clamp(1, 64)
+}
 
 /// The Gauss-Lobatto rule on `[-1, 1]` with `q` interior nodes (1 to 3; more give 3): the end
 /// weight `w_0` (of `±1`), the interior nodes `ξ_k` and their weights `w_k`.
@@ -32,31 +61,54 @@ pub fn gauss_lobatto(q: usize) -> (f64, Vec<f64>, Vec<f64>) {
     }
 }
 
-/// Interior quadrature nodes on every tree edge, in the tree's order: edge `e` (from
-/// `parent[v]` to the vertex `v = order[e + 1]`) owns nodes `e·q .. (e+1)·q`.
+/// Quadrature nodes on every tree edge, in the tree's order: edge `e` (from `parent[v]` to the
+/// vertex `v = order[e + 1]`) in `pieces[e]` equal pieces owns nodes `offsets[e]..offsets[e+1]`:
+/// for each piece its `q` interior nodes, then the breakpoint that ends it (none after the
+/// last piece, which ends at the vertex).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TreeQuadrature {
     pub points_per_edge: usize,
-    /// All interior nodes, `(|V| - 1) · q` of them.
+    /// All nodes.
     pub nodes: Vec<Complex64>,
+    offsets: Vec<usize>,
+    pieces: Vec<usize>,
     end_weight: f64,
     weights: Vec<f64>,
 }
 
 impl TreeQuadrature {
-    /// Nodes of the rule with `q` interior nodes on each edge of `tree`.
-    pub fn new(mesh: &Mesh, tree: &SpanningTree, q: usize) -> Self {
+    /// Nodes of the rule with `q` interior nodes on each edge of `tree`, edges split by their
+    /// distance to `cage` ([`pieces`]).
+    pub fn new(mesh: &Mesh, tree: &SpanningTree, q: usize, cage: &[Complex64]) -> Self {
         let (end_weight, xi, w) = gauss_lobatto(q);
         let v = mesh.vertices();
-        let mut nodes = Vec::with_capacity(tree.order.len().saturating_sub(1) * xi.len());
+        let edges = tree.order.len().saturating_sub(1);
+        let mut nodes = Vec::with_capacity(edges * xi.len());
+        let mut offsets = Vec::with_capacity(edges + 1);
+        let mut counts = Vec::with_capacity(edges);
+        offsets.push(0);
         for &child in &tree.order[1..] {
             let (a, b) = (v[tree.parent[child as usize] as usize], v[child as usize]);
-            let (mid, half) = ((a + b) * 0.5, (b - a) * 0.5);
-            nodes.extend(xi.iter().map(|x| mid + half * *x));
+            let s = pieces(cage, a, b);
+            for k in 0..s {
+                let (pa, pb) = (
+                    a + (b - a) * (k as f64 / s as f64),
+                    a + (b - a) * ((k + 1) as f64 / s as f64),
+                );
+                let (mid, half) = ((pa + pb) * 0.5, (pb - pa) * 0.5);
+                nodes.extend(xi.iter().map(|x| mid + half * *x));
+                if k + 1 < s {
+                    nodes.push(pb);
+                }
+            }
+            counts.push(s);
+            offsets.push(nodes.len());
         }
         Self {
             points_per_edge: xi.len(),
             nodes,
+            offsets,
+            pieces: counts,
             end_weight,
             weights: w,
         }
@@ -80,14 +132,27 @@ impl TreeQuadrature {
         out[tree.root as usize] = root_value;
         for (e, &child) in tree.order[1..].iter().enumerate() {
             let (child, parent) = (child as usize, tree.parent[child as usize] as usize);
-            let half = (v[child] - v[parent]) * 0.5;
-            let ends = (at_vertices[parent] + at_vertices[child]) * self.end_weight;
-            let sum: Complex64 = at_nodes[e * q..(e + 1) * q]
-                .iter()
-                .zip(&self.weights)
-                .map(|(f, w)| f * *w)
-                .sum();
-            out[child] = out[parent] + half * (ends + sum);
+            let s = self.pieces[e];
+            let half = (v[child] - v[parent]) * (0.5 / s as f64);
+            let nodes = &at_nodes[self.offsets[e]..self.offsets[e + 1]];
+            let mut sum = Complex64::new(0.0, 0.0);
+            let mut start = at_vertices[parent];
+            for k in 0..s {
+                let piece = &nodes[k * (q + 1)..k * (q + 1) + q];
+                let end = if k + 1 < s {
+                    nodes[k * (q + 1) + q]
+                } else {
+                    at_vertices[child]
+                };
+                sum += (start + end) * self.end_weight;
+                sum += piece
+                    .iter()
+                    .zip(&self.weights)
+                    .map(|(f, w)| f * *w)
+                    .sum::<Complex64>();
+                start = end;
+            }
+            out[child] = out[parent] + half * sum;
         }
         out
     }
@@ -96,6 +161,7 @@ impl TreeQuadrature {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::c;
     use crate::mesh::MeshParams;
     use crate::polygon::Polygon;
 
@@ -123,9 +189,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn integrates_exp_along_the_tree() {
-        // F' = e^{2z} integrates to F = (e^{2z} - e^{2z0})/2 + F(z0).
+    /// A 400-triangle mesh of the 2 × 1 rectangle, its tree from the centre, and the root.
+    fn rectangle_tree() -> (Mesh, SpanningTree, Complex64) {
         let poly = Polygon::new(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]).unwrap();
         let mesh = Mesh::build(
             &poly,
@@ -135,14 +200,28 @@ mod tests {
             },
         )
         .unwrap();
-        let root = mesh.nearest_vertex(Complex64::new(1.0, 0.5));
+        let root = mesh.nearest_vertex(c(1.0, 0.5));
         let tree = mesh.spanning_tree(root);
         let z0 = mesh.vertices()[root as usize];
+        (mesh, tree, z0)
+    }
+
+    #[test]
+    fn integrates_exp_along_the_tree() {
+        // F' = e^{2z} integrates to F = (e^{2z} - e^{2z0})/2 + F(z0).
+        let (mesh, tree, z0) = rectangle_tree();
         let f0 = Complex64::new(1.0, 2.0);
         let exact = |z: Complex64| ((2.0 * z).exp() - (2.0 * z0).exp()) * 0.5 + f0;
         // Error bounds of the three rules on edges of about 0.1 (degree 3, 5, 7).
         for (q, tol) in [(1, 1e-4), (2, 1e-7), (3, 1e-10)] {
-            let quad = TreeQuadrature::new(&mesh, &tree, q);
+            // A cage far away: every edge is one piece.
+            let far = [
+                c(-100.0, -100.0),
+                c(100.0, -100.0),
+                c(100.0, 100.0),
+                c(-100.0, 100.0),
+            ];
+            let quad = TreeQuadrature::new(&mesh, &tree, q, &far);
             assert_eq!(quad.nodes.len(), q * (mesh.vertices().len() - 1));
             let at_nodes: Vec<Complex64> = quad.nodes.iter().map(|z| (2.0 * z).exp()).collect();
             let at_vertices: Vec<Complex64> =
@@ -157,5 +236,41 @@ mod tests {
             eprintln!("q={q}: worst error {worst:.2e}");
             assert!(worst < tol, "q={q}: {worst:.2e}");
         }
+    }
+
+    #[test]
+    fn edges_near_the_cage_are_split_until_the_rule_converges() {
+        // F' = 1/(z - s) with s on a cage 0.02 below the unit square's bottom edge:
+        // F = log(z - s) + const, analytic in the square, singular at the cage.
+        let (mesh, tree, z0) = rectangle_tree();
+        let s = c(1.0, -0.02);
+        let cage = [
+            c(-0.02, -0.02),
+            c(2.02, -0.02),
+            c(2.02, 1.02),
+            c(-0.02, 1.02),
+        ];
+        let far = [
+            c(-100.0, -100.0),
+            c(100.0, -100.0),
+            c(100.0, 100.0),
+            c(-100.0, 100.0),
+        ];
+        let worst = |cage: &[Complex64]| {
+            let quad = TreeQuadrature::new(&mesh, &tree, 3, cage);
+            let f = |z: &Complex64| 1.0 / (z - s);
+            let at_nodes: Vec<Complex64> = quad.nodes.iter().map(f).collect();
+            let at_vertices: Vec<Complex64> = mesh.vertices().iter().map(f).collect();
+            let got = quad.integrate(&mesh, &tree, &at_vertices, &at_nodes, c(0.0, 0.0));
+            mesh.vertices()
+                .iter()
+                .zip(&got)
+                .map(|(&z, g)| (g - ((z - s).ln() - (z0 - s).ln())).norm())
+                .fold(0.0, f64::max)
+        };
+        let (split, whole) = (worst(&cage), worst(&far));
+        eprintln!("split {split:.2e}, unsplit {whole:.2e}");
+        assert!(split < 1e-9, "{split:e}");
+        assert!(whole > 1e3 * split, "the split matters here: {whole:e}");
     }
 }

@@ -152,7 +152,7 @@ impl Default for ProjectionSettings {
         Self {
             boundary_samples: 1000,
             certificate_density: 10,
-            quadrature_points: 2,
+            quadrature_points: 3,
             lambda: 1.0,
             max_resampling_rounds: 8,
             tolerance: 1e-4,
@@ -563,7 +563,7 @@ impl Discretization {
         dense_arclength.extend_from_slice(&corner_arclength);
         let d_b = cauchy::matrix(&z, &b, Order::First);
         let gram_b = complex_gram_real(&d_b);
-        let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points);
+        let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points, &z);
         let (c_a, d_a) = cauchy::value_and_first(&z, &a);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
         let (interior_subsample, interior_weights) = farthest_points(
