@@ -64,6 +64,8 @@ struct Row {
     /// (the smooth map holds at every sample, the exported mesh misses after its refinement),
     /// `violated` or `failed`.
     outcome: &'static str,
+    /// The boundary proof's status (`proved`, `refuted`, `undecided`), where there is one.
+    proof: Option<&'static str>,
     /// Vertices the exported mesh's refinement added, and its milliseconds.
     mesh_added: usize,
     mesh_ms: f64,
@@ -174,6 +176,7 @@ fn run_case(path: &Path, solver: &dyn ConicSolver) -> Row {
     match &p.result {
         None => row.error = Some(format!("the solver ended {}", p.status.name())),
         Some(r) if r.certificate.worst.is_none() => {
+            row.proof = r.certificate.proof.as_ref().map(|p| p.status.name());
             // Bounds held at every sample: the exported mesh, refined where it misses.
             let out = bdh_core::export::export(
                 &r.map,
@@ -315,6 +318,13 @@ pub fn run(
         rows.iter().filter(|r| r.fallbacks > 0).count(),
         failed_solves,
         rows.iter().map(|r| r.rounds).sum::<usize>(),
+    );
+    let proofs = |status: &str| rows.iter().filter(|r| r.proof == Some(status)).count();
+    println!(
+        "boundary proofs of the cases whose bounds hold at every sample: {} proved, {} undecided, {} refuted",
+        proofs("proved"),
+        proofs("undecided"),
+        proofs("refuted")
     );
     for space in ["h", "lnu", "lpsi"] {
         let mut t: Vec<f64> = rows

@@ -306,6 +306,17 @@ fn certificate_json(c: &Certificate) -> serde_json::Value {
             "quantity": w.quantity, "value": w.value, "bound": w.bound, "set": w.set, "index": w.index,
         })),
         "violated_dense_samples": c.violated_dense.len(),
+        "proof": c.proof.as_ref().map(|p| serde_json::json!({
+            "status": p.status.name(),
+            "segments": p.segments,
+            "undecided_segments": p.undecided,
+            "smallest_margins": {"sigma_min": p.margins.sigma_min, "sigma_max": p.margins.sigma_max, "k": p.margins.k},
+            "worst_segment": p.worst.map(|(a, b, q)| serde_json::json!({"from": [a.re, a.im], "to": [b.re, b.im], "quantity": q})),
+            "refuted_at": p.refuted_at.map(|z| [z.re, z.im]),
+            "tolerance": p.tolerance,
+            "ms": p.ms,
+            "summary": p.describe(c.boundary.count),
+        })),
         "summary": c.describe(),
         "boundary": summary(&c.boundary),
         "vertices": summary(&c.vertices),
@@ -532,6 +543,7 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
                 "boundary_samples_final": disc.a.len(),
                 "dense_boundary_samples": disc.dense.len(),
                 "interior_samples": disc.b.len(),
+                "quadrature_nodes": disc.quadrature_nodes(),
                 "mesh_vertices": mesh.vertices().len(),
                 "mesh_triangles": mesh.triangles().len(),
             },
@@ -648,6 +660,9 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             );
         }
         println!("result: {}", certificate.describe());
+        if let Some(proof) = &certificate.proof {
+            println!("proof: {}", proof.describe(certificate.boundary.count));
+        }
     }
     println!(
         "mesh: {}{}",
@@ -668,13 +683,19 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             String::new()
         }
     );
-    if certificate.bounds_hold && exported.certificate.holds {
-        Ok(())
-    } else {
-        Err(Failure {
+    if !(certificate.bounds_hold && exported.certificate.holds) {
+        return Err(Failure {
             code: 1,
             message: String::new(),
-        })
+        });
+    }
+    // A projection's bounds hold at every sample; exit 4 when the proof between them is open.
+    match &certificate.proof {
+        Some(p) if p.status != bdh_core::proof::ProofStatus::Proved => Err(Failure {
+            code: 4,
+            message: String::new(),
+        }),
+        _ => Ok(()),
     }
 }
 

@@ -62,6 +62,9 @@ pub struct Certificate {
     /// Indices into the dense boundary samples where a bound is violated.
     pub violated_dense: Vec<usize>,
     pub tolerance: f64,
+    /// The proof on the whole boundary (maps in the log form only); its unresolved points are
+    /// indices into the dense samples.
+    pub proof: Option<crate::proof::BoundaryProof>,
 }
 
 impl Certificate {
@@ -163,7 +166,18 @@ impl Certificate {
             bad_angle_vertices,
             violated_dense,
             tolerance: tol,
+            proof: None,
         }
+    }
+
+    /// Whether the bounds are proved on the whole boundary (and so, by Chen-Weber Theorem 4,
+    /// everywhere) besides holding at every sample.
+    pub fn proved(&self) -> bool {
+        self.bounds_hold
+            && self
+                .proof
+                .as_ref()
+                .is_some_and(|p| p.status == crate::proof::ProofStatus::Proved)
     }
 
     /// One line for people: "bounds hold" or the worst violation.

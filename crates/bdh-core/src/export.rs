@@ -353,7 +353,7 @@ fn outer_faces(
 
 /// `f` at each `(from, m)`: `f(from) + ∫ f_z dz + conj(∫ conj(f_z̄) dz)` along the segment from
 /// vertex `from` to `m`, by the 5-point Gauss-Lobatto rule on pieces short against their
-/// distance to the map's cage ([`crate::integration::pieces`]).
+/// distance to the map's cage vertices ([`crate::integration::pieces`]).
 fn values_at(
     map: &LogHarmonicMap,
     source: &[Complex64],

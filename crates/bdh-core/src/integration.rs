@@ -5,39 +5,35 @@
 //! rule of `q` interior nodes, exact for polynomials of degree `2q + 1`:
 //! `∫_a^b F(z) dz ≈ (b - a)/2 · [w_0 (F(a) + F(b)) + Σ_k w_k F((a + b)/2 + (b - a)/2 · ξ_k)]`.
 //! Its end nodes are mesh vertices, where the integrand is evaluated anyway. The integrand is
-//! analytic up to the cage, where the Cauchy coordinates are singular, and a rule on an
-//! interval of length h at distance δ from its nearest singularity errs by about
-//! `(h / 4δ)^{2q+2}`: an edge near the cage (the boundary's edges, at a cage offset comparable
+//! analytic but at the cage's vertices, where the Cauchy coordinates are singular, and a rule
+//! on an interval of length h at distance δ from its nearest singularity errs by about
+//! `(h / 4δ)^{2q+2}`: an edge near a cage vertex (boundary edges, at a cage offset comparable
 //! to the mesh size) is split into `⌈h / (SUBINTERVAL_RATIO · δ)⌉` equal pieces, each
-//! integrated by the rule, so that every piece is short against its distance to the cage.
+//! integrated by the rule, so that every piece is short against its distance to the vertices.
 //! Holomorphic integrands make the result path independent, so the tree is only a schedule.
 
 use num_complex::Complex64;
 
 use crate::mesh::{Mesh, SpanningTree};
 
-/// A piece of a tree edge is at most this fraction of its distance to the cage.
-pub const SUBINTERVAL_RATIO: f64 = 0.25;
+/// A piece of a tree edge is at most this fraction of its distance to the cage's vertices.
+pub const SUBINTERVAL_RATIO: f64 = 0.5;
 
-/// The distance from `z` to the closed polygon `cage`.
-pub fn distance_to_polygon(cage: &[Complex64], z: Complex64) -> f64 {
-    let n = cage.len();
-    (0..n)
-        .map(|i| {
-            let (p, q) = (cage[i], cage[(i + 1) % n]);
-            let d = q - p;
-            let t = ((z - p).re * d.re + (z - p).im * d.im) / d.norm_sqr().max(f64::MIN_POSITIVE);
-            (z - (p + d * t.clamp(0.0, 1.0))).norm()
-        })
+/// The distance from `z` to the nearest vertex of `cage`: the functions of the Cauchy
+/// coordinates continue analytically across the open cage edges (on another branch of the
+/// edges' logarithms) and are singular only at the cage vertices.
+pub fn distance_to_vertices(cage: &[Complex64], z: Complex64) -> f64 {
+    cage.iter()
+        .map(|v| (v - z).norm())
         .fold(f64::INFINITY, f64::min)
 }
 
 /// How many equal pieces the segment `[a, b]` needs so that each is at most
-/// [`SUBINTERVAL_RATIO`] of its distance to `cage` (the distance of the segment bounded below
-/// by its midpoint's minus half its length), capped at 64.
+/// [`SUBINTERVAL_RATIO`] of its distance to the cage's vertices (the distance of the segment
+/// bounded below by its midpoint's minus half its length), capped at 64.
 pub fn pieces(cage: &[Complex64], a: Complex64, b: Complex64) -> usize {
     let h = (b - a).norm();
-    let delta = (distance_to_polygon(cage, (a + b) * 0.5) - 0.5 * h).max(1e-3 * h);
+    let delta = (distance_to_vertices(cage, (a + b) * 0.5) - 0.5 * h).max(1e-3 * h);
     ((h / (SUBINTERVAL_RATIO * delta)).ceil() as usize).clamp(1, 64)
 }
 
@@ -240,12 +236,13 @@ mod tests {
 
     #[test]
     fn edges_near_the_cage_are_split_until_the_rule_converges() {
-        // F' = 1/(z - s) with s on a cage 0.02 below the unit square's bottom edge:
-        // F = log(z - s) + const, analytic in the square, singular at the cage.
+        // F' = 1/(z - s) with s a vertex of a cage 0.02 below the rectangle's bottom edge:
+        // F = log(z - s) + const, analytic in the rectangle, singular at the cage vertex.
         let (mesh, tree, z0) = rectangle_tree();
         let s = c(1.0, -0.02);
         let cage = [
             c(-0.02, -0.02),
+            s,
             c(2.02, -0.02),
             c(2.02, 1.02),
             c(-0.02, 1.02),
@@ -270,7 +267,7 @@ mod tests {
         };
         let (split, whole) = (worst(&cage), worst(&far));
         eprintln!("split {split:.2e}, unsplit {whole:.2e}");
-        assert!(split < 1e-9, "{split:e}");
+        assert!(split < 1e-7, "{split:e}");
         assert!(whole > 1e3 * split, "the split matters here: {whole:e}");
     }
 }

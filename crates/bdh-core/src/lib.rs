@@ -45,6 +45,7 @@ pub mod obj;
 mod parallel;
 pub mod piecewise_linear;
 pub mod polygon;
+pub mod proof;
 pub mod reference;
 pub mod samples;
 pub mod scene;

@@ -50,6 +50,7 @@ pub struct Solution {
     pub iterations: u32,
     pub timings: String,
     pub certificate: String,
+    /// The bounds hold at every sample and, for a projection, are proved on the boundary.
     pub bounds_hold: bool,
     /// Milliseconds from receiving the request to sending this.
     pub latency_ms: f64,
@@ -350,8 +351,19 @@ fn solve(
         status,
         iterations,
         timings,
-        bounds_hold: certificate.bounds_hold,
-        certificate: certificate.describe(),
+        bounds_hold: certificate.bounds_hold
+            && certificate
+                .proof
+                .as_ref()
+                .is_none_or(|p| p.status == bdh_core::proof::ProofStatus::Proved),
+        certificate: match &certificate.proof {
+            Some(p) => format!(
+                "{}; {}",
+                certificate.describe(),
+                p.describe(certificate.boundary.count)
+            ),
+            None => certificate.describe(),
+        },
         latency_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     // The samples added by resampling and the warm start stay for the next drag.

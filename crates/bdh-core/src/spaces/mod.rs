@@ -772,6 +772,11 @@ impl Discretization {
         })
     }
 
+    /// Number of tree-quadrature nodes (besides the mesh vertices).
+    pub fn quadrature_nodes(&self) -> usize {
+        self.quadrature.nodes.len()
+    }
+
     /// Number of cage vertices n.
     pub fn cage_len(&self) -> usize {
         self.cage.len()
@@ -943,7 +948,7 @@ impl Discretization {
                 },
             )
         });
-        Certificate::with_pl(
+        let mut certificate = Certificate::with_pl(
             CertificateInput {
                 dense: &self.dense,
                 dense_derivatives: &dense,
@@ -956,7 +961,36 @@ impl Discretization {
             pl,
             bounds,
             self.settings.tolerance,
-        )
+        );
+        certificate.proof = Some(self.prove(map, &dense, bounds));
+        certificate
+    }
+
+    /// The boundary proof ([`crate::proof`]) of `map` from `(f_z, f_z̄)` at the dense samples:
+    /// the dense samples and corners in arc-length order are the segments' ends, and splitting
+    /// may add as many points again.
+    fn prove(
+        &self,
+        map: &LogHarmonicMap,
+        dense: &[Wirtinger],
+        bounds: &Bounds,
+    ) -> crate::proof::BoundaryProof {
+        let mut order: Vec<usize> = (0..self.dense.len()).collect();
+        order.sort_by(|&a, &b| self.dense_arclength[a].total_cmp(&self.dense_arclength[b]));
+        let points: Vec<Complex64> = order.iter().map(|&i| self.dense[i]).collect();
+        let at: Vec<Wirtinger> = order.iter().map(|&i| dense[i]).collect();
+        let mut proof = crate::proof::prove(
+            map,
+            &points,
+            &at,
+            bounds,
+            self.settings.tolerance,
+            self.dense.len(),
+        );
+        for i in &mut proof.unresolved_points {
+            *i = order[*i];
+        }
+        proof
     }
 
     /// `g` as a harmonic map on this discretization's own cage, when it is one: its values
@@ -1363,9 +1397,20 @@ pub(crate) fn project_with_resampling(
             disc.a.len(),
             cert.worst.as_ref().map_or(0.0, relative_excess),
         ));
-        if cert.bounds_hold
+        // Violated dense samples, and the ends of the segments the proof left open.
+        let mut open = cert.violated_dense.clone();
+        if let Some(p) = &cert.proof {
+            open.extend(&p.unresolved_points);
+            open.sort_unstable();
+            open.dedup();
+        }
+        if (cert.bounds_hold
+            && cert
+                .proof
+                .as_ref()
+                .is_none_or(|p| p.unresolved_points.is_empty()))
             || rounds >= disc.settings.max_resampling_rounds
-            || cert.violated_dense.is_empty()
+            || open.is_empty()
         {
             break Some(projected);
         }
@@ -1373,12 +1418,7 @@ pub(crate) fn project_with_resampling(
         // The first round adds violated samples alone; later ones, whose violations the
         // last round's samples left, refine around them.
         let reach = if rounds == 0 { 0 } else { RESAMPLE_REACH };
-        let picked = resampled(
-            &cert.violated_dense,
-            uniform,
-            (disc.a.len() / 2).max(1),
-            reach,
-        );
+        let picked = resampled(&open, uniform, (disc.a.len() / 2).max(1), reach);
         let Some(from) = disc.insert_dense_samples(&picked) else {
             break Some(projected);
         };
