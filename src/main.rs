@@ -132,6 +132,9 @@ struct ProjectArgs {
     /// Write the reference map applied to the same mesh here.
     #[arg(long)]
     reference_out: Option<PathBuf>,
+    /// Write the projected map itself here, in the `bdh-map/1` format (docs/map-format.md).
+    #[arg(long)]
+    map_out: Option<PathBuf>,
     /// Write the undeformed mesh here.
     #[arg(long)]
     source_out: Option<PathBuf>,
@@ -509,6 +512,21 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             &tc,
             triangles,
         )?;
+    }
+    if let (Some(path), Some(r)) = (
+        &args.map_out,
+        projection.as_ref().and_then(|p| p.result.as_ref()),
+    ) {
+        let root = disc.tree.root as usize;
+        let file = bdh_core::map_file::MapFile::new(
+            scene.space.name(),
+            &r.map,
+            mesh.vertices()[root],
+            r.vertices[root],
+            disc.polygon.vertices(),
+        );
+        std::fs::write(path, file.to_json())
+            .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))?;
     }
     if let Some(path) = &args.reference_out {
         write_mesh(
