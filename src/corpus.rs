@@ -165,7 +165,7 @@ fn run_case(path: &Path, solver: &dyn ConicSolver) -> Row {
     row.failed_solves = p.failed_solves();
     row.iterations = p.iterations();
     row.rounds = p.resampling_rounds;
-    row.worst_excess = p.rounds.last().map_or(0.0, |r| r.1);
+    row.worst_excess = p.rounds.last().map_or(0.0, |r| r.excess);
     let t = p.timings;
     (
         row.reference_ms,

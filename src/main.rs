@@ -589,8 +589,9 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             },
             "resampling_rounds": projection.as_ref().map_or(0, |p| p.resampling_rounds),
             "margin": projection.as_ref().map_or(0.0, |p| p.margin),
-            "rounds": projection.as_ref().map_or(vec![], |p| p.rounds.iter().map(|(a, e)| serde_json::json!({
-                "boundary_samples": a, "worst_relative_excess": e,
+            "rounds": projection.as_ref().map_or(vec![], |p| p.rounds.iter().map(|r| serde_json::json!({
+                "boundary_samples": r.samples, "worst_relative_excess": r.excess,
+                "proof": r.proof.map(|s| s.name()),
             })).collect()),
             "anchor": [disc.anchor.re, disc.anchor.im],
             "zeros": projection.as_ref().map(|p| p.diagnostics.zeros.iter().map(|z| [z.re, z.im]).collect::<Vec<_>>()),

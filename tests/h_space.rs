@@ -312,3 +312,96 @@ fn reference_samples_by_matrices_match_pointwise_evaluation() {
     assert!(close(&fast.gz_b, &slow.gz_b));
     assert!(close(&fast.conj_gzbar_b, &slow.conj_gzbar_b));
 }
+
+/// A reference whose `|f_z̄|` has a narrow spike between the certificate's dense samples (a
+/// cage vertex pulled in to 1e-5 from the unit disk, carrying a Ψ coefficient): the first
+/// round's dense samples hold the bounds and miss it, its proof refutes them between the
+/// samples; the proof's points go into A, and the projection ends with the bounds proved.
+#[test]
+fn a_spike_between_samples_is_resampled_until_proved() {
+    use bdh_core::cage::Cage;
+    use bdh_core::distortion::PointDistortion;
+    use bdh_core::mesh::{Mesh, MeshParams};
+    use bdh_core::proof::ProofStatus;
+    use bdh_core::spaces::{Discretization, ProjectionSettings};
+    use std::f64::consts::TAU;
+    let poly = disk(64);
+    // A 16-gon of radius 1.2 whose first vertex is pulled in to 1e-3 outside the 64-gon's edge
+    // from angle 0 to 5.6°, a quarter along it: away from the mesh's boundary vertices (the
+    // edge's ends and middle) and the dense samples (the corner at 0 and 2/3 along the edge).
+    let (v0, v1) = (c(1.0, 0.0), Complex64::from_polar(1.0, TAU / 64.0));
+    let foot = v0 + (v1 - v0) * 0.25;
+    let spike = foot + (v1 - v0) * c(0.0, -1.0) / (v1 - v0).norm() * 1e-3;
+    let ring: Vec<[f64; 2]> = (0..16)
+        .map(|k| {
+            let z = if k == 0 {
+                spike
+            } else {
+                Complex64::from_polar(1.2, foot.arg() + TAU * k as f64 / 16.0)
+            };
+            [z.re, z.im]
+        })
+        .collect();
+    let cage = Cage::explicit(&ring, &poly).unwrap();
+    let mesh = Mesh::build(
+        &poly,
+        &MeshParams {
+            triangles: 2000,
+            extra_vertices: vec![c(0.0, 0.0)],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let root = mesh.extra_vertices()[0];
+    let mut disc = Discretization::new(
+        poly,
+        cage,
+        mesh,
+        root,
+        ProjectionSettings {
+            boundary_samples: 48,
+            certificate_density: 2,
+            ..Default::default()
+        },
+    );
+    let z = disc.cage.vertices().to_vec();
+    let reference = |height: f64| {
+        let mut psi = vec![c(0.0, 0.0); z.len()];
+        psi[0] = c(height, 0.0);
+        HarmonicMap {
+            cage: z.clone(),
+            phi: z.clone(),
+            psi,
+        }
+    };
+    // k of the reference along the edge, at 4000 points.
+    let peak = |g: &HarmonicMap| {
+        (0..=4000)
+            .map(|i| PointDistortion::new(g.derivatives(v0 + (v1 - v0) * (i as f64 / 4000.0))).k)
+            .fold(0.0, f64::max)
+    };
+    let bounds = Bounds {
+        sigma: 0.2,
+        big_sigma: 5.0,
+        k: 0.5,
+    };
+    let g = reference(0.9 / peak(&reference(1.0)));
+    // The reference: k 0.9 at its spike, within the bounds at every sample.
+    let at_samples = disc.certify_reference(&g, &bounds).certificate;
+    assert!(at_samples.bounds_hold, "{}", at_samples.describe());
+    let p = h::project(&mut disc, &g, &bounds, &bdh_core::ipm::Ipm::default());
+    let r = assert_holds(&p);
+    let first = p.rounds.first().unwrap();
+    assert_eq!(
+        first.excess, 0.0,
+        "the first round's dense samples hold: {:?}",
+        p.rounds
+    );
+    assert_eq!(first.proof, Some(ProofStatus::Refuted), "{:?}", p.rounds);
+    assert_eq!(
+        r.certificate.proof.as_ref().map(|p| p.status),
+        Some(ProofStatus::Proved),
+        "{:?}",
+        p.rounds
+    );
+}

@@ -115,6 +115,9 @@ pub struct BoundaryProof {
     /// Indices (into the input points) of the points at the ends of segments left undecided
     /// or refuted.
     pub unresolved_points: Vec<usize>,
+    /// Points between the input points where the map violates the bounds, found by splitting:
+    /// each with the index of the input point its segment starts from.
+    pub violating_points: Vec<(usize, Complex64)>,
     pub tolerance: f64,
     pub ms: f64,
 }
@@ -250,6 +253,7 @@ pub fn prove(
     let mut worst: Option<(f64, (Complex64, Complex64, &'static str))> = None;
     let mut refuted_at = None;
     let mut unresolved = Vec::new();
+    let mut violating = Vec::new();
     let mut proved = 0;
     let mut undecided = 0;
     // Refuted at a sample: the map violates there.
@@ -315,8 +319,9 @@ pub fn prove(
         let mids: Vec<Complex64> = split.iter().map(|s| (s.p + s.q) * 0.5).collect();
         let at_mid = map.derivatives_many(&mids);
         for (s, (m, w)) in split.into_iter().zip(mids.into_iter().zip(at_mid)) {
-            if violates(w, bounds, tol) && refuted_at.is_none() {
-                refuted_at = Some(m);
+            if violates(w, bounds, tol) {
+                refuted_at.get_or_insert(m);
+                violating.push((s.from, m));
             }
             let depth = s.depth + 1;
             queue.push(Segment {
@@ -350,6 +355,7 @@ pub fn prove(
         worst: worst.map(|w| w.1),
         refuted_at,
         unresolved_points: unresolved,
+        violating_points: violating,
         tolerance: tol,
         ms: start.elapsed().as_secs_f64() * 1e3,
     }
@@ -471,6 +477,7 @@ mod tests {
         let proof = prove(&tall, &points, &at, &bounds, 1e-4, 10_000);
         assert_eq!(proof.status, ProofStatus::Refuted, "{}", proof.describe(30));
         let z = proof.refuted_at.unwrap();
+        assert!(proof.violating_points.iter().any(|v| v.1 == z));
         assert!(
             z.arg().abs() < TAU / 60.0,
             "refuted between the samples around 0: {z}"

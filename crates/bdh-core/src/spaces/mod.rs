@@ -663,6 +663,19 @@ impl Discretization {
     /// [`Self::add_dense_samples`], returning for each sample of the new A the index it had
     /// in the old one (`None` for an added sample); `None` when nothing was added.
     pub(crate) fn insert_dense_samples(&mut self, indices: &[usize]) -> Option<Vec<Option<usize>>> {
+        let new: Vec<(f64, Complex64)> = indices
+            .iter()
+            .map(|&i| (self.dense_arclength[i], self.dense[i]))
+            .collect();
+        self.insert_samples(&new)
+    }
+
+    /// Adds boundary points, each with its arc length, to A as
+    /// [`Self::insert_dense_samples`] does.
+    pub(crate) fn insert_samples(
+        &mut self,
+        new: &[(f64, Complex64)],
+    ) -> Option<Vec<Option<usize>>> {
         let existing: std::collections::HashSet<u64> =
             self.a_arclength.iter().map(|s| s.to_bits()).collect();
         let mut merged: Vec<(f64, Complex64, Option<usize>)> = self
@@ -674,10 +687,9 @@ impl Discretization {
             .map(|(i, (s, p))| (s, p, Some(i)))
             .collect();
         let before = merged.len();
-        for &i in indices {
-            let s = self.dense_arclength[i];
+        for &(s, p) in new {
             if !existing.contains(&s.to_bits()) && !merged[before..].iter().any(|m| m.0 == s) {
-                merged.push((s, self.dense[i], None));
+                merged.push((s, p, None));
             }
         }
         if merged.len() == before {
@@ -990,6 +1002,9 @@ impl Discretization {
         for i in &mut proof.unresolved_points {
             *i = order[*i];
         }
+        for v in &mut proof.violating_points {
+            v.0 = order[v.0];
+        }
         proof
     }
 
@@ -1178,6 +1193,17 @@ pub struct ProjectedMap {
     pub certificate: Certificate,
 }
 
+/// One solve round of the resampling loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Round {
+    /// |A| in this round.
+    pub samples: usize,
+    /// The worst relative excess over the bounds that the certificate found (0 when they held).
+    pub excess: f64,
+    /// The boundary proof's status, where the certificate ran one.
+    pub proof: Option<crate::proof::ProofStatus>,
+}
+
 /// The result of a projection: how the solves ended and, when they produced one, the map.
 #[derive(Debug, Clone)]
 pub struct Projection {
@@ -1193,9 +1219,8 @@ pub struct Projection {
     pub margin: f64,
     /// What the space reports beyond the certificate.
     pub diagnostics: Diagnostics,
-    /// For each solve round: |A| and the worst relative excess over the bounds that the
-    /// certificate found (0 when they held).
-    pub rounds: Vec<(usize, f64)>,
+    /// Each solve round, in order.
+    pub rounds: Vec<Round>,
     pub timings: Timings,
 }
 
@@ -1393,10 +1418,11 @@ pub(crate) fn project_with_resampling(
             &mut timings,
         );
         let cert = &projected.certificate;
-        round_log.push((
-            disc.a.len(),
-            cert.worst.as_ref().map_or(0.0, relative_excess),
-        ));
+        round_log.push(Round {
+            samples: disc.a.len(),
+            excess: cert.worst.as_ref().map_or(0.0, relative_excess),
+            proof: cert.proof.as_ref().map(|p| p.status),
+        });
         // Violated dense samples, and the ends of the segments the proof left open.
         let mut open = cert.violated_dense.clone();
         if let Some(p) = &cert.proof {
@@ -1418,8 +1444,21 @@ pub(crate) fn project_with_resampling(
         // The first round adds violated samples alone; later ones, whose violations the
         // last round's samples left, refine around them.
         let reach = if rounds == 0 { 0 } else { RESAMPLE_REACH };
-        let picked = resampled(&open, uniform, (disc.a.len() / 2).max(1), reach);
-        let Some(from) = disc.insert_dense_samples(&picked) else {
+        let cap = (disc.a.len() / 2).max(1);
+        let picked = resampled(&open, uniform, cap, reach);
+        let mut new: Vec<(f64, Complex64)> = picked
+            .iter()
+            .map(|&i| (disc.dense_arclength[i], disc.dense[i]))
+            .collect();
+        // The points between dense samples where the proof found a violation.
+        if let Some(p) = &cert.proof {
+            let perimeter = disc.polygon.perimeter();
+            new.extend(p.violating_points.iter().take(cap).map(|&(i, m)| {
+                let s = disc.dense_arclength[i] + (m - disc.dense[i]).norm();
+                (s % perimeter, m)
+            }));
+        }
+        let Some(from) = disc.insert_samples(&new) else {
             break Some(projected);
         };
         warm.samples_inserted(&from);
