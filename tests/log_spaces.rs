@@ -365,3 +365,71 @@ fn lpsi_on_a_stretched_sheared_bar_needs_no_fallback() {
         assert!(s.iterations <= 40, "{s:?}");
     }
 }
+
+/// σ = Σ, which `tightened` may also impose: the chords' nodes all merge at ln σ, and each chord
+/// is then the tangent there (a finite row, where the secant was 0/0). Lν's projection holds the
+/// bounds, every solve is finished by the interior-point method, and the chord problem it
+/// leaves for the next drag solves.
+#[test]
+fn lnu_with_sigma_equal_to_big_sigma_solves_on_chords() {
+    let mut disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+    let g = bent_bar(disc.cage.vertices(), 180.0, 0.2);
+    let bounds = Bounds {
+        sigma: 1.0,
+        big_sigma: 1.0,
+        k: 0.3,
+    };
+    let p = l_nu::project(&mut disc, &g, &bounds, &bdh_core::ipm::Ipm::default());
+    holds(&p);
+    assert!(
+        p.solves
+            .iter()
+            .all(|r| r.status.is_usable() && r.backend == "ipm"),
+        "{:?}",
+        p.solves
+    );
+    let chords = p.solves.iter().find(|r| r.name.starts_with("lnu_chords"));
+    assert_eq!(
+        chords.map(|r| r.status),
+        Some(bdh_core::conic::SolveStatus::Solved),
+        "{:?}",
+        p.solves
+    );
+}
+
+/// A tiny k: the certificate's k tolerance is relative (`k + 1e-4·max(k, 1e-3)`), so a result
+/// that passes cannot exceed k = 1e-5 several-fold; in every space the result stays within
+/// 1e-5 + 1e-7 at the dense samples and the vertices, and its proof holds.
+#[test]
+fn a_tiny_k_is_kept_to_its_relative_tolerance() {
+    let bounds = Bounds {
+        sigma: 0.3,
+        big_sigma: 3.0,
+        k: 1e-5,
+    };
+    let ipm = bdh_core::ipm::Ipm::default();
+    let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+    let g = bent_bar(disc.cage.vertices(), 180.0, 0.2);
+    for space in [
+        bdh_core::spaces::Space::H,
+        bdh_core::spaces::Space::Lnu,
+        bdh_core::spaces::Space::Lpsi,
+    ] {
+        let mut disc = disc.clone();
+        let p = match space {
+            bdh_core::spaces::Space::H => {
+                bdh_core::spaces::h::project(&mut disc, &g, &bounds, &ipm)
+            }
+            bdh_core::spaces::Space::Lnu => l_nu::project(&mut disc, &g, &bounds, &ipm),
+            _ => l_psi::project(&mut disc, &g, &[], &bounds, &ipm),
+        };
+        let r = holds(&p);
+        let cert = &r.certificate;
+        assert!(cert.k_max <= 1e-5 + 1e-7, "{space:?}: {}", cert.describe());
+        assert_eq!(
+            cert.proof.as_ref().map(|p| p.status),
+            Some(bdh_core::proof::ProofStatus::Proved),
+            "{space:?}"
+        );
+    }
+}

@@ -54,6 +54,8 @@ pub enum CageError {
     VertexOutside { vertex: usize },
     #[error("the cage winds {0} times around the polygon; it must wind once")]
     Winding(i64),
+    #[error("cage: {0}")]
+    Limit(#[from] crate::limits::LimitError),
     #[error("polygon edge {polygon_edge} meets cage edge {cage_edge}")]
     EdgesMeet {
         polygon_edge: usize,
@@ -80,6 +82,13 @@ impl Cage {
         if !(d > 0.0 && d.is_finite()) {
             return Err(CageError::BadOffset(d));
         }
+        let most = crate::limits::MAX_CAGE_VERTICES as u64;
+        crate::limits::check(
+            "the requested cage vertex count",
+            params.min_vertices as u64,
+            most,
+        )?;
+        crate::limits::check("the cage's vertex count", polygon.len() as u64, most)?;
         // Where the polygon has a gap narrower than 2d, the offset would overlap itself: shrink
         // d until the cage is simple and contains the polygon.
         let mut distance = d;
@@ -102,6 +111,11 @@ impl Cage {
     /// An explicit cage; it is validated as a polygon (so a clockwise one is reversed) and must
     /// strictly contain `polygon`.
     pub fn explicit(points: &[[f64; 2]], polygon: &Polygon) -> Result<Self, CageError> {
+        crate::limits::check(
+            "the cage's vertex count",
+            points.len() as u64,
+            crate::limits::MAX_CAGE_VERTICES as u64,
+        )?;
         let vertices = points.iter().map(|p| Complex64::new(p[0], p[1])).collect();
         Self::containing(vertices, polygon)
     }
@@ -111,6 +125,11 @@ impl Cage {
     /// polygon and that the cage winds once around it (`Σ C_j = 1` inside). A cage that winds
     /// once clockwise is reversed; `Ok((cage, reversed))`.
     pub fn winding_once(points: &[[f64; 2]], polygon: &Polygon) -> Result<(Self, bool), CageError> {
+        crate::limits::check(
+            "the cage's vertex count",
+            points.len() as u64,
+            crate::limits::MAX_CAGE_VERTICES as u64,
+        )?;
         let mut vertices: Vec<Complex64> =
             points.iter().map(|p| Complex64::new(p[0], p[1])).collect();
         if vertices.len() < 3 {

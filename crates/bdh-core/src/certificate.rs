@@ -134,7 +134,7 @@ impl Certificate {
                 },
             );
             consider(
-                s.k_max - bounds.k,
+                (s.k_max - bounds.k) / bounds.k_scale(),
                 Violation {
                     quantity: "k_max",
                     value: s.k_max,
@@ -205,7 +205,7 @@ fn point_within(w: &Wirtinger, bounds: &Bounds, tol: f64) -> bool {
     d.orientation_preserving
         && d.sigma >= bounds.sigma * (1.0 - tol)
         && d.big_sigma <= bounds.big_sigma * (1.0 + tol)
-        && d.k <= bounds.k + tol
+        && d.k <= bounds.k + tol * bounds.k_scale()
 }
 
 #[cfg(test)]

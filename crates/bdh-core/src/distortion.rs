@@ -54,7 +54,17 @@ pub struct Bounds {
     pub k: f64,
 }
 
+/// The smallest scale of the k tolerance: a tolerance `tol` on k allows `k_f <= k + tol ·
+/// max(k, K_TOLERANCE_FLOOR)`, relative for k down to 1e-3 and `1e-3 tol` absolute below, so that
+/// a tiny k is not exceeded several-fold within the tolerance.
+pub const K_TOLERANCE_FLOOR: f64 = 1e-3;
+
 impl Bounds {
+    /// The scale of a tolerance on k: `max(k, K_TOLERANCE_FLOOR)`.
+    pub fn k_scale(&self) -> f64 {
+        self.k.max(K_TOLERANCE_FLOOR)
+    }
+
     /// Whether `0 < σ <= Σ < ∞` and `0 <= k < 1`.
     pub fn is_valid(&self) -> bool {
         self.sigma > 0.0

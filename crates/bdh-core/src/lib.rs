@@ -40,6 +40,7 @@ pub mod export;
 pub mod harmonic_map;
 pub mod integration;
 pub mod ipm;
+pub mod limits;
 pub mod map_file;
 pub mod mesh;
 pub mod obj;

@@ -31,6 +31,9 @@ pub enum PolygonError {
         "edge {edge_a} (from vertex {edge_a}) and edge {edge_b} (from vertex {edge_b}) intersect"
     )]
     SelfIntersection { edge_a: usize, edge_b: usize },
+    /// Beyond a resource limit.
+    #[error("{0}")]
+    Limit(#[from] crate::limits::LimitError),
 }
 
 /// Why a shape file could not be read into a [`Polygon`].
@@ -52,6 +55,8 @@ pub enum ShapeError {
     UnsupportedFormat { path: PathBuf },
     #[error("invalid polygon: {0}")]
     Polygon(#[from] PolygonError),
+    #[error("{0}")]
+    Limit(#[from] crate::limits::LimitError),
 }
 
 /// A simple counterclockwise polygon with finite vertices and positive area.
@@ -66,6 +71,11 @@ pub struct Polygon {
 impl Polygon {
     /// Validates `points` (`[[x, y], ...]`, the closing edge implied) into a polygon.
     pub fn new(points: &[[f64; 2]]) -> Result<Self, PolygonError> {
+        crate::limits::check(
+            "the polygon's vertex count",
+            points.len() as u64,
+            crate::limits::MAX_POLYGON_VERTICES as u64,
+        )?;
         for (i, p) in points.iter().enumerate() {
             if !p[0].is_finite() || !p[1].is_finite() {
                 return Err(PolygonError::NonFinite {
@@ -200,6 +210,7 @@ impl Polygon {
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
+        crate::limits::check_file(path)?;
         let read = || {
             std::fs::read_to_string(path).map_err(|source| ShapeError::Io {
                 path: path.to_path_buf(),

@@ -89,7 +89,8 @@ impl SegmentBounds {
 }
 
 /// The smallest margins a proof established: relative for σ and Σ
-/// (`σ_lo/σ - 1`, `1 - Σ_hi/Σ`), absolute for k (`k - k_hi`); negative down to minus the
+/// (`σ_lo/σ - 1`, `1 - Σ_hi/Σ`), and for k relative to [`Bounds::k_scale`]
+/// (`(k - k_hi) / max(k, 1e-3)`); negative down to minus the
 /// tolerance where a segment is proved only within it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProofMargins {
@@ -223,13 +224,14 @@ struct Segment {
     depth: u32,
 }
 
-/// Whether `w` violates `bounds` beyond `tol` (relative for σ, Σ, absolute for k).
+/// Whether `w` violates `bounds` beyond `tol` (relative for σ, Σ; for k relative to
+/// [`Bounds::k_scale`]).
 fn violates(w: Wirtinger, bounds: &Bounds, tol: f64) -> bool {
     let d = PointDistortion::new(w);
     !d.orientation_preserving
         || d.sigma < bounds.sigma * (1.0 - tol)
         || d.big_sigma > bounds.big_sigma * (1.0 + tol)
-        || d.k > bounds.k + tol
+        || d.k > bounds.k + tol * bounds.k_scale()
 }
 
 /// Proves `bounds` (relaxed by `tol`) on the boundary through `points`, the boundary points in
@@ -282,7 +284,7 @@ pub fn prove(
             let (m_sigma, m_big, m_k) = (
                 b.sigma_min() / bounds.sigma - 1.0,
                 1.0 - b.sigma_max() / bounds.big_sigma,
-                bounds.k - b.k_max,
+                (bounds.k - b.k_max) / bounds.k_scale(),
             );
             if m_sigma >= -tol && m_big >= -tol && m_k >= -tol {
                 proved += 1;
@@ -488,7 +490,7 @@ mod tests {
         let proof = prove(&tame, &points, &at, &bounds, 1e-4, 10_000);
         assert_eq!(proof.status, ProofStatus::Proved, "{}", proof.describe(30));
         assert!(proof.segments > 30, "split: {} segments", proof.segments);
-        assert!(proof.margins.k > 0.0 && proof.margins.k < 0.5 - 0.3);
+        assert!(proof.margins.k > 0.0 && proof.margins.k < (0.5 - 0.3) / 0.5);
         // Without a budget to split it stays open, and says where.
         let proof = prove(&tame, &points, &at, &bounds, 1e-4, 0);
         assert_eq!(proof.status, ProofStatus::Undecided);

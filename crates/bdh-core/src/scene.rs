@@ -216,6 +216,8 @@ pub enum SceneError {
         sigma_max: f64,
         k: f64,
     },
+    #[error("{0}")]
+    Limit(#[from] crate::limits::LimitError),
     #[error("samples: boundary needs at least 3 samples, got {0}")]
     Samples(usize),
     #[error("reference: {0}")]
@@ -253,6 +255,7 @@ impl Scene {
 
     /// Reads a scene file.
     pub fn from_file(path: &Path) -> Result<Self, SceneError> {
+        crate::limits::check_file(path)?;
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
             path: path.to_path_buf(),
             source,
@@ -356,6 +359,11 @@ impl Scene {
         *cache = ReferenceCache::default();
         let bounds = self.bounds()?;
         let polygon = self.polygon(base)?;
+        crate::limits::check(
+            "the handle count",
+            self.handles.len() as u64,
+            crate::limits::MAX_HANDLES as u64,
+        )?;
         let cage = self.cage(&polygon)?;
         if let Some(s) = &self.samples {
             if s.boundary < 3 {
@@ -364,6 +372,14 @@ impl Scene {
             settings.boundary_samples = s.boundary;
         }
         let params = self.mesh_params(&polygon)?;
+        crate::limits::check_discretization(
+            cage.len(),
+            settings
+                .boundary_samples
+                .max(crate::spaces::MIN_SAMPLES_PER_CAGE_VERTEX * cage.len()),
+            settings.certificate_density,
+            params.triangles,
+        )?;
         let mesh = Mesh::build(&polygon, &params)?;
         let offset = usize::from(self.anchor.is_some());
         let handle_vertices = mesh.extra_vertices()[offset..].to_vec();

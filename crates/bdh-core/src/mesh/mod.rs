@@ -45,6 +45,8 @@ pub enum MeshError {
     NoTriangles,
     #[error("extra vertex {index} at ({x}, {y}) lies outside the polygon")]
     ExtraVertexOutside { index: usize, x: f64, y: f64 },
+    #[error("{0}")]
+    Limit(#[from] crate::limits::LimitError),
     #[error("the triangulator rejected a point: {0:?}")]
     Insertion(InsertionError),
 }
@@ -72,6 +74,11 @@ impl Mesh {
         if params.triangles == 0 {
             return Err(MeshError::NoTriangles);
         }
+        crate::limits::check(
+            "the target triangle count",
+            params.triangles as u64,
+            crate::limits::MAX_TRIANGLES as u64,
+        )?;
         for (index, &z) in params.extra_vertices.iter().enumerate() {
             let on_boundary = polygon.distance_to_boundary(z) == 0.0;
             if !(z.re.is_finite() && z.im.is_finite()) || !(on_boundary || polygon.contains(z)) {

@@ -398,7 +398,14 @@ fn chords(c: f64, bounds: &Bounds) -> [(f64, f64, f64); CHORDS] {
     std::array::from_fn(|k| {
         let (a, b) = (nodes[k], nodes[k + 1]);
         let (ra, rb) = (sigma_room(a, bounds), sigma_room(b, bounds));
-        (a, ra, (rb - ra) / (b - a))
+        // Nodes that rounding (or σ = Σ) merged give the tangent at `a`: above the concave
+        // curve, so it does not cut into the chords' region.
+        let slope = if b - a > 1e-9 * (1.0 + a.abs()) {
+            (rb - ra) / (b - a)
+        } else {
+            bounds.sigma * (-a).exp()
+        };
+        (a, ra, slope)
     })
 }
 

@@ -1307,8 +1307,9 @@ pub fn conformal_bounds(b: &Bounds) -> Bounds {
     }
 }
 
-/// Bounds tightened by a relative margin `m`: `σ(1 + m)`, `Σ(1 - m)`, `k - m`, kept ordered
-/// (where `σ(1 + m) > Σ(1 - m)` both become `√(σΣ)`) and with `k >= 0`.
+/// Bounds tightened by a relative margin `m`: `σ(1 + m)`, `Σ(1 - m)`, `k - m·max(k, 1e-3)`
+/// (the k tolerance's scale, [`Bounds::k_scale`]), kept ordered (where `σ(1 + m) > Σ(1 - m)`
+/// both become `√(σΣ)`, which Lν's chords take as tangents) and with `k >= 0`.
 pub fn tightened(b: &Bounds, m: f64) -> Bounds {
     if m <= 0.0 {
         return *b;
@@ -1321,7 +1322,7 @@ pub fn tightened(b: &Bounds, m: f64) -> Bounds {
     Bounds {
         sigma: lo,
         big_sigma: hi,
-        k: (b.k - m).max(0.0),
+        k: (b.k - m * b.k_scale()).max(0.0),
     }
 }
 
@@ -1359,7 +1360,7 @@ fn relative_excess(v: &crate::certificate::Violation) -> f64 {
     match v.quantity {
         "sigma_min" => (v.bound - v.value) / v.bound,
         "sigma_max" => (v.value - v.bound) / v.bound,
-        "k_max" => v.value - v.bound,
+        "k_max" => (v.value - v.bound) / v.bound.max(crate::distortion::K_TOLERANCE_FLOOR),
         _ => 0.0,
     }
 }
@@ -1641,16 +1642,17 @@ pub(crate) fn solve_psi_given_r(
         }
     }
     // A radius of exactly zero (r_i on a bound, where (15) put Re l) leaves the cone without
-    // interior: clarabel then needs 150-200 iterations and the interior-point back end does not
-    // converge. A floor of 1e-6 σ moves σ_f, Σ_f by at most 1e-6 relative and k_f by 1e-6, far
-    // below the certificate's tolerance (1e-4).
+    // interior, and interior-point methods crawl or fail. The floor, a quarter of the
+    // certificate's tolerance on k (`tol · max(k, 1e-3)`) times σ, moves σ_f and Σ_f by at most
+    // that relative and k_f by at most that (|f_z| >= σ), within the certificate's tolerance.
+    let floor = 0.25 * disc.settings.tolerance * bounds.k_scale() * bounds.sigma;
     let radius: Vec<f64> = r
         .iter()
         .map(|&ri| {
             (bounds.k * ri)
                 .min(bounds.big_sigma - ri)
                 .min(ri - bounds.sigma)
-                .max(1e-6 * bounds.sigma)
+                .max(floor)
         })
         .collect();
     let free = unconstrained_minimiser(&pm, &q);
