@@ -708,9 +708,14 @@ fn project(args: &ProjectArgs) -> Result<(), Failure> {
             message: String::new(),
         });
     }
-    // A projection's bounds hold at every sample; exit 4 when the proof between them is open.
-    match &certificate.proof {
-        Some(p) if p.status != bdh_core::proof::ProofStatus::Proved => Err(Failure {
+    // A projection's bounds hold at every sample: exit 1 when the proof found a boundary point
+    // that violates them, 4 when it left segments open.
+    match certificate.proof.as_ref().map(|p| p.status) {
+        Some(bdh_core::proof::ProofStatus::Refuted) => Err(Failure {
+            code: 1,
+            message: String::new(),
+        }),
+        Some(bdh_core::proof::ProofStatus::Undecided) => Err(Failure {
             code: 4,
             message: String::new(),
         }),

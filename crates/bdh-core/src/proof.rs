@@ -128,7 +128,7 @@ impl BoundaryProof {
     pub fn describe(&self, samples: usize) -> String {
         match self.status {
             ProofStatus::Proved => format!(
-                "bounds proved on the boundary ({} segments; smallest margins σ {:+.2e}, Σ {:+.2e}, k {:+.2e}) and, by Chen-Weber Theorem 4, everywhere",
+                "bounds proved on the boundary ({} segments; smallest relative margins σ {:+.2e}, Σ {:+.2e}, k {:+.2e}) and, by Chen-Weber Theorem 4, everywhere",
                 self.segments, self.margins.sigma_min, self.margins.sigma_max, self.margins.k
             ),
             ProofStatus::Refuted => format!(
