@@ -433,3 +433,60 @@ fn a_tiny_k_is_kept_to_its_relative_tolerance() {
         );
     }
 }
+
+/// A result need not depend on the drag's history: g1 projected fresh, and g1 projected after
+/// `start_fresh` on the discretization a hard g2 left (its projection needed resampling rounds:
+/// added samples and a tightening margin), give the same vertices within 1e-6 of the shape's
+/// diameter, in every space. (Carried into the projection of g1 instead, as a drag's updates
+/// carry them for speed, H's vertices differ by 0.086.)
+#[test]
+fn a_fresh_start_does_not_depend_on_the_drag_before_it() {
+    use bdh_core::spaces::Space;
+    let bounds = Bounds {
+        sigma: 0.5,
+        big_sigma: 1.5,
+        k: 0.3,
+    };
+    // The solver's own tolerance separates warm and cold solves too (at the default 1e-8, H's
+    // vertices by 4e-5 here): solved to 1e-10, what is left is what the path changes.
+    let ipm = bdh_core::ipm::Ipm {
+        tol_gap: 1e-10,
+        tol_feas: 1e-10,
+        ..Default::default()
+    };
+    let disc = discretize(&bar(), 30, 120, vec![c(3.0, 0.5)]);
+    let g1 = bent_bar(disc.cage.vertices(), 120.0, 0.2);
+    let g2 = bent_bar(disc.cage.vertices(), 300.0, 0.45);
+    let diameter = 6.0f64.hypot(1.0);
+    let mut resampled = Vec::new();
+    for space in [Space::H, Space::Lnu, Space::Lpsi] {
+        let project = |disc: &mut Discretization, g: &bdh_core::harmonic_map::HarmonicMap| {
+            bdh_core::spaces::project(space, disc, g, &[], &bounds, &ipm).unwrap()
+        };
+        let fresh = project(&mut disc.clone(), &g1);
+        let mut dragged = disc.clone();
+        project(&mut dragged, &g1);
+        let hard = project(&mut dragged, &g2);
+        if hard.resampling_rounds >= 1 && hard.margin > 0.0 {
+            resampled.push(space);
+        }
+        dragged.start_fresh();
+        let back = project(&mut dragged, &g1);
+        let (a, b) = (&holds(&fresh).vertices, &holds(&back).vertices);
+        let gap = a
+            .iter()
+            .zip(b.iter())
+            .map(|(x, y)| (x - y).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            gap <= 1e-6 * diameter,
+            "{space:?}: {gap:e} apart; fresh rounds {:?}, after the drag {:?}",
+            fresh.rounds,
+            back.rounds
+        );
+    }
+    assert!(
+        resampled.contains(&Space::H),
+        "g2 needs a round in H: {resampled:?}"
+    );
+}

@@ -180,6 +180,7 @@ impl EditorApp {
             generation: self.generation,
             scene: self.doc.scene.clone(),
             base: self.doc.base.clone(),
+            fresh: self.dragging.is_none(),
         });
     }
 

@@ -25,6 +25,9 @@ pub struct Request {
     pub generation: u64,
     pub scene: Scene,
     pub base: PathBuf,
+    /// Project as from nothing ([`Discretization::start_fresh`]): every request but a drag's
+    /// updates, so that what stays on screen does not depend on the drag's path.
+    pub fresh: bool,
 }
 
 /// A finished projection, in plain buffers for the renderer and the panels.
@@ -241,6 +244,9 @@ fn solve(
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
+    if req.fresh {
+        disc.start_fresh();
+    }
     // The interactive tolerances (`ipm::INTERACTIVE_TOL`): any request may be a drag's update.
     let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone()).interactive();
     let handles = req.scene.positional_constraints(&handle_vertices);
@@ -392,6 +398,7 @@ mod tests {
                 generation,
                 scene,
                 base: doc.base.clone(),
+                fresh: true,
             });
         }
         let mut last = None;

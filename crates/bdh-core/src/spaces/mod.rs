@@ -645,6 +645,15 @@ impl Discretization {
             .clone()
     }
 
+    /// Forgets what earlier projections left: A back to the uniform samples and no warm start
+    /// (no margin, working sets or restart points), so that the next projection is a fresh
+    /// one's, whatever came before. A drag's projections carry these for speed, and their
+    /// results depend on the drag's path; the editor ends each drag with a fresh projection.
+    pub fn start_fresh(&mut self) {
+        self.reset_samples();
+        self.warm = WarmStart::default();
+    }
+
     /// A back to the uniform samples of the settings (dropping those added by resampling).
     pub fn reset_samples(&mut self) {
         let uniform = BoundarySamples::uniform(&self.polygon, self.settings.boundary_samples);

@@ -251,7 +251,9 @@ pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
         let was_moving = matches!(app.dragging, Some(Drag::Cage(_) | Drag::Handle(_)));
         app.dragging = None;
         app.history.seal();
-        if was_moving && !app.continuous {
+        // The result a drag ends on is a fresh projection's (the drag's updates carry samples
+        // and a margin from one to the next).
+        if was_moving {
             app.request();
         }
     }
