@@ -418,3 +418,109 @@ fn too_few_samples_are_raised_and_said() {
     assert_eq!(r["certificate"]["bounds_hold"], true);
     assert!(Path::new(&report).exists());
 }
+
+/// The readers' entry points on arbitrary bytes and on mutations of the valid files in
+/// `assets/`: no panic, and either an error or a valid polygon (at least 3 finite vertices,
+/// counterclockwise, positive area). Scenes that parse are taken through their bounds, polygon
+/// and cage, the checks that run before the mesh.
+mod parsers {
+    use bdh_core::polygon::Polygon;
+    use bdh_core::scene::Scene;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+
+    const SHAPES: [(&str, &str); 5] = [
+        ("json", include_str!("../assets/shapes/bar.json")),
+        ("json", include_str!("../assets/shapes/star.json")),
+        ("json", include_str!("../assets/shapes/spiral.json")),
+        ("obj", include_str!("../assets/shapes/lshape.obj")),
+        ("svg", include_str!("../assets/shapes/fish.svg")),
+    ];
+    const SCENES: [&str; 3] = [
+        include_str!("../assets/scenes/star_cage_pull.json"),
+        include_str!("../assets/scenes/fish_p2p.json"),
+        include_str!("../assets/scenes/editor_default.json"),
+    ];
+
+    fn valid(p: &Polygon) {
+        assert!(p.vertices().len() >= 3);
+        assert!(
+            p.vertices()
+                .iter()
+                .all(|z| z.re.is_finite() && z.im.is_finite())
+        );
+        assert!(p.area() > 0.0);
+    }
+
+    fn read_all(text: &str) {
+        for p in [
+            Polygon::from_json_str(text),
+            Polygon::from_obj_str(text),
+            Polygon::from_svg_str(text),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            valid(&p);
+        }
+        if let Ok(scene) = Scene::from_json_str(text) {
+            let _ = scene.bounds();
+            let base = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes"));
+            if let Ok(p) = scene.polygon(base) {
+                valid(&p);
+                let _ = scene.cage(&p);
+            }
+        }
+    }
+
+    /// `text` with `edits` applied: each replaces, inserts or deletes one byte at a position
+    /// taken modulo the length (the result read as UTF-8, lossily).
+    fn mutated(text: &str, edits: &[(usize, u8, u8)]) -> String {
+        let mut bytes = text.as_bytes().to_vec();
+        for &(at, byte, op) in edits {
+            let i = at % (bytes.len() + 1);
+            match op % 3 {
+                0 if i < bytes.len() => bytes[i] = byte,
+                1 => bytes.insert(i, byte),
+                _ if i < bytes.len() => {
+                    bytes.remove(i);
+                }
+                _ => {}
+            }
+        }
+        String::from_utf8_lossy(&bytes).into_owned()
+    }
+
+    proptest! {
+        #![proptest_config(Config { cases: 300, rng_seed: RngSeed::Fixed(24), failure_persistence: None, ..Config::default() })]
+        #[test]
+        fn arbitrary_bytes_are_an_error_or_a_valid_polygon(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+            read_all(&String::from_utf8_lossy(&bytes));
+        }
+
+        #[test]
+        fn mutated_shapes_are_an_error_or_a_valid_polygon(
+            which in 0..5usize,
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>(), any::<u8>()), 1..12),
+        ) {
+            let (ext, text) = SHAPES[which];
+            let text = mutated(text, &edits);
+            let r = match ext {
+                "json" => Polygon::from_json_str(&text),
+                "obj" => Polygon::from_obj_str(&text),
+                _ => Polygon::from_svg_str(&text),
+            };
+            if let Ok(p) = r {
+                valid(&p);
+            }
+        }
+
+        #[test]
+        fn mutated_scenes_are_an_error_or_set_up_to_their_cage(
+            which in 0..3usize,
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>(), any::<u8>()), 1..12),
+        ) {
+            read_all(&mutated(SCENES[which], &edits));
+        }
+    }
+}

@@ -192,7 +192,7 @@ fn interior_subsample_barely_changes_the_optimum() {
                     disc.b[b],
                     bdh_core::cauchy::Order::Value,
                 );
-                (nu_b - refs.conj_gzbar_b[b] / refs.gz_b[b]).norm()
+                (nu_b - l_nu::reference_nu(refs.gz_b[b], refs.conj_gzbar_b[b])).norm()
             })
             .sum();
         e_l + l_nu::LAMBDA_NU * e_nu

@@ -51,7 +51,31 @@ pub fn write_obj(
     Ok(())
 }
 
-/// Writes an OBJ file atomically: to a temporary file beside `path`, then renamed over it.
+/// Writes a file atomically: `write` fills a temporary file beside `path`, which is then
+/// renamed over it. When `write` (or the flush) fails, the temporary file is removed and
+/// `path` keeps what it held.
+pub fn write_atomically(
+    path: &std::path::Path,
+    write: impl FnOnce(&mut dyn io::Write) -> io::Result<()>,
+) -> io::Result<()> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    let written = std::fs::File::create(&tmp).and_then(|file| {
+        let mut w = io::BufWriter::new(file);
+        write(&mut w)?;
+        w.flush()
+    });
+    match written.and_then(|()| std::fs::rename(&tmp, path)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Writes an OBJ file atomically ([`write_atomically`]).
 pub fn write_obj_file(
     path: &std::path::Path,
     comment: &str,
@@ -59,13 +83,9 @@ pub fn write_obj_file(
     texcoords: Option<&[[f64; 2]]>,
     triangles: &[[u32; 3]],
 ) -> io::Result<()> {
-    let tmp = path.with_extension("obj.tmp");
-    {
-        let mut w = io::BufWriter::new(std::fs::File::create(&tmp)?);
-        write_obj(&mut w, comment, vertices, texcoords, triangles)?;
-        w.flush()?;
-    }
-    std::fs::rename(&tmp, path)
+    write_atomically(path, |mut w| {
+        write_obj(&mut w, comment, vertices, texcoords, triangles)
+    })
 }
 
 #[cfg(test)]

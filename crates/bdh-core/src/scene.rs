@@ -279,12 +279,20 @@ impl Scene {
             .collect()
     }
 
-    /// Writes the scene atomically (temporary file, then rename).
+    /// Writes the scene atomically (temporary file, then rename; [`crate::obj::write_atomically`]).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        self.save_through(path, |w, bytes| w.write_all(bytes))
+    }
+
+    /// [`Scene::save`] with the bytes written to the temporary file by `write` (a test's
+    /// failing writer stands in for a full disk or a crash).
+    pub fn save_through(
+        &self,
+        path: &Path,
+        write: impl FnOnce(&mut dyn std::io::Write, &[u8]) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).expect("scenes serialize");
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, path)
+        crate::obj::write_atomically(path, |w| write(w, text.as_bytes()))
     }
 
     /// The polygon, reading `shape.file` relative to `base` (the scene's folder).
@@ -646,6 +654,37 @@ fn deepest_vertex(mesh: &Mesh, polygon: &Polygon) -> u32 {
 
 #[cfg(test)]
 mod tests {
+    /// A save that fails halfway (a writer that takes half the bytes, then errors) leaves the
+    /// old file as it was and no temporary file beside it.
+    #[test]
+    fn an_interrupted_save_keeps_the_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("scene.json");
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/scenes/bar_bend.json"
+        ))
+        .unwrap();
+        let mut scene = Scene::from_json_str(&text).unwrap();
+        scene.save(&path).unwrap();
+        let before = std::fs::read(&path).unwrap();
+        scene.name = "changed".into();
+        let err = scene
+            .save_through(&path, |w, bytes| {
+                w.write_all(&bytes[..bytes.len() / 2])?;
+                w.flush()?;
+                Err(std::io::Error::other("disk full"))
+            })
+            .unwrap_err();
+        assert_eq!(err.to_string(), "disk full");
+        assert_eq!(std::fs::read(&path).unwrap(), before);
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(left.len(), 1, "only the scene is left: {left:?}");
+        // The same save through a writer that works replaces it.
+        scene.save(&path).unwrap();
+        assert_eq!(Scene::from_file(&path).unwrap().name, "changed");
+    }
+
     use super::*;
 
     const MINIMAL: &str = r#"{

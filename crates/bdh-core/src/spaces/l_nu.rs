@@ -3,7 +3,8 @@
 //! Variables: `l = Σ C_j l_j = log f_z` and the second complex dilatation
 //! `ν = Σ C_j ν_j = conj(f_z̄) / f_z`, each on an orthonormal value basis. The convex problem (22):
 //! `min E_l + λ_ν E_ν` with `E_l` the L1 energy (23) against `ln|g_z|` and the extracted
-//! argument `θ`, and `E_ν = Σ |ν - ν_g|` (24), subject at every `p_i ∈ A` to (20):
+//! argument `θ`, and `E_ν = Σ |ν - ν_g|` (24) (ν_g clipped to the unit disk, [`reference_nu`]),
+//! subject at every `p_i ∈ A` to (20):
 //! `|ν| <= k`, `|ν| <= ln Σ - Re l` (the convexification (19) of the Σ bound), and
 //! `σ e^{-Re l} + |ν| <= 1`. With `t_i >= |ν(p_i)|`: `t_i <= k`, `t_i + Re l(p_i) <= ln Σ`, and
 //! the last is the exponential cone `(ln σ - Re l(p_i), 1, 1 - t_i) ∈ K_exp` (i.e.
@@ -56,6 +57,7 @@ use super::{
     Discretization, Projection, ReferenceSamples, ReferenceZeros, SolveRecord, Solved, Space,
     project_with_resampling,
 };
+use crate::Complex64;
 use crate::argument::ArgumentExtraction;
 use crate::conic::{
     Cone, ConicProblem, ConicSolver, EditableProblem, Prepared, SolveStatus, Triplets,
@@ -253,22 +255,24 @@ fn rhs_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (Vec<f64>, Vec<f64
         }
     }
     for (k, &b) in s_idx.iter().enumerate() {
-        let gz = refs.gz_b[b];
-        let nu_g = if gz.norm() > 0.0 {
-            refs.conj_gzbar_b[b] / gz
-        } else {
-            Default::default()
-        };
-        let nu_g = if nu_g.norm() > 1.0 {
-            nu_g / nu_g.norm()
-        } else {
-            nu_g
-        };
+        let nu_g = reference_nu(refs.gz_b[b], refs.conj_gzbar_b[b]);
         let s = at.soc_s + 3 * k;
         h[s + 1] = -nu_g.re;
         h[s + 2] = -nu_g.im;
     }
     (h, coefficients)
+}
+
+/// The target of `E_ν` (24) at an interior sample: the reference's second complex dilatation
+/// `ν_g = conj(g_z̄) / g_z`, scaled back onto the unit circle where `|ν_g| > 1` (there g reverses
+/// orientation, and every map of Lν has `|ν| <= k < 1`, so only the direction is meaningful) and
+/// 0 where `g_z = 0` (ν_g is undefined there).
+pub fn reference_nu(gz: Complex64, conj_gzbar: Complex64) -> Complex64 {
+    if gz.norm() == 0.0 {
+        return Complex64::new(0.0, 0.0);
+    }
+    let nu = conj_gzbar / gz;
+    if nu.norm() > 1.0 { nu / nu.norm() } else { nu }
 }
 
 /// [`problem_on`] and the indices (into `G`'s entries) of the chords' coefficients of `t_i`.
@@ -992,6 +996,46 @@ mod tests {
                     assert!(rel < 1e-6, "{degrees}° pass {pass}: {rel:e} ({records:?})");
                 }
             }
+        }
+    }
+
+    /// E_ν's target: ν_g where `|ν_g| <= 1`, scaled onto the unit circle beyond, 0 where
+    /// `g_z = 0`; and the problem's E_ν cones at S take exactly these values (their `h`), on a
+    /// reference with `|ν_g| > 1` somewhere.
+    #[test]
+    fn reference_nu_is_clipped_to_the_unit_disk_as_the_problem_uses_it() {
+        use crate::c;
+        assert_eq!(reference_nu(c(2.0, 0.0), c(1.0, 0.0)), c(0.5, 0.0));
+        assert!((reference_nu(c(1.0, 0.0), c(0.0, 3.0)) - c(0.0, 1.0)).norm() < 1e-15);
+        assert_eq!(reference_nu(c(0.0, 0.0), c(1.0, 0.0)), c(0.0, 0.0));
+        let (mut disc, mut g) = bent(300.0);
+        disc.set_interior_subsample(100);
+        for (p, z) in g.psi.iter_mut().zip(g.cage.iter()) {
+            *p = *z * 1.5;
+        }
+        let refs = ReferenceSamples::new(&disc, &g);
+        let targets: Vec<Complex64> = disc
+            .interior_subsample
+            .iter()
+            .map(|&b| reference_nu(refs.gz_b[b], refs.conj_gzbar_b[b]))
+            .collect();
+        let raw_max = disc
+            .interior_subsample
+            .iter()
+            .map(|&b| (refs.conj_gzbar_b[b] / refs.gz_b[b]).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            raw_max > 1.0,
+            "the reference reverses orientation somewhere: {raw_max}"
+        );
+        let set: Vec<usize> = (0..disc.a.len()).collect();
+        let theta = branch(&refs);
+        let prob = problem_on(data(&disc, &refs, &theta, &BOUNDS), &set, None);
+        let at = rows(disc.a.len(), set.len(), targets.len(), false);
+        for (k, t) in targets.iter().enumerate() {
+            let s = at.soc_s + 3 * k;
+            assert_eq!((prob.h[s + 1], prob.h[s + 2]), (-t.re, -t.im), "sample {k}");
+            assert!(t.norm() <= 1.0 + 1e-15);
         }
     }
 
