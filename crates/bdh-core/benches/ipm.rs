@@ -34,8 +34,11 @@ fn project(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
     project_with(space, d, g, &Ipm::default())
 }
 
-/// A drag's projection, with the editor's interactive tolerances ([`Ipm::interactive`]).
+/// A drag's update as the editor's worker makes it: the interactive tolerances
+/// ([`Ipm::interactive`]), and the certificate at the samples without the boundary proof (the
+/// projection a drag ends on proves).
 fn drag(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+    d.settings.prove = false;
     project_with(space, d, g, &Ipm::default().interactive())
 }
 

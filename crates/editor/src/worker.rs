@@ -247,6 +247,8 @@ fn solve(
     if req.fresh {
         disc.start_fresh();
     }
+    // A drag's updates are checked at the samples; the projection it ends on is proved.
+    disc.settings.prove = req.fresh;
     // The interactive tolerances (`ipm::INTERACTIVE_TOL`): any request may be a drag's update.
     let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone()).interactive();
     let handles = req.scene.positional_constraints(&handle_vertices);
@@ -367,6 +369,10 @@ fn solve(
                 "{}; {}",
                 certificate.describe(),
                 p.describe(certificate.boundary.count)
+            ),
+            None if !req.fresh && req.scene.space != Space::None => format!(
+                "{}; not proved during a drag (the result it ends on is)",
+                certificate.describe()
             ),
             None => certificate.describe(),
         },

@@ -139,8 +139,11 @@ pub struct ProjectionSettings {
     /// Rounds of adding violated dense samples to A and solving again.
     pub max_resampling_rounds: usize,
     /// Relative tolerance of the certificate (`σ_f >= σ(1 - tol)`, `Σ_f <= Σ(1 + tol)`,
-    /// `k_f <= k + tol`).
+    /// `k_f <= k + tol · max(k, 1e-3)`).
     pub tolerance: f64,
+    /// Prove the bounds on the boundary ([`crate::proof`]) in each certificate. The editor's
+    /// drag updates check the samples only, and the projection a drag ends on proves.
+    pub prove: bool,
     /// Leave what a next drag starts from after a projection that does not need it for its
     /// own result (Lν's chord restart point after a projection that ended on the cones); a
     /// one-shot projection, as in the command, has no next drag.
@@ -157,6 +160,7 @@ impl Default for ProjectionSettings {
             max_resampling_rounds: 8,
             tolerance: 1e-4,
             prepare_drag: true,
+            prove: true,
         }
     }
 }
@@ -983,7 +987,9 @@ impl Discretization {
             bounds,
             self.settings.tolerance,
         );
-        certificate.proof = Some(self.prove(map, &dense, bounds));
+        if self.settings.prove {
+            certificate.proof = Some(self.prove(map, &dense, bounds));
+        }
         certificate
     }
 
