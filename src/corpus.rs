@@ -60,9 +60,9 @@ struct Row {
     samples: usize,
     samples_final: usize,
     triangles: usize,
-    /// `certified` (the smooth map at every sample and the exported mesh's triangles), `mesh`
-    /// (the smooth map holds at every sample, the exported mesh misses after its refinement),
-    /// `violated` or `failed`.
+    /// `certified` (the smooth map at every sample and proved on the boundary, and the exported
+    /// mesh's triangles), `unproved` (all that but the proof), `mesh` (the smooth map holds at
+    /// every sample, the exported mesh misses after its refinement), `violated` or `failed`.
     outcome: &'static str,
     /// The boundary proof's status (`proved`, `refuted`, `undecided`), where there is one.
     proof: Option<&'static str>,
@@ -188,8 +188,16 @@ fn run_case(path: &Path, solver: &dyn ConicSolver) -> Row {
             );
             (row.mesh_added, row.mesh_ms) = (out.added_vertices, out.ms);
             row.total_ms += out.ms;
-            if out.certificate.holds {
+            let proved = r
+                .certificate
+                .proof
+                .as_ref()
+                .is_none_or(|p| p.status == bdh_core::proof::ProofStatus::Proved);
+            if out.certificate.holds && proved {
                 row.outcome = "certified";
+            } else if out.certificate.holds {
+                row.outcome = "unproved";
+                row.error = r.certificate.proof.as_ref().map(|p| p.describe(0));
             } else {
                 row.outcome = "mesh";
                 row.error = Some(out.certificate.describe());
@@ -308,9 +316,10 @@ pub fn run(
     let failed_solves: usize = rows.iter().map(|r| r.failed_solves).sum();
     println!();
     println!(
-        "{} cases: {} certified, {} mesh, {} violated, {} failed; {} fallbacks (in {} cases), {} failed solves, {} resampling rounds",
+        "{} cases: {} certified, {} unproved, {} mesh, {} violated, {} failed; {} fallbacks (in {} cases), {} failed solves, {} resampling rounds",
         rows.len(),
         count("certified"),
+        count("unproved"),
         count("mesh"),
         count("violated"),
         count("failed"),

@@ -5,9 +5,11 @@
 //! A (plus the polygon's corners) and at the mesh vertices (the interior's samples: by Chen-Weber
 //! Theorem 4 the boundary's bounds imply the interior's where `f_z ≠ 0`), and checks
 //! the piecewise-linear mesh map for flipped triangles and interior vertices whose image angle sum
-//! is not `2π`. It reports whether the bounds hold (up to a relative tolerance) or the worst
-//! violation and where, and which dense samples violate them, so the projection can add those
-//! samples to A and solve again.
+//! is not `2π`. It reports whether the bounds hold at the samples (up to a relative tolerance)
+//! or the worst violation and where, and which dense samples violate them, so the projection can
+//! add those samples to A and solve again. The mesh map's flips are reported, not decided here:
+//! the mesh that leaves the tool is refined where it misses ([`crate::export`]), and its own
+//! certificate decides.
 
 use num_complex::Complex64;
 
@@ -57,6 +59,7 @@ pub struct Certificate {
     pub flipped_triangles: usize,
     /// Interior vertices whose image angle sum differs from `2π` by more than 1e-6.
     pub bad_angle_vertices: usize,
+    /// The bounds hold at every sample, within the tolerance.
     pub bounds_hold: bool,
     pub worst: Option<Violation>,
     /// Indices into the dense boundary samples where a bound is violated.
@@ -158,7 +161,7 @@ impl Certificate {
             sigma_max: boundary.sigma_max.max(vertices.sigma_max),
             k_max: boundary.k_max.max(vertices.k_max),
             tau_max: boundary.tau_max.max(vertices.tau_max),
-            bounds_hold: worst.is_none() && flipped_triangles == 0 && bad_angle_vertices == 0,
+            bounds_hold: worst.is_none(),
             worst: worst.map(|w| w.1),
             boundary,
             vertices,
@@ -186,16 +189,16 @@ impl Certificate {
             "σ_min {:.4}, Σ_max {:.4}, k_max {:.4}, τ_max {:.4}, {} flipped triangles",
             self.sigma_min, self.sigma_max, self.k_max, self.tau_max, self.flipped_triangles
         );
-        match (&self.worst, self.bounds_hold) {
-            (_, true) => format!("bounds hold ({base})"),
-            (Some(v), _) => format!(
+        match &self.worst {
+            Some(v) => format!(
                 "bounds violated: {} = {:.4} against {:.4} at {} sample {} ({base})",
                 v.quantity, v.value, v.bound, v.set, v.index
             ),
-            (None, false) => format!(
-                "bounds hold at the samples but the mesh map is not injective: {} flipped, {} vertices with angle sum ≠ 2π ({base})",
+            None if self.flipped_triangles > 0 || self.bad_angle_vertices > 0 => format!(
+                "bounds hold ({base}); the mesh map before refinement has {} flipped triangles and {} vertices with angle sum ≠ 2π",
                 self.flipped_triangles, self.bad_angle_vertices
             ),
+            None => format!("bounds hold ({base})"),
         }
     }
 }
