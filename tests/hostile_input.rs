@@ -144,6 +144,14 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
             "invalid SVG shape",
         ),
         (
+            "SVG arc of radius 6.7e31 (found by fuzzing: minutes of flattening)",
+            Shape(
+                "arc.svg",
+                b"<svg xmlns='http://www.w3.org/2000/svg'><path d='M 42 60 a 50300 10300 115 1 066666666666666666666666666666666 05 0Z'/></svg>".to_vec(),
+            ),
+            "is outside \u{b1}1e7",
+        ),
+        (
             "SVG without a path",
             Shape(
                 "none.svg",

@@ -59,6 +59,61 @@ pub enum ShapeError {
     Limit(#[from] crate::limits::LimitError),
 }
 
+/// The largest magnitude of a number in an SVG shape file: usvg flattens an arc of radius r
+/// into a number of segments that grows with r, and a 123-byte path with a radius of 1e27 kept
+/// it busy for minutes (found by fuzzing).
+pub const SVG_NUMBER_LIMIT: f64 = 1e7;
+
+/// The first decimal number in `text` whose magnitude exceeds `limit`, as written.
+fn svg_number_beyond(text: &str, limit: f64) -> Option<&str> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        if b[i].is_ascii_digit() || (b[i] == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+            let start = i;
+            while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+                i += 1;
+            }
+            if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+                let mut j = i + 1;
+                if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+                    j += 1;
+                }
+                if j < b.len() && b[j].is_ascii_digit() {
+                    i = j;
+                    while i < b.len() && b[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            let token = &text[start..i];
+            // Hex colours (#rrggbbaa) are not numbers.
+            if start > 0 && b[start - 1] == b'#' {
+                continue;
+            }
+            // A token like "1.2.3" is several numbers to SVG; its leading run is the largest.
+            let value = token
+                .split('.')
+                .next()
+                .filter(|int| !int.is_empty())
+                .map_or_else(
+                    || token.parse::<f64>().unwrap_or(0.0),
+                    |int| {
+                        token
+                            .parse::<f64>()
+                            .unwrap_or_else(|_| int.parse().unwrap_or(f64::INFINITY))
+                    },
+                );
+            if value.abs() > limit {
+                return Some(token);
+            }
+        } else {
+            i += 1;
+        }
+    }
+    None
+}
+
 /// A simple counterclockwise polygon with finite vertices and positive area.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polygon {
@@ -138,6 +193,11 @@ impl Polygon {
     /// shape appears as drawn.
     pub fn from_svg_str(text: &str) -> Result<Self, ShapeError> {
         let err = |reason: String| ShapeError::Svg { reason };
+        if let Some(x) = svg_number_beyond(text, SVG_NUMBER_LIMIT) {
+            return Err(err(format!(
+                "the number {x} is outside ±{SVG_NUMBER_LIMIT:e} (such arcs and curves flatten into unbounded work)"
+            )));
+        }
         let tree = usvg::Tree::from_str(text, &usvg::Options::default())
             .map_err(|e| err(e.to_string()))?;
         fn first_path(g: &usvg::Group) -> Option<&usvg::Path> {
