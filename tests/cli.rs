@@ -2,15 +2,10 @@
 //! independent parser (tobj).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bdh(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bdh"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("bdh runs")
-}
+mod common;
+use common::bdh;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

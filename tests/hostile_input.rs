@@ -3,17 +3,11 @@
 //! anything large is allocated (the whole table runs in seconds).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use serde_json::{Value, json};
 
-fn bdh(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bdh"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("bdh runs")
-}
+mod common;
+use common::bdh;
 
 /// A small valid scene: a 2 × 1 rectangle under a point-to-point reference.
 fn scene() -> Value {

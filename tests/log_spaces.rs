@@ -367,7 +367,7 @@ fn lpsi_on_a_stretched_sheared_bar_needs_no_fallback() {
 }
 
 /// σ = Σ, which `tightened` may also impose: the chords' nodes all merge at ln σ, and each chord
-/// is then the tangent there (a finite row, where the secant was 0/0). Lν's projection holds the
+/// is then the tangent there, a finite row. Lν's projection holds the
 /// bounds, every solve is finished by the interior-point method, and the chord problem it
 /// leaves for the next drag solves.
 #[test]
@@ -437,8 +437,8 @@ fn a_tiny_k_is_kept_to_its_relative_tolerance() {
 /// A result need not depend on the drag's history: g1 projected fresh, and g1 projected after
 /// `start_fresh` on the discretization a hard g2 left (its projection needed resampling rounds:
 /// added samples and a tightening margin), give the same vertices within 1e-6 of the shape's
-/// diameter, in every space. (Carried into the projection of g1 instead, as a drag's updates
-/// carry them for speed, H's vertices differ by 0.086.)
+/// diameter, in every space. (A drag's updates carry them instead, for speed, and do depend on
+/// the path.)
 #[test]
 fn a_fresh_start_does_not_depend_on_the_drag_before_it() {
     use bdh_core::spaces::Space;
@@ -447,8 +447,8 @@ fn a_fresh_start_does_not_depend_on_the_drag_before_it() {
         big_sigma: 1.5,
         k: 0.3,
     };
-    // The solver's own tolerance separates warm and cold solves too (at the default 1e-8, H's
-    // vertices by 4e-5 here): solved to 1e-10, what is left is what the path changes.
+    // The solver's own tolerance separates warm and cold solves too: solved to 1e-10, what is
+    // left is what the path changes.
     let ipm = bdh_core::ipm::Ipm {
         tol_gap: 1e-10,
         tol_feas: 1e-10,

@@ -102,3 +102,12 @@ pub fn solvers() -> Vec<(&'static str, Box<dyn bdh_core::conic::ConicSolver>)> {
         ("clarabel", Box::new(bdh_core::conic::Clarabel::default())),
     ]
 }
+
+/// Runs the `bdh` command with `args` from the repository root.
+pub fn bdh(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_bdh"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("bdh runs")
+}

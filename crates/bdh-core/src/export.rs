@@ -28,7 +28,7 @@ use crate::distortion::{Bounds, DistortionSummary, PlDistortion};
 use crate::harmonic_map::LogHarmonicMap;
 use crate::integration::gauss_lobatto;
 
-/// The default tolerance of the mesh part (2%: relative for σ and Σ, absolute for k).
+/// The default tolerance of the mesh part: relative for σ and Σ, absolute for k.
 pub const MESH_TOLERANCE: f64 = 0.02;
 
 /// Settings of [`export`].

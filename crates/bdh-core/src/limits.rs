@@ -101,7 +101,7 @@ mod tests {
 
     #[test]
     fn the_largest_scenes_we_measure_fit_and_the_reported_ones_do_not() {
-        // Cage 150, |A| 1000, density 10, 10k triangles: about 170 MB.
+        // The largest size the benches measure (cage 150, |A| 1000, 10k triangles) fits.
         assert!(check_discretization(150, 1000, 10, 10_000).is_ok());
         assert!(discretization_bytes(150, 1000, 10, 10_000) < 200_000_000);
         // A billion triangles, a billion samples, a 200k-vertex cage.

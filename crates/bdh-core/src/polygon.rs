@@ -60,8 +60,7 @@ pub enum ShapeError {
 }
 
 /// The largest magnitude of a number in an SVG shape file: usvg flattens an arc of radius r
-/// into a number of segments that grows with r, and a 123-byte path with a radius of 1e27 kept
-/// it busy for minutes (found by fuzzing).
+/// into a number of segments that grows with r, so unbounded numbers mean unbounded work.
 pub const SVG_NUMBER_LIMIT: f64 = 1e7;
 
 /// The first decimal number in `text` whose magnitude exceeds `limit`, as written.
