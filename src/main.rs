@@ -172,7 +172,23 @@ fn bad_input(message: impl std::fmt::Display) -> Failure {
     }
 }
 
+/// Restores the default action of SIGPIPE (Rust ignores it), so that `bdh … | head` ends quietly
+/// when the reader closes the pipe, as other command-line tools do, instead of panicking in
+/// `println!`.
+#[cfg(unix)]
+fn die_quietly_on_closed_pipe() {
+    // SAFETY: called first in `main`, before any other thread exists; `signal` with `SIG_DFL`
+    // installs no handler code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn die_quietly_on_closed_pipe() {}
+
 fn main() -> ExitCode {
+    die_quietly_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Mesh(args) => mesh(&args),

@@ -364,3 +364,49 @@ fn every_reference_kind_has_a_violating_scene() {
         assert!(r["certificate"]["worst"].is_object(), "{scene}: {r}");
     }
 }
+
+/// A reader that closes the pipe early (`bdh corpus run DIR | head -1`) ends the command
+/// quietly by SIGPIPE, as with other command-line tools, not with a panic in `println!`.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    use std::io::BufRead;
+    use std::os::unix::process::ExitStatusExt;
+    let dir = std::env::temp_dir().join(format!("bdh-pipe-{}", std::process::id()));
+    let out = bdh(&[
+        "corpus",
+        "generate",
+        "--seed",
+        "3",
+        "--n",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_bdh"))
+        .args(["corpus", "run", dir.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("case"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.signal(),
+        Some(libc_sigpipe()),
+        "{:?}",
+        out.status
+    );
+    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+}
+
+/// SIGPIPE's number on Linux and the BSDs.
+#[cfg(unix)]
+fn libc_sigpipe() -> i32 {
+    13
+}

@@ -33,6 +33,7 @@ impl Document {
     /// `.obj`). A shape becomes a scene with the identity cage deformation. The document is checked
     /// by building its polygon, cage and reference, so a bad file is an error here, not later.
     pub fn open(path: &Path) -> Result<Self, String> {
+        bdh_core::limits::check_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();

@@ -456,3 +456,235 @@ fn every_reference_kind_in_the_panel_solves() {
         assert!(s.bounds_hold, "{label}: {}", s.certificate);
     }
 }
+
+/// A test's scratch folder.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("bdh-editor-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A file on disk as the windowing integration hands it to egui.
+#[derive(Debug)]
+struct DroppedPath(std::path::PathBuf);
+
+impl egui::DroppedFile for DroppedPath {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+/// Drops `path` on the window, as a file manager does.
+fn drop_file(h: &mut Harness<'static, EditorApp>, path: &std::path::Path) {
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(DroppedPath(path.to_path_buf())));
+    h.step();
+    h.step();
+}
+
+/// Files dropped on the window open like File → Open: garbage, an oversized file and a bowtie
+/// are refused with the error shown and the document and its result kept; a valid scene
+/// replaces the document.
+#[test]
+fn a_dropped_file_opens_or_is_refused_keeping_the_document() {
+    let mut h = harness();
+    let scene = h.state().doc.scene.clone();
+    let result = h.state().solution.as_ref().unwrap().deformed.clone();
+    let dir = scratch("drop");
+    let garbage = dir.join("garbage.obj");
+    let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+    let bytes: Vec<u8> = (0..4096)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x as u8
+        })
+        .collect();
+    std::fs::write(&garbage, bytes).unwrap();
+    let huge = dir.join("huge.json");
+    std::fs::File::create(&huge)
+        .unwrap()
+        .set_len(bdh_core::limits::MAX_FILE_BYTES + 1)
+        .unwrap();
+    let bowtie = dir.join("bowtie.json");
+    std::fs::write(&bowtie, "[[0,0],[1,1],[1,0],[0,1]]").unwrap();
+    for (file, says) in [
+        (&garbage, "garbage.obj"),
+        (&huge, "file's size"),
+        (&bowtie, "intersect"),
+    ] {
+        drop_file(&mut h, file);
+        let error = h.state().error.clone().unwrap_or_default();
+        assert!(error.contains(says), "{}: {error}", file.display());
+        h.get_by_label_contains(says);
+        assert_eq!(
+            h.state().doc.scene,
+            scene,
+            "{} kept the document",
+            file.display()
+        );
+        let s = h.state().solution.as_ref().unwrap();
+        assert_eq!(s.deformed, result, "{} kept the result", file.display());
+    }
+    let valid = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/scenes/star_cage_pull.json");
+    drop_file(&mut h, &valid);
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.error.is_none(), "{:?}", app.error);
+    assert_eq!(app.doc.path.as_deref(), Some(valid.as_path()));
+    assert_ne!(app.doc.scene, scene);
+    assert!(app.solution.as_ref().unwrap().bounds_hold);
+}
+
+/// A request the worker cannot solve (here one it refuses: more triangles than
+/// `limits::MAX_TRIANGLES`, which the panel's own commands never send) leaves the last valid
+/// result on screen with the reason shown; the next solvable edit clears the error.
+#[test]
+fn a_solve_that_fails_keeps_the_last_result_and_says_why() {
+    let mut h = harness();
+    let good = h.state().solution.as_ref().unwrap().clone();
+    let mesh = h.state().doc.scene.mesh.clone();
+    h.state_mut().doc.scene.mesh = Some(bdh_core::scene::MeshSpec {
+        triangles: 1_000_000_000,
+    });
+    h.state_mut().request();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while h.state().error.is_none() {
+        assert!(Instant::now() < deadline, "the failure was not reported");
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.step();
+    let error = h.state().error.clone().unwrap();
+    assert!(error.contains("last valid result kept"), "{error}");
+    assert!(error.contains("triangle count"), "{error}");
+    h.get_by_label_contains("last valid result kept");
+    let kept = h.state().solution.as_ref().unwrap();
+    assert_eq!(kept.generation, good.generation);
+    assert_eq!(kept.deformed, good.deformed);
+    h.state_mut().doc.scene.mesh = mesh;
+    h.state_mut().request();
+    settle(&mut h);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(h.state().solution.as_ref().unwrap().bounds_hold);
+}
+
+/// A minute of random drags of random cage vertices, with the space switched between drags:
+/// no panic, every result that reaches the screen holds the bounds at its samples, and every
+/// drag ends on a result proved on the boundary.
+#[test]
+fn a_minute_of_random_drags_shows_only_certified_results() {
+    use bdh_core::spaces::Space;
+    use editor::command::Command;
+    let mut h = harness();
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut random = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let home = h.state().doc.cage_targets().unwrap().to_vec();
+    let start = Instant::now();
+    let (mut shown, mut drags) = (0, 0);
+    let mut last_seen = h.state().solution.as_ref().unwrap().generation;
+    let mut check = |h: &Harness<'static, EditorApp>| {
+        let s = h.state().solution.as_ref().unwrap();
+        if s.generation != last_seen {
+            last_seen = s.generation;
+            shown += 1;
+            assert!(
+                s.bounds_hold,
+                "generation {}: {}",
+                s.generation, s.certificate
+            );
+        }
+        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    };
+    while start.elapsed() < Duration::from_secs(60) {
+        let space = [Space::H, Space::Lpsi, Space::Lnu][(random() * 3.0) as usize % 3];
+        if space != h.state().doc.scene.space {
+            h.state_mut().pending.push(Command::SetSpace(space));
+            settle(&mut h);
+            check(&h);
+        }
+        let index = (random() * home.len() as f64) as usize % home.len();
+        let (from, to) = {
+            let app = h.state();
+            let now = app.doc.cage_targets().unwrap()[index];
+            // A move of up to half a unit, pulled back towards where the vertex started.
+            let goal = [
+                now[0] + random() - 0.5 + 0.3 * (home[index][0] - now[0]),
+                now[1] + random() - 0.5 + 0.3 * (home[index][1] - now[1]),
+            ];
+            (
+                editor::ui::canvas::to_screen(app, app.canvas_rect, now),
+                editor::ui::canvas::to_screen(app, app.canvas_rect, goal),
+            )
+        };
+        h.hover_at(from);
+        h.step();
+        h.drag_at(from);
+        h.step();
+        let steps = 4 + (random() * 12.0) as usize;
+        for k in 1..=steps {
+            h.hover_at(from + (to - from) * (k as f32 / steps as f32));
+            h.step();
+            check(&h);
+            std::thread::sleep(Duration::from_millis((random() * 30.0) as u64));
+        }
+        h.drop_at(to);
+        settle(&mut h);
+        check(&h);
+        drags += 1;
+        let s = h.state().solution.as_ref().unwrap();
+        assert!(
+            s.certificate.contains("bounds proved"),
+            "drag {drags} ended unproved: {}",
+            s.certificate
+        );
+    }
+    assert!(drags >= 5, "only {drags} drags in a minute");
+    assert_ne!(
+        h.state().doc.cage_targets().unwrap(),
+        &home[..],
+        "the drags moved the cage"
+    );
+    eprintln!("{drags} drags, {shown} results shown");
+}
+
+/// A document whose values lie outside the panel sliders' ranges (50k triangles, |A| 3000,
+/// σ 0.005, Σ 20) is shown as it is: drawing the panel neither edits it nor records an undo step.
+#[test]
+fn values_beyond_the_sliders_ranges_are_not_rewritten() {
+    use editor::command::Command;
+    let mut h = harness();
+    let mut doc = h.state().doc.clone();
+    doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 50_000 });
+    doc.scene.samples = Some(bdh_core::scene::SamplesSpec { boundary: 3000 });
+    doc.scene.bounds = bdh_core::scene::BoundsSpec {
+        sigma_min: 0.005,
+        sigma_max: 20.0,
+        k: 0.995,
+    };
+    h.state_mut()
+        .pending
+        .push(Command::Load(Box::new(doc.clone())));
+    settle(&mut h);
+    h.run_steps(4);
+    assert_eq!(h.state().doc.scene, doc.scene);
+    h.state_mut().undo();
+    h.run_steps(2);
+    assert_ne!(
+        h.state().doc.scene,
+        doc.scene,
+        "one undo leaves the loaded scene"
+    );
+}

@@ -143,13 +143,13 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     let (mut sigma, mut big, mut k) = (b.sigma_min, b.sigma_max, b.k);
     let mut changed = false;
     changed |= ui
-        .add(egui::Slider::new(&mut sigma, 0.01..=1.0).text("σ"))
+        .add(clamped(egui::Slider::new(&mut sigma, 0.01..=1.0).text("σ")))
         .changed();
     changed |= ui
-        .add(egui::Slider::new(&mut big, 1.0..=10.0).text("Σ"))
+        .add(clamped(egui::Slider::new(&mut big, 1.0..=10.0).text("Σ")))
         .changed();
     changed |= ui
-        .add(egui::Slider::new(&mut k, 0.0..=0.99).text("k"))
+        .add(clamped(egui::Slider::new(&mut k, 0.0..=0.99).text("k")))
         .changed();
     if changed {
         app.pending.push(Command::SetBounds {
@@ -192,7 +192,9 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     let samples = app.doc.scene.samples.as_ref().map_or(1000, |s| s.boundary);
     let mut s = samples;
     if ui
-        .add(egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|"))
+        .add(clamped(
+            egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|"),
+        ))
         .drag_stopped()
         || (s != samples && !ui.ctx().egui_is_using_pointer())
     {
@@ -201,11 +203,11 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
     let tris = app.doc.scene.mesh.as_ref().map_or(10_000, |m| m.triangles);
     let mut t = tris;
     if ui
-        .add(
+        .add(clamped(
             egui::Slider::new(&mut t, 200..=20_000)
                 .logarithmic(true)
                 .text("triangles"),
-        )
+        ))
         .drag_stopped()
         || (t != tris && !ui.ctx().egui_is_using_pointer())
     {
@@ -381,4 +383,10 @@ pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
             ui.colored_label(color, format!("exported mesh: {}", s.mesh_certificate));
         }
     }
+}
+
+/// A slider whose own edits stay in its range while a document's value outside it (a scene
+/// with 50k triangles, a σ of 0.005) is shown as it is, not rewritten by being drawn.
+fn clamped(slider: egui::Slider<'_>) -> egui::Slider<'_> {
+    slider.clamping(egui::SliderClamping::Edits)
 }
