@@ -92,24 +92,32 @@ fn from_nothing(c: &mut Criterion) {
     for (cage, samples) in [(50, 300), (150, 1000)] {
         for space in [Space::H, Space::Lpsi, Space::Lnu] {
             let scene = scene(cage, samples, space);
-            let (p, setup_ms) = run(&scene);
-            let t = p.timings;
-            eprintln!(
-                "{} cage {cage} |A| {samples}: setup {setup_ms:.0} ms, reference {:.0}, solve {:.0}, integrate {:.0}, certificate {:.0}, projection {:.0} ms; {} rounds, certified {}, solves {:?}",
-                space.name(),
-                t.reference,
-                t.solve,
-                t.integrate,
-                t.certificate,
-                t.total,
-                p.resampling_rounds,
-                p.result.as_ref().is_some_and(|r| r.certificate.bounds_hold),
-                p.solves
-                    .iter()
-                    .map(|s| (s.name, s.backend, s.iterations))
-                    .collect::<Vec<_>>()
-            );
+            let mut printed = false;
             group.bench_function(format!("{}_cage{cage}_a{samples}", space.name()), |b| {
+                // The stages once, only for the benches the filter runs.
+                if !std::mem::replace(&mut printed, true) {
+                        let (p, setup_ms) = run(&scene);
+                        let t = p.timings;
+                        eprintln!(
+                            "{} cage {cage} |A| {samples}: setup {setup_ms:.0} ms, reference {:.0}, solve {:.0}, integrate {:.0}, certificate {:.0}, projection {:.0} ms; {} rounds {:?}, certified {}, solves {:?}",
+                            space.name(),
+                            t.reference,
+                            t.solve,
+                            t.integrate,
+                            t.certificate,
+                            t.total,
+                            p.resampling_rounds,
+                        p.rounds
+                            .iter()
+                            .map(|r| (r.samples, r.excess, r.proof))
+                            .collect::<Vec<_>>(),
+                            p.result.as_ref().is_some_and(|r| r.certificate.bounds_hold),
+                            p.solves
+                                .iter()
+                                .map(|s| (s.name, s.backend, s.iterations))
+                                .collect::<Vec<_>>()
+                        );
+                }
                 b.iter(|| run(black_box(&scene)))
             });
         }

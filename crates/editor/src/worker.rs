@@ -433,4 +433,58 @@ mod tests {
         );
         assert!(s.bounds_hold, "{}", s.certificate);
     }
+
+    /// A seeded sequence of drag updates (cage moves in each space, checked at the samples
+    /// only) holds the bounds at every check, the mesh vertices included.
+    #[test]
+    fn drag_updates_hold_at_the_mesh_vertices() {
+        let mut doc = Document::built_in();
+        let (mut cache, mut references) = (None, ReferenceCache::default());
+        let (cancel, stats) = (Arc::new(AtomicBool::new(false)), Stats::default());
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut random = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let home = doc.cage_targets().unwrap().to_vec();
+        let mut generation = 0;
+        for space in [Space::H, Space::Lpsi, Space::Lnu] {
+            doc.scene.space = space;
+            for step in 0..40 {
+                let fresh = step == 0;
+                if !fresh {
+                    let cage = cache
+                        .as_ref()
+                        .map(|c: &(String, PathBuf, Discretization)| c.2.cage.vertices().to_vec());
+                    let index = (random() * home.len() as f64) as usize % home.len();
+                    let now = doc.cage_targets().unwrap()[index];
+                    let target = [
+                        now[0] + 0.4 * (random() - 0.5) + 0.3 * (home[index][0] - now[0]),
+                        now[1] + 0.4 * (random() - 0.5) + 0.3 * (home[index][1] - now[1]),
+                    ];
+                    crate::command::Command::MoveCageTarget { index, target }
+                        .apply(&mut doc, &cage.unwrap())
+                        .unwrap();
+                }
+                generation += 1;
+                let req = Request {
+                    generation,
+                    scene: doc.scene.clone(),
+                    base: doc.base.clone(),
+                    fresh,
+                };
+                match solve(&req, &mut cache, &mut references, &cancel, &stats) {
+                    Outcome::Done(s) => assert!(
+                        s.bounds_hold,
+                        "{} update {step}: {}",
+                        space.name(),
+                        s.certificate
+                    ),
+                    Outcome::Failed { message, .. } => panic!("{message}"),
+                }
+            }
+        }
+    }
 }

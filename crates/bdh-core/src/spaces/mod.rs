@@ -40,6 +40,20 @@ pub(crate) mod test_bend {
 
     /// The bar [0,6]×[0,1] bent by `degrees` plus `conj(0.35 z)`, on a small mesh.
     pub(crate) fn bent(degrees: f64) -> (Discretization, HarmonicMap) {
+        bent_with(
+            degrees,
+            ProjectionSettings {
+                boundary_samples: 200,
+                ..Default::default()
+            },
+        )
+    }
+
+    /// [`bent`] discretized with `settings`.
+    pub(crate) fn bent_with(
+        degrees: f64,
+        settings: ProjectionSettings,
+    ) -> (Discretization, HarmonicMap) {
         let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
         let cage = Cage::offset(
             &poly,
@@ -71,10 +85,6 @@ pub(crate) mod test_bend {
         )
         .unwrap();
         let root = mesh.extra_vertices()[0];
-        let settings = ProjectionSettings {
-            boundary_samples: 200,
-            ..Default::default()
-        };
         (Discretization::new(poly, cage, mesh, root, settings), g)
     }
 }
@@ -138,11 +148,18 @@ pub struct ProjectionSettings {
     pub lambda: f64,
     /// Rounds of adding violated dense samples to A and solving again.
     pub max_resampling_rounds: usize,
+    /// The relative margin ([`tightened`]) by which a projection's first round imposes the
+    /// bounds at the samples. A map that meets its bounds exactly at the samples exceeds them a
+    /// little between them; starting inside by this much lets most projections hold everywhere
+    /// without a resampling round, at the price of results up to this much inside the bounds.
+    /// 0 imposes the bounds as given and leaves every margin to the rounds.
+    pub initial_margin: f64,
     /// Relative tolerance of the certificate (`σ_f >= σ(1 - tol)`, `Σ_f <= Σ(1 + tol)`,
     /// `k_f <= k + tol · max(k, 1e-3)`).
     pub tolerance: f64,
     /// Prove the bounds on the boundary ([`crate::proof`]) in each certificate. The editor's
-    /// drag updates check the samples only, and the projection a drag ends on proves.
+    /// drag updates check the samples only (and prove only where the mesh vertices find a
+    /// violation the dense samples miss), and the projection a drag ends on proves.
     pub prove: bool,
     /// Leave what a next drag starts from after a projection that does not need it for its
     /// own result (Lν's chord restart point after a projection that ended on the cones); a
@@ -158,6 +175,7 @@ impl Default for ProjectionSettings {
             quadrature_points: 3,
             lambda: 1.0,
             max_resampling_rounds: 8,
+            initial_margin: 0.01,
             tolerance: 1e-4,
             prepare_drag: true,
             prove: true,
@@ -987,7 +1005,11 @@ impl Discretization {
             bounds,
             self.settings.tolerance,
         );
-        if self.settings.prove {
+        // A map that holds at the dense samples but not at a mesh vertex violates the bounds
+        // between the dense samples (Chen-Weber Theorem 4): the proof finds where, even when
+        // only the samples were asked for, so that a resampling round can add those points.
+        let between = !certificate.bounds_hold && certificate.violated_dense.is_empty();
+        if self.settings.prove || between {
             certificate.proof = Some(self.prove(map, &dense, bounds));
         }
         certificate
@@ -1384,10 +1406,11 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// The loop shared by the spaces: solve on the current samples, integrate, certify; while the
-/// dense check fails, add (up to |A|/2 of) the violated dense samples to A, tighten the bounds
-/// imposed at the samples by a margin of 1.5× the worst relative excess seen so far (see
-/// [`tightened`]), and solve again, at most `max_resampling_rounds` times. The certificate always
+/// The loop shared by the spaces: solve on the current samples with the bounds tightened by
+/// [`ProjectionSettings::initial_margin`] (or the margin a drag carries, if larger), integrate,
+/// certify; while the dense check fails, add (up to |A|/2 of) the violated dense samples to A,
+/// tighten the bounds imposed at the samples by a margin of 1.5× the larger of the margin and
+/// the worst relative excess seen so far (see [`tightened`]), and solve again, at most `max_resampling_rounds` times. The certificate always
 /// measures against the user's bounds.
 pub(crate) fn project_with_resampling(
     disc: &mut Discretization,
@@ -1408,7 +1431,7 @@ pub(crate) fn project_with_resampling(
         disc.reset_samples();
     }
     let mut warm = std::mem::take(&mut disc.warm).for_projection(space, bounds);
-    let mut margin = warm.margin;
+    let mut margin = warm.margin.max(disc.settings.initial_margin);
     let mut diagnostics = Diagnostics::default();
     let mut round_log = Vec::new();
     let start = Instant::now();
@@ -1992,5 +2015,31 @@ mod tests {
                 assert!((a - b).abs() < 1e-9, "{degrees}°: θ {a} vs {b}");
             }
         }
+    }
+
+    /// A projection checked at the samples only, whose dense samples are A itself, meets the
+    /// bounds at A and exceeds them between; the mesh's boundary vertices find that, and the
+    /// proof run for it locates the violation so that resampling rounds remove it.
+    #[test]
+    fn a_violation_only_a_vertex_finds_is_resampled() {
+        let (mut disc, g) = test_bend::bent_with(
+            60.0,
+            ProjectionSettings {
+                boundary_samples: 120,
+                certificate_density: 1,
+                initial_margin: 0.0,
+                prove: false,
+                ..Default::default()
+            },
+        );
+        let bounds = Bounds {
+            sigma: 0.8,
+            big_sigma: 1.25,
+            k: 0.2,
+        };
+        let p = h::project(&mut disc, &g, &bounds, &crate::ipm::Ipm::default());
+        let cert = &p.result.as_ref().expect("a map").certificate;
+        assert!(cert.bounds_hold, "{}", cert.describe());
+        assert!(p.resampling_rounds > 0, "{:?}", p.rounds);
     }
 }
