@@ -4,7 +4,7 @@
 use bdh_core::conic::Clarabel;
 use bdh_core::distortion::Bounds;
 use bdh_core::spaces::l_psi::PositionalConstraint;
-use bdh_core::spaces::{Discretization, ProjectedMap, Projection, l_nu, l_psi};
+use bdh_core::spaces::{self, Discretization, ProjectedMap, Projection, Space, l_nu, l_psi};
 use bdh_core::{Complex64, c};
 
 mod common;
@@ -252,15 +252,11 @@ fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
             assert!(b.iterations <= a.iterations, "{name}");
         }
     }
-    for space in ["h", "lnu", "lpsi"] {
+    for space in [Space::H, Space::Lnu, Space::Lpsi] {
         let mut d = disc.clone();
         for degrees in [300.0, 301.0, 302.0] {
             let g = bent_bar(d.cage.vertices(), degrees, 0.3);
-            let p = match space {
-                "h" => h::project(&mut d, &g, &bounds, &interactive),
-                "lnu" => l_nu::project(&mut d, &g, &bounds, &interactive),
-                _ => l_psi::project(&mut d, &g, &[], &bounds, &interactive),
-            };
+            let p = spaces::project(space, &mut d, &g, &[], &bounds, &interactive).unwrap();
             holds(&p);
         }
     }

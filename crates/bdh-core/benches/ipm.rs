@@ -17,7 +17,7 @@ use std::hint::black_box;
 use bdh_core::conic::{Clarabel, ConicProblem, ConicSolver};
 use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::ipm::Ipm;
-use bdh_core::spaces::{Discretization, Projection, ReferenceSamples, h, l_nu, l_psi};
+use bdh_core::spaces::{self, Discretization, Projection, ReferenceSamples, Space, h, l_psi};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 #[path = "bend.rs"]
@@ -30,24 +30,20 @@ fn bent(g: &HarmonicMap, degrees: f64) -> HarmonicMap {
 }
 
 /// A projection with the default tolerances (1e-8).
-fn project(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+fn project(space: Space, d: &mut Discretization, g: &HarmonicMap) -> Projection {
     project_with(space, d, g, &Ipm::default())
 }
 
 /// A drag's update as the editor's worker makes it: the interactive tolerances
 /// ([`Ipm::interactive`]), and the certificate at the samples without the boundary proof (the
 /// projection a drag ends on proves).
-fn drag(space: &str, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+fn drag(space: Space, d: &mut Discretization, g: &HarmonicMap) -> Projection {
     d.settings.prove = false;
     project_with(space, d, g, &Ipm::default().interactive())
 }
 
-fn project_with(space: &str, d: &mut Discretization, g: &HarmonicMap, ipm: &Ipm) -> Projection {
-    match space {
-        "h" => h::project(d, g, &BOUNDS, ipm),
-        "lpsi" => l_psi::project(d, g, &[], &BOUNDS, ipm),
-        _ => l_nu::project(d, g, &BOUNDS, ipm),
-    }
+fn project_with(space: Space, d: &mut Discretization, g: &HarmonicMap, ipm: &Ipm) -> Projection {
+    spaces::project(space, d, g, &[], &BOUNDS, ipm).expect("a space that projects")
 }
 
 fn describe(p: &Projection, ms: f64) -> String {
@@ -74,7 +70,7 @@ fn describe(p: &Projection, ms: f64) -> String {
 
 /// The discretization a projection of the bend leaves behind, warm for the next drag (as the
 /// editor leaves it: with the interactive tolerances).
-fn warmed(space: &str, disc: &Discretization, g: &HarmonicMap) -> Discretization {
+fn warmed(space: Space, disc: &Discretization, g: &HarmonicMap) -> Discretization {
     let mut d = disc.clone();
     drag(space, &mut d, g);
     d
@@ -136,10 +132,11 @@ fn ipm(c: &mut Criterion) {
         group.bench_function(format!("lpsi_lp_simplex_drag_cage{cage}_a{samples}"), |b| {
             b.iter(|| moved_pl.minimise(Some(&cold.vertex), black_box(&zero), 100_000))
         });
-        for space in ["h", "lpsi"] {
+        for space in [Space::H, Space::Lpsi] {
+            let name = space.name();
             let p = project(space, &mut disc.clone(), &g);
             eprintln!(
-                "{space} projection cage {cage} |A| {samples}: {:?}, {} rounds, {:?}, solves {:?}",
+                "{name} projection cage {cage} |A| {samples}: {:?}, {} rounds, {:?}, solves {:?}",
                 p.status,
                 p.resampling_rounds,
                 p.timings,
@@ -148,7 +145,7 @@ fn ipm(c: &mut Criterion) {
                     .map(|s| (s.name, s.iterations, s.ms as u32, s.backend))
                     .collect::<Vec<_>>()
             );
-            group.bench_function(format!("{space}_projection_cage{cage}_a{samples}"), |b| {
+            group.bench_function(format!("{name}_projection_cage{cage}_a{samples}"), |b| {
                 b.iter_batched(
                     || disc.clone(),
                     |mut d| project(space, &mut d, &g),
@@ -161,11 +158,11 @@ fn ipm(c: &mut Criterion) {
             let start = std::time::Instant::now();
             let p = drag(space, &mut warm.clone(), &moved);
             eprintln!(
-                "{space} drag cage {cage} |A| {samples} (now {}): {}",
+                "{name} drag cage {cage} |A| {samples} (now {}): {}",
                 warm.a.len(),
                 describe(&p, start.elapsed().as_secs_f64() * 1e3)
             );
-            group.bench_function(format!("{space}_drag_cage{cage}_a{samples}"), |b| {
+            group.bench_function(format!("{name}_drag_cage{cage}_a{samples}"), |b| {
                 b.iter_batched(
                     || warm.clone(),
                     |mut d| drag(space, &mut d, &moved),
@@ -176,10 +173,10 @@ fn ipm(c: &mut Criterion) {
         // Lν: the first drag after a projection (whose solves were on the exponential cones,
         // through the IPM's nonsymmetric scaling), printed at both sizes, sampled at the small
         // one.
-        let warm = warmed("lnu", &disc, &g);
+        let warm = warmed(Space::Lnu, &disc, &g);
         let moved = bent(&g, 331.0);
         let start = std::time::Instant::now();
-        let p = drag("lnu", &mut warm.clone(), &moved);
+        let p = drag(Space::Lnu, &mut warm.clone(), &moved);
         eprintln!(
             "lnu drag cage {cage} |A| {samples}: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
@@ -188,7 +185,7 @@ fn ipm(c: &mut Criterion) {
             group.bench_function(format!("lnu_drag_cage{cage}_a{samples}"), |b| {
                 b.iter_batched(
                     || warm.clone(),
-                    |mut d| drag("lnu", &mut d, &moved),
+                    |mut d| drag(Space::Lnu, &mut d, &moved),
                     BatchSize::LargeInput,
                 )
             });
@@ -201,18 +198,18 @@ fn ipm(c: &mut Criterion) {
         // the last one's point.
         let mut steady = warm.clone();
         for degrees in [331.0, 332.0, 333.0] {
-            drag("lnu", &mut steady, &bent(&g, degrees));
+            drag(Space::Lnu, &mut steady, &bent(&g, degrees));
         }
         let next = bent(&g, 334.0);
         let start = std::time::Instant::now();
-        let p = drag("lnu", &mut steady.clone(), &next);
+        let p = drag(Space::Lnu, &mut steady.clone(), &next);
         eprintln!(
             "lnu drag after drags cage {cage} |A| {samples}: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
         // The same drag with the default tolerances (1e-8), for comparison.
         let start = std::time::Instant::now();
-        let p = project("lnu", &mut steady.clone(), &next);
+        let p = project(Space::Lnu, &mut steady.clone(), &next);
         eprintln!(
             "lnu drag after drags cage {cage} |A| {samples}, tolerances 1e-8: {}",
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
@@ -220,7 +217,7 @@ fn ipm(c: &mut Criterion) {
         group.bench_function(format!("lnu_drag_after_drag_cage{cage}_a{samples}"), |b| {
             b.iter_batched(
                 || steady.clone(),
-                |mut d| drag("lnu", &mut d, &next),
+                |mut d| drag(Space::Lnu, &mut d, &next),
                 BatchSize::LargeInput,
             )
         });
@@ -236,7 +233,7 @@ fn ipm(c: &mut Criterion) {
         let mut d = steady.clone();
         let (start, mut iterations) = (std::time::Instant::now(), Vec::new());
         for moved in &back_and_forth {
-            iterations.push(drag("lnu", &mut d, moved).iterations());
+            iterations.push(drag(Space::Lnu, &mut d, moved).iterations());
         }
         eprintln!(
             "lnu long drag cage {cage} |A| {samples}: {:.0} ms an update, iterations {iterations:?}",
@@ -246,7 +243,11 @@ fn ipm(c: &mut Criterion) {
         group.bench_function(format!("lnu_long_drag_cage{cage}_a{samples}"), |b| {
             b.iter(|| {
                 k += 1;
-                drag("lnu", &mut d, &back_and_forth[k % back_and_forth.len()])
+                drag(
+                    Space::Lnu,
+                    &mut d,
+                    &back_and_forth[k % back_and_forth.len()],
+                )
             })
         });
     }
@@ -260,9 +261,9 @@ fn ipm(c: &mut Criterion) {
         (300, 40_000),
     ] {
         let (disc, g) = setup_with(50, samples, triangles);
-        let warm = warmed("h", &disc, &g);
+        let warm = warmed(Space::H, &disc, &g);
         let start = std::time::Instant::now();
-        let p = drag("h", &mut warm.clone(), &bent(&g, 331.0));
+        let p = drag(Space::H, &mut warm.clone(), &bent(&g, 331.0));
         eprintln!(
             "scaling h drag cage 50 |A| {samples} (now {}) triangles {}: {}",
             warm.a.len(),

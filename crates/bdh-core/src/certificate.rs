@@ -259,4 +259,80 @@ mod tests {
         // Σ = 2.5 exceeds 2 by 25%; k = 0.25 is within 0.3.
         assert_eq!((w.quantity, w.set, w.index), ("sigma_max", "boundary", 1));
     }
+
+    /// A hexagonal fan around the origin: ring vertex `k` at angle `k·60°`, and the identity's
+    /// derivatives at every vertex (the smooth map is not what these tests vary).
+    fn fan() -> (Vec<Complex64>, Vec<[u32; 3]>, Vec<Wirtinger>) {
+        let mut pts = vec![c(0.0, 0.0)];
+        pts.extend(
+            (0..6).map(|k| Complex64::from_polar(1.0, k as f64 * std::f64::consts::FRAC_PI_3)),
+        );
+        let tris = (0..6u32).map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
+        let id = vec![
+            Wirtinger {
+                fz: c(1.0, 0.0),
+                fzbar: c(0.0, 0.0),
+            };
+            pts.len()
+        ];
+        (pts, tris, id)
+    }
+
+    fn certify(
+        pts: &[Complex64],
+        deformed: &[Complex64],
+        tris: &[[u32; 3]],
+        id: &[Wirtinger],
+    ) -> Certificate {
+        let bounds = Bounds {
+            sigma: 0.5,
+            big_sigma: 2.0,
+            k: 0.3,
+        };
+        let input = CertificateInput {
+            dense: &pts[1..],
+            dense_derivatives: &id[1..],
+            vertex_derivatives: id,
+            source: pts,
+            deformed,
+            triangles: tris,
+            boundary: None,
+        };
+        Certificate::new(input, &bounds, 1e-6)
+    }
+
+    /// Moving the fan's centre past a ring edge flips the triangle on that edge, and the centre's
+    /// image angle sum is no longer 2π; the flips are reported beside `bounds_hold`, which the
+    /// samples decide.
+    #[test]
+    fn a_centre_moved_past_an_edge_flips_its_triangle() {
+        let (pts, tris, id) = fan();
+        let cert = certify(&pts, &pts, &tris, &id);
+        assert_eq!((cert.flipped_triangles, cert.bad_angle_vertices), (0, 0));
+        assert!(cert.bounds_hold, "{}", cert.describe());
+        // The edge from ring vertex 0 (1, 0) to 1 (1/2, √3/2) has its midpoint at distance
+        // √3/2 ≈ 0.87 from the centre, in direction 30°: the centre moved to 1.2 there lies
+        // beyond it.
+        let mut moved = pts.clone();
+        moved[0] = Complex64::from_polar(1.2, std::f64::consts::FRAC_PI_6);
+        let cert = certify(&pts, &moved, &tris, &id);
+        assert_eq!(cert.flipped_triangles, 1, "{}", cert.describe());
+        assert_eq!(cert.bad_angle_vertices, 1, "{}", cert.describe());
+        assert!(cert.bounds_hold, "the samples hold: {}", cert.describe());
+    }
+
+    /// The ring wound twice around the centre (vertex `k` to angle `k·120°`): every triangle keeps
+    /// its orientation, but the centre's image angle sum is 4π, a branch point no flip count
+    /// sees.
+    #[test]
+    fn a_ring_wound_twice_has_no_flip_but_a_bad_angle_sum() {
+        let (pts, tris, id) = fan();
+        let mut wound = pts.clone();
+        for k in 0..6 {
+            wound[1 + k] = Complex64::from_polar(1.0, 2.0 * k as f64 * std::f64::consts::FRAC_PI_3);
+        }
+        let cert = certify(&pts, &wound, &tris, &id);
+        assert_eq!(cert.flipped_triangles, 0, "{}", cert.describe());
+        assert_eq!(cert.bad_angle_vertices, 1, "{}", cert.describe());
+    }
 }

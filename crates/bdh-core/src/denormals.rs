@@ -5,9 +5,7 @@
 //! registers, including the padding rows of column-major storage, and faer does not clear that
 //! padding: it holds whatever the reused heap memory held. The bit patterns of small integers
 //! (indices, counts) are subnormal doubles, and every arithmetic operation on a subnormal costs a
-//! microcode assist. Measured on the Lψ LP at |A| = 300 (nd = 100): the product `RRᵀ` took
-//! 3 ms with such garbage in its padding and 0.16 ms without, the same values in the logical
-//! entries. With the x86 flags FTZ (flush results to zero) and DAZ (treat subnormal inputs as
+//! microcode assist, an order of magnitude on the dense products (docs/tuning.md). With the x86 flags FTZ (flush results to zero) and DAZ (treat subnormal inputs as
 //! zero) set, the padding costs nothing; the logical entries only lose values below 2.2e-308,
 //! far below any tolerance of the solver.
 //!

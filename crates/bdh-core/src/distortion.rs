@@ -219,7 +219,7 @@ impl PlDistortion {
     }
 
     /// [`Self::new`] with the boundary vertices given (`boundary[v]`), as a mesh knows them:
-    /// finding them from the edges takes a hash map of every edge, 1 ms at 10k triangles.
+    /// finding them from the edges takes a hash map of every edge.
     pub fn with_boundary(
         source: &[Complex64],
         target: &[Complex64],

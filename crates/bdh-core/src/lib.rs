@@ -18,13 +18,20 @@
 //! - [`reference`](mod@reference): reference maps g (harmonic, Cauchy cage, point-to-point, ARAP, PL maps).
 //! - [`argument`]: argument extraction (Section 6.3, Algorithm 4).
 //! - [`conic`]: the solver-neutral conic problem and the clarabel back end.
+//! - [`ipm`]: the structure-exploiting interior-point back end for the spaces' conic problems.
 //! - [`piecewise_linear`]: sums of convex piecewise-linear functions (the LP (28)) by a warm-startable simplex.
-//! - [`integration`]: Gauss-Legendre integration of `Φ'` along the spanning tree.
+//! - [`integration`]: Gauss-Lobatto integration of `Φ'` along the spanning tree.
 //! - [`certificate`]: distortion measured where the bounds were not imposed.
+//! - [`proof`]: the bounds proved on the boundary between samples (with Chen-Weber Theorem 4,
+//!   everywhere).
 //! - [`spaces`]: the projections via H, Lν and Lψ (Algorithms 1-3) and their precomputation.
+//! - [`limits`]: the largest input a setup takes on.
 //! - [`scene`]: the scene format `bdh-scene/1`.
 //! - [`corpus`]: seeded random scenes for evaluation.
+//! - [`examples`]: the test and bench scenes (the bent bar, the disk, the square with a zero).
+//! - [`export`]: the exported mesh, refined where a triangle misses the bounds.
 //! - [`obj`]: Wavefront OBJ output of meshes and their deformations.
+//! - [`map_file`]: the `bdh-map/1` file of a projected map.
 //!
 //! Points of the plane are complex numbers `z = x + iy` ([`num_complex::Complex64`]) throughout.
 
@@ -36,6 +43,7 @@ pub mod conic;
 pub mod corpus;
 mod denormals;
 pub mod distortion;
+pub mod examples;
 pub mod export;
 pub mod harmonic_map;
 pub mod integration;

@@ -406,6 +406,32 @@ impl Scene {
         })
     }
 
+    /// The set-up of this scene on `disc`, which an earlier set-up of a scene with the same
+    /// shape, cage, mesh, anchor, handle sources and samples made (a drag keeps it, with what
+    /// its projections added): only the reference, from `cache`'s kept systems, and the bounds
+    /// are made anew.
+    pub fn setup_on(
+        &self,
+        disc: Discretization,
+        cache: &mut ReferenceCache,
+    ) -> Result<SceneSetup, SceneError> {
+        let offset = usize::from(self.anchor.is_some());
+        let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
+        let reference = self.reference_map_cached(
+            &disc.polygon,
+            &disc.cage,
+            Some((&disc.mesh, &handle_vertices)),
+            cache,
+        )?;
+        Ok(SceneSetup {
+            bounds: self.bounds()?,
+            discretization: disc,
+            reference,
+            space: self.space,
+            handle_vertices,
+        })
+    }
+
     /// The cage of the scene for `polygon`: explicit points or the offset cage.
     pub fn cage(&self, polygon: &Polygon) -> Result<Cage, SceneError> {
         Ok(match &self.cage {

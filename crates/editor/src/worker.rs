@@ -218,28 +218,9 @@ fn solve(
         }
     } else {
         let disc = cache.as_ref().expect("cached").2.clone();
-        let polygon = disc.polygon.clone();
-        let offset = usize::from(req.scene.anchor.is_some());
-        let handle_vertices = disc.mesh.extra_vertices()[offset..].to_vec();
-        let reference = match req.scene.reference_map_cached(
-            &polygon,
-            &disc.cage,
-            Some((&disc.mesh, &handle_vertices)),
-            references,
-        ) {
-            Ok(r) => r,
+        match req.scene.setup_on(disc, references) {
+            Ok(s) => s,
             Err(e) => return fail(e.to_string()),
-        };
-        let bounds = match req.scene.bounds() {
-            Ok(b) => b,
-            Err(e) => return fail(e.to_string()),
-        };
-        SceneSetup {
-            discretization: disc,
-            reference,
-            bounds,
-            space: req.scene.space,
-            handle_vertices,
         }
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;

@@ -211,17 +211,10 @@ fn bend_at(doc: &mut editor::document::Document, cage: usize, samples: usize) {
         let poly = doc.polygon().unwrap();
         doc.scene.cage(&poly).unwrap().vertices().to_vec()
     };
-    let theta = 250f64.to_radians();
-    let r = 6.0 / theta;
     let targets = cage_vertices
         .iter()
-        .map(|z| {
-            let w = bdh_core::c(0.0, r)
-                + (r - z.im)
-                    * bdh_core::Complex64::from_polar(
-                        1.0,
-                        z.re / 6.0 * theta - std::f64::consts::FRAC_PI_2,
-                    );
+        .map(|&z| {
+            let w = bdh_core::examples::bend(z, 250.0);
             [w.re, w.im]
         })
         .collect();

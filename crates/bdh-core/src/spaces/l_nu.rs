@@ -10,45 +10,25 @@
 //! the last is the exponential cone `(ln σ - Re l(p_i), 1, 1 - t_i) ∈ K_exp` (i.e.
 //! `σ e^{-Re l} <= 1 - t_i`). Each `t_i` carries the objective weight `1e-9`, which pins it to
 //! `|ν(p_i)|` where no bound is active: without it `t_i` ranges over an interval there, and the
-//! interior-point end game crawls towards that interval's centre (on the bench bend, drags took
-//! 51-57 iterations with a slack variable `e_i` for `1 - t_i`, 26-42 in this form).
+//! interior-point end game crawls towards that interval's centre.
 //!
-//! A drag knows where `Re l(p_i)` was: the last value `c_i` a solve found at each sample (kept
-//! across solves and projections until A changes). Where every sample of the working set has
-//! one, the exponential cone is replaced by six chords of `1 - σ e^{-x}` with nodes `ln σ`,
-//! `c_i ∓ 4w`, `c_i ∓ w`, `c_i`, `ln Σ` (`w = 1e-3`): `t_i <=` each chord. The chords lie below
-//! the concave curve, so their solution meets the σ bound exactly as the cone does, and the
-//! problem is an SOCP (10-11 iterations from a restart on the bench bend, instead of 26-42 with
-//! the cones). Where the chords cost more than `1e-7` of the objective to first order (the
-//! binding chords' duals times their distances below the curve, `chord_loss`, tested against
-//! the chord and cone optima), the chords are centred again at the new values and the problem
-//! solved again, from the last round's iterate near relative gap 1e-4; after three tries the
-//! cones are used. (Re-centring whenever a binding chord lay more than 1e-7 below the curve
-//! took two rounds in most cage-150 drags, for a gain of 3e-8 of the objective.) A drag takes
-//! the working set of the restart point where that covers its initial set
-//! (`working_set::adopt_restart_set`), so that it restarts (at cage 150 the set had shrunk by
-//! one sample, and every drag began from the default start), else the samples with a centre if
-//! not much larger (`adopt_set`). The objective stays within 1e-6 of the cones' optimum on a
-//! 1° drag of the test bend (tested). A projection whose last solve was on the cones (the
-//! first one, or a drag whose set took samples without a centre) solves the chord problem once
-//! more, on the set the next drag will start from, for its restart point alone
-//! (`leave_chord_restart`): the first drag after a projection then restarts like any other
-//! (bench bend: 23 -> 9 iterations at cage 50, 30 -> 8 at cage 150, for about one cold chord
-//! solve more in the projection).
+//! Chords: a drag knows where `Re l(p_i)` was, the last value `c_i` a solve found at each sample.
+//! Where every sample of the working set has one, the exponential cone is replaced by six chords
+//! of `1 - σ e^{-x}` with nodes `ln σ`, `c_i ∓ 4w`, `c_i ∓ w`, `c_i`, `ln Σ` (`w = 1e-3`):
+//! `t_i <=` each chord. The chords lie below the concave curve, so their solution meets the σ
+//! bound exactly as the cone does, and the problem is an SOCP, which restarts. Where the chords
+//! cost more than `1e-7` of the objective to first order (the binding chords' duals times their
+//! distances below the curve, `chord_loss`), they are centred again at the new values and the
+//! problem solved again; after three tries the cones are used. A projection whose last solve
+//! was on the cones solves the chord problem once more, on the set the next drag will start
+//! from, for its restart point alone (`leave_chord_restart`). The chord problem is kept between
+//! drags as a [`crate::conic::EditableProblem`]: a drag on the same set rewrites only its
+//! right-hand side and the chords' coefficients of `t_i` (`edit_chords`).
 //!
-//! The chord problem is kept between drags (`working_set::Carried::kept`, a slot shared by
-//! clones of the discretization) as a [`crate::conic::EditableProblem`]: a drag on the same
-//! set rewrites its right-hand side and the chords' coefficients of `t_i` (`edit_chords`,
-//! tested equal to a fresh build), and the interior-point back end, which follows the
-//! problem's lineage, reads only those entries.
-//!
-//! `E_ν` over all |B| ≈ 10k interior samples makes the problem huge; it is taken over a
-//! farthest-point subsample S of three samples per real degree of freedom of ν, at most 500
-//! (`INTERIOR_PER_DOF`, `INTERIOR_SUBSAMPLE_MAX`), each weighted by the number of samples of B
-//! in its Voronoi cell, so the energy keeps its scale and each part of the domain its share.
-//! On the bench bend the full objective `E_l + λ_ν Σ_B |ν - ν_g|` changes by +0.33% at cage 50
-//! (|S| 300) and +1.5% at cage 150 (500); with the uniform weight |B|/|S| used before, 300
-//! samples gave +1.14% at cage 50, 500 +0.27%.
+//! `E_ν` is taken over a farthest-point subsample S of B, three samples per real degree of
+//! freedom of ν and at most 500 (`INTERIOR_PER_DOF`, `INTERIOR_SUBSAMPLE_MAX`), each weighted by
+//! the number of samples of B in its Voronoi cell, so that the energy keeps its scale and each
+//! part of the domain its share. The experiments behind these choices are in docs/tuning.md.
 //!
 //! Then `f_z = e^{l}`, `conj(f_z̄) = ν e^{l}`; Φ and Ψ by Gauss-Legendre integration along the
 //! spanning tree with `Φ(z0) = g(z0)`, `Ψ(z0) = 0`.
@@ -444,10 +424,8 @@ fn chord_loss(
 }
 
 /// A set more than this many times its restart point's is solved from the default start
-/// instead of [`grown_start`]: in the editor's tight-bounds nudge at cage 150 the set grew from
-/// 494 samples to all 1033 of A, and the solve from the grown point took 45-53 iterations
-/// against 33 from the default start. (Growths of a few samples, as in the long drags, are far
-/// below it.)
+/// instead of [`grown_start`]: a point extended to that many new samples is far from its
+/// problem, and a cold start is faster (docs/tuning.md).
 const GROWN_START_MAX: f64 = 1.5;
 
 /// A start for the chord problem on `set`, a working set grown from `old` (a strict subset), from

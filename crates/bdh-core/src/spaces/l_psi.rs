@@ -191,8 +191,8 @@ fn vertex_log_fit(
 
 /// Solves (28): by the warm-started simplex when the solver allows it (falling back to the
 /// solver), else as the conic LP [`log_lp`]. Without a vertex to start from, the solver's
-/// optimum of the conic LP places the simplex's first vertex (on the bench bend at cage 150
-/// the simplex alone took 1142 pivots, 0.5-0.7 s, the interior-point method 0.33 s).
+/// optimum of the conic LP places the simplex's first vertex (from nothing the simplex takes
+/// many more pivots than the interior-point method takes time).
 fn solve_log_lp(
     disc: &Discretization,
     ln_gz: &[f64],

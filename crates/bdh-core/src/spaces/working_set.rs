@@ -77,14 +77,8 @@ impl WarmStart {
     /// set, moved to its samples' new indices, and the added samples (which lie where the
     /// certificate found the bounds violated); a problem that kept no set, its active samples.
     /// Restart points, analyses, Lν's chord centres and the LP's vertex are of the old A and
-    /// go. Lν's projections then solve once per round instead of growing their set in each:
-    /// the bench bend's 113 -> 98 iterations at cage 50 and 187 -> 137 at cage 150 (4.1 s
-    /// instead of 5.9), the editor's tight-bounds scene at cage 150 296 -> 218 (6.4 s instead
-    /// of 7.9); Lψ's second round at cage 150 one ψ solve instead of two; H the same
-    /// iterations. (Carrying the chord centres too, an added sample's the mean of its
-    /// neighbours', took the tight-bounds projection to about 185 iterations but the bench
-    /// bend's to 184 at cage 50 and over 270 at cage 150: with the bounds tightened by the
-    /// round's margin the centres are off, and three chord rounds fail before the cones.)
+    /// go. Lν's projections then solve once per round instead of growing their set in each
+    /// (docs/tuning.md).
     pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>]) {
         let mut to = vec![usize::MAX; from.len()];
         for (j, f) in from.iter().enumerate() {
@@ -155,11 +149,7 @@ pub(crate) struct Carried {
 
 /// The initial working set `start`, replaced by the set of the carried restart point when that
 /// contains `start`, whatever its size: a superset is as good a working set, and on it the
-/// restart applies, which saves most iterations. In the editor's tight-bounds drag Lν's initial
-/// set of 180 samples grew to 355 in every drag; with a limit of a quarter more, each drag
-/// solved twice from the default start (20 + 30 iterations) where it now restarts on the 355
-/// (7); at cage 150 the median drag-to-screen went from 3.3 s (a limit of twice the start) to
-/// 1.4-1.6 s. Sets shrink when a solve from the default start (a start the set does not cover, or
+/// restart applies, which saves most iterations (docs/tuning.md). Sets shrink when a solve from the default start (a start the set does not cover, or
 /// an abandoned restart) leaves a new restart point. Whether the set was taken (also when it
 /// equals `start`).
 pub(crate) fn adopt_restart_set(start: &mut [bool], carried: Option<&[usize]>) -> bool {
