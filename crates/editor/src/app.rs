@@ -1,4 +1,6 @@
-//! The eframe application: applies commands once per frame, drains worker results, draws.
+//! The eframe application: owns the [`EditorState`], the UI's [`UiState`], the worker and the
+//! frame metrics; applies the UI's [`Action`]s and the edit commands once per frame, drains
+//! worker results, draws.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -7,90 +9,21 @@ use bdh_core::Complex64;
 
 use crate::command::{Command, History};
 use crate::document::Document;
-use crate::render::{self, Colormap, MeshData, Vertex};
+use crate::render::{self, MeshData, Vertex};
+use crate::state::{Action, EditorState, FrameMetrics, UiState};
 use crate::worker::{Outcome, Request, Solution, Worker};
-
-/// Which handles the canvas drags.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    /// Drag the Cauchy cage's vertices (reference = Cauchy cage deformation).
-    Cage,
-    /// Positional constraints: left-click adds, drag moves the target, right-click removes.
-    Points,
-}
-
-/// The quantity the colormap shows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Quantity {
-    Tau,
-    K,
-    Sigma,
-    BigSigma,
-}
-
-impl Quantity {
-    pub fn label(&self) -> &'static str {
-        match self {
-            Quantity::Tau => "τ_f = max(Σ_f, 1/σ_f)",
-            Quantity::K => "k_f",
-            Quantity::Sigma => "σ_f",
-            Quantity::BigSigma => "Σ_f",
-        }
-    }
-}
-
-/// Pan and zoom of the canvas: world point at the canvas center, pixels per unit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ViewState {
-    pub center: [f64; 2],
-    pub zoom: f64,
-    pub fit_pending: bool,
-}
 
 /// The editor.
 pub struct EditorApp {
-    pub doc: Document,
-    pub history: History,
-    /// The cage of the current document.
-    pub cage: Vec<Complex64>,
-    pub worker: Worker,
-    /// Generation of the last request sent.
-    pub generation: u64,
-    /// The last good result (kept on screen when a solve fails).
-    pub solution: Option<Box<Solution>>,
-    /// The last error, shown in the window.
-    pub error: Option<String>,
-    pub pending: Vec<Command>,
-    pub view: ViewState,
-    pub mode: Mode,
-    pub quantity: Quantity,
-    pub colormap: Colormap,
-    pub show_edges: bool,
-    /// Colour by each exported triangle's affine map instead of the smooth map at the vertices.
-    pub per_triangle: bool,
-    pub show_cage: bool,
-    pub show_samples: bool,
-    pub show_zeros: bool,
-    /// Texture: checkerboard (when no image is loaded) or the loaded image.
-    pub texture: bool,
-    /// A texture image loaded from file, mapped by the source positions.
-    pub image: Option<Arc<render::TextureImage>>,
-    /// Solve while dragging (else on release).
-    pub continuous: bool,
-    pub mesh: Arc<MeshData>,
-    pub dragging: Option<crate::ui::canvas::Drag>,
-    /// Text of the bound fields.
-    pub bound_text: [String; 3],
-    /// Longest frame seen, and the last frame's duration, in ms.
-    pub worst_frame_ms: f64,
-    pub last_frame_ms: f64,
+    state: EditorState,
+    ui: UiState,
+    worker: Worker,
+    /// The edits of this frame, applied after the UI has run.
+    pending: Vec<Command>,
+    actions: Vec<Action>,
     /// Request time of the newest generation, to measure drag-to-screen latency.
-    pub requested_at: Option<(u64, std::time::Instant)>,
-    pub last_latency_ms: Option<f64>,
-    /// Show timings in the status bar (off for reproducible snapshots).
-    pub show_timings: bool,
-    /// Where the canvas was drawn last frame.
-    pub canvas_rect: egui::Rect,
+    requested_at: Option<(u64, std::time::Instant)>,
+    /// Errors of work that finishes outside a frame (a screenshot written to file).
     async_errors: Arc<std::sync::Mutex<Option<String>>>,
 }
 
@@ -110,43 +43,27 @@ impl EditorApp {
         }
         let ctx = cc.egui_ctx.clone();
         let worker = Worker::spawn(move || ctx.request_repaint());
+        let doc = Document::built_in();
+        let cage = doc.cage_vertices().unwrap_or_default();
         let mut app = Self {
-            doc: Document::built_in(),
-            history: History::default(),
-            cage: vec![],
-            worker,
-            generation: 0,
-            solution: None,
-            error: None,
-            pending: vec![],
-            view: ViewState {
-                center: [0.0, 0.0],
-                zoom: 100.0,
-                fit_pending: true,
+            state: EditorState {
+                doc,
+                history: History::default(),
+                cage,
+                solution: None,
+                error: None,
+                image: None,
+                mesh: Arc::new(MeshData::default()),
+                generation: 0,
+                metrics: FrameMetrics::default(),
             },
-            mode: Mode::Cage,
-            quantity: Quantity::Tau,
-            colormap: Colormap::Turbo,
-            show_edges: true,
-            per_triangle: false,
-            show_cage: true,
-            show_samples: false,
-            show_zeros: true,
-            texture: true,
-            image: None,
-            continuous: true,
-            mesh: Arc::new(MeshData::default()),
-            dragging: None,
-            bound_text: Default::default(),
-            worst_frame_ms: 0.0,
-            last_frame_ms: 0.0,
+            ui: UiState::default(),
+            worker,
+            pending: vec![],
+            actions: vec![],
             requested_at: None,
-            last_latency_ms: None,
-            show_timings: true,
-            canvas_rect: egui::Rect::NOTHING,
             async_errors: Default::default(),
         };
-        app.cage = app.doc.cage_vertices().unwrap_or_default();
         if let Some(p) = path {
             app.open(p);
         }
@@ -155,17 +72,62 @@ impl EditorApp {
         app
     }
 
+    /// What the UI reads.
+    pub fn state(&self) -> &EditorState {
+        &self.state
+    }
+
+    /// The UI's own settings.
+    pub fn ui_state(&self) -> &UiState {
+        &self.ui
+    }
+
+    pub fn ui_state_mut(&mut self) -> &mut UiState {
+        &mut self.ui
+    }
+
+    pub fn doc(&self) -> &Document {
+        &self.state.doc
+    }
+
+    pub fn cage(&self) -> &[Complex64] {
+        &self.state.cage
+    }
+
+    pub fn solution(&self) -> Option<&Solution> {
+        self.state.solution()
+    }
+
+    pub fn error(&self) -> Option<&String> {
+        self.state.error()
+    }
+
+    /// Generation of the last request sent.
+    pub fn generation(&self) -> u64 {
+        self.state.generation
+    }
+
+    /// Whether actions or edits wait for the next frame.
+    pub fn has_pending(&self) -> bool {
+        !(self.pending.is_empty() && self.actions.is_empty())
+    }
+
+    /// Queues an action for the next frame, as a widget does.
+    pub fn act(&mut self, action: Action) {
+        self.actions.push(action);
+    }
+
     /// Opens a scene or shape; on failure the current scene stays and the error is shown.
     pub fn open(&mut self, path: &Path) {
         match Document::open(path) {
             Ok(doc) => self.pending.push(Command::Load(Box::new(doc))),
-            Err(e) => self.error = Some(e),
+            Err(e) => self.state.error = Some(e),
         }
     }
 
     fn sync_bound_text(&mut self) {
-        let b = &self.doc.scene.bounds;
-        self.bound_text = [
+        let b = &self.state.doc.scene.bounds;
+        self.ui.bound_text = [
             format!("{}", b.sigma_min),
             format!("{}", b.sigma_max),
             format!("{}", b.k),
@@ -174,43 +136,45 @@ impl EditorApp {
 
     /// Sends the current scene to the worker.
     pub fn request(&mut self) {
-        self.generation += 1;
-        self.requested_at = Some((self.generation, std::time::Instant::now()));
+        self.state.generation += 1;
+        let generation = self.state.generation;
+        self.requested_at = Some((generation, std::time::Instant::now()));
         self.worker.request(Request {
-            generation: self.generation,
-            scene: self.doc.scene.clone(),
-            base: self.doc.base.clone(),
-            fresh: self.dragging.is_none(),
+            generation,
+            scene: self.state.doc.scene.clone(),
+            base: self.state.doc.base.clone(),
+            fresh: self.ui.dragging.is_none(),
         });
     }
 
     /// Applies the queued commands; returns whether the document changed.
-    pub fn apply_pending(&mut self) -> bool {
+    fn apply_pending(&mut self) -> bool {
         let mut changed = false;
+        let state = &mut self.state;
         for cmd in std::mem::take(&mut self.pending) {
-            let mut next = self.doc.clone();
-            match cmd.apply(&mut next, &self.cage) {
+            let mut next = state.doc.clone();
+            match cmd.apply(&mut next, &state.cage) {
                 Ok(()) => {
                     if matches!(cmd, Command::Load(_)) {
                         match next.cage_vertices() {
-                            Ok(c) => self.cage = c,
+                            Ok(c) => state.cage = c,
                             Err(e) => {
-                                self.error = Some(e);
+                                state.error = Some(e);
                                 continue;
                             }
                         }
-                        self.view.fit_pending = true;
-                        self.solution = None;
+                        self.ui.view.fit_pending = true;
+                        state.solution = None;
                         if next.scene.reference.uses_handles() {
-                            self.mode = Mode::Points;
+                            self.ui.mode = crate::state::Mode::Points;
                         }
                     }
-                    self.history.record(&self.doc, &cmd);
-                    self.doc = next;
-                    self.error = None;
+                    state.history.record(&state.doc, &cmd);
+                    state.doc = next;
+                    state.error = None;
                     changed = true;
                 }
-                Err(e) => self.error = Some(e),
+                Err(e) => state.error = Some(e),
             }
         }
         if changed {
@@ -220,45 +184,45 @@ impl EditorApp {
     }
 
     pub fn undo(&mut self) {
-        if self.history.undo(&mut self.doc) {
+        if self.state.history.undo(&mut self.state.doc) {
             self.after_history();
         }
     }
 
     pub fn redo(&mut self) {
-        if self.history.redo(&mut self.doc) {
+        if self.state.history.redo(&mut self.state.doc) {
             self.after_history();
         }
     }
 
     fn after_history(&mut self) {
-        self.cage = self.doc.cage_vertices().unwrap_or_default();
+        self.state.cage = self.state.doc.cage_vertices().unwrap_or_default();
         self.sync_bound_text();
         self.request();
     }
 
     /// Takes finished results from the worker.
-    pub fn drain(&mut self) {
+    fn drain(&mut self) {
         for outcome in self.worker.poll() {
             match outcome {
                 Outcome::Done(s) => {
                     if let Some((g, t)) = self.requested_at
                         && g == s.generation
                     {
-                        self.last_latency_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+                        self.state.metrics.last_latency_ms = Some(t.elapsed().as_secs_f64() * 1e3);
                     }
-                    if s.generation == self.generation {
-                        self.error = None;
+                    if s.generation == self.state.generation {
+                        self.state.error = None;
                     }
-                    self.solution = Some(s);
+                    self.state.solution = Some(s);
                     self.rebuild_mesh();
                 }
                 Outcome::Failed {
                     generation,
                     message,
                 } => {
-                    if generation == self.generation {
-                        self.error =
+                    if generation == self.state.generation {
+                        self.state.error =
                             Some(format!("solve failed (last valid result kept): {message}"));
                     }
                 }
@@ -266,38 +230,55 @@ impl EditorApp {
         }
     }
 
-    /// The values of the colormap quantity: per vertex (the smooth map), or per triangle (the
-    /// affine maps of the exported mesh) when `per_triangle` is on.
-    pub fn values(&self) -> Option<&[f32]> {
-        let s = self.solution.as_ref()?;
-        let d = if self.per_triangle {
-            &s.per_triangle
-        } else {
-            &s.per_vertex
-        };
-        Some(match self.quantity {
-            Quantity::Tau => &d.tau,
-            Quantity::K => &d.k,
-            Quantity::Sigma => &d.sigma,
-            Quantity::BigSigma => &d.big_sigma,
-        })
+    /// Saves the scene to `path`, which becomes the document's path.
+    fn save(&mut self, path: std::path::PathBuf) {
+        match self.state.doc.save(&path) {
+            Ok(()) => self.state.doc.path = Some(path),
+            Err(e) => self.state.error = Some(e),
+        }
     }
 
-    /// The value range of the legend: the bounds where they apply.
-    pub fn value_range(&self) -> [f32; 2] {
-        let b = &self.doc.scene.bounds;
-        match self.quantity {
-            Quantity::Tau => [1.0, b.sigma_max.max(1.0 / b.sigma_min) as f32],
-            Quantity::K => [0.0, 1.0],
-            Quantity::Sigma => [0.0, 1.0f32.max(b.sigma_min as f32 * 2.0)],
-            Quantity::BigSigma => [0.0, b.sigma_max as f32],
+    /// Applies the UI's actions in the order they came.
+    fn apply_actions(&mut self, ctx: &egui::Context) {
+        for action in std::mem::take(&mut self.actions) {
+            match action {
+                Action::Edit(cmd) => self.pending.push(cmd),
+                Action::Undo => self.undo(),
+                Action::Redo => self.redo(),
+                Action::Open(p) => self.open(&p),
+                Action::Save(p) => self.save(p),
+                Action::ExportObj(p) => {
+                    if let Err(e) = self.export_obj(&p) {
+                        self.state.error = Some(e);
+                    }
+                }
+                Action::ExportPng(p) => self.export_png(ctx, p),
+                Action::LoadImage(p) => self.load_image(&p),
+                Action::ClearImage => self.state.image = None,
+                Action::EndDrag { moved } => {
+                    self.state.history.seal();
+                    // The result a drag ends on is a fresh projection's (the drag's updates
+                    // carry samples and a margin from one to the next).
+                    if moved {
+                        self.request();
+                    }
+                }
+                Action::Error(e) => self.state.error = Some(e),
+            }
         }
     }
 
     /// Rebuilds the GPU mesh from the current solution and quantity.
-    pub fn rebuild_mesh(&mut self) {
-        let Some(s) = &self.solution else { return };
-        let values = self.values().unwrap_or(&[]).to_vec();
+    fn rebuild_mesh(&mut self) {
+        let (quantity, per_triangle) = (self.ui.quantity, self.ui.per_triangle);
+        let values = self
+            .state
+            .values(quantity, per_triangle)
+            .unwrap_or(&[])
+            .to_vec();
+        let Some(s) = &self.state.solution else {
+            return;
+        };
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
         for p in &s.source {
             for k in 0..2 {
@@ -317,7 +298,7 @@ impl EditorApp {
             }
         };
         // Per triangle, each triangle gets its own three vertices (flat colours).
-        let (vertices, indices) = if self.per_triangle {
+        let (vertices, indices) = if per_triangle {
             let vertices = s
                 .triangles
                 .iter()
@@ -333,8 +314,8 @@ impl EditorApp {
                 .collect();
             (vertices, s.triangles.iter().flatten().copied().collect())
         };
-        let version = self.mesh.version.wrapping_add(1);
-        self.mesh = Arc::new(MeshData {
+        let version = self.state.mesh.version.wrapping_add(1);
+        self.state.mesh = Arc::new(MeshData {
             vertices,
             indices,
             version,
@@ -343,7 +324,11 @@ impl EditorApp {
 
     /// Exports the deformed mesh as OBJ (the CLI's writer), `vt` = normalised source positions.
     pub fn export_obj(&self, path: &Path) -> Result<(), String> {
-        let s = self.solution.as_ref().ok_or("nothing to export yet")?;
+        let s = self
+            .state
+            .solution
+            .as_ref()
+            .ok_or("nothing to export yet")?;
         let src: Vec<Complex64> = s
             .source
             .iter()
@@ -358,7 +343,11 @@ impl EditorApp {
         let tc = bdh_core::obj::normalized_texcoords(&src, lo, hi);
         bdh_core::obj::write_obj_file(
             path,
-            &format!("bdh editor: {} via {}", self.doc.scene.name, s.space.name()),
+            &format!(
+                "bdh editor: {} via {}",
+                self.state.doc.scene.name,
+                s.space.name()
+            ),
             &def,
             Some(&tc),
             &s.triangles,
@@ -367,20 +356,20 @@ impl EditorApp {
     }
 
     /// Loads a texture image (PNG or JPEG).
-    pub fn load_image(&mut self, path: &Path) {
+    fn load_image(&mut self, path: &Path) {
         match image::open(path) {
             Ok(img) => {
                 let rgba = img.to_rgba8();
-                let version = self.image.as_ref().map_or(1, |i| i.version + 1);
-                self.image = Some(Arc::new(render::TextureImage {
+                let version = self.state.image.as_ref().map_or(1, |i| i.version + 1);
+                self.state.image = Some(Arc::new(render::TextureImage {
                     width: rgba.width(),
                     height: rgba.height(),
                     rgba: rgba.into_raw(),
                     version,
                 }));
-                self.texture = true;
+                self.ui.texture = true;
             }
-            Err(e) => self.error = Some(format!("cannot read image {}: {e}", path.display())),
+            Err(e) => self.state.error = Some(format!("cannot read image {}: {e}", path.display())),
         }
     }
 
@@ -388,7 +377,7 @@ impl EditorApp {
     pub fn export_png(&mut self, ctx: &egui::Context, path: std::path::PathBuf) {
         let errors = self.async_errors.clone();
         let repaint = ctx.clone();
-        let (canvas, ppp) = (self.canvas_rect, ctx.pixels_per_point());
+        let (canvas, ppp) = (self.ui.canvas_rect, ctx.pixels_per_point());
         let callback = egui::ScreenshotCallback::new(move |window| {
             let image = if canvas.is_positive() {
                 window.region(&canvas, Some(ppp))
@@ -413,11 +402,12 @@ impl EditorApp {
         ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(callback));
     }
 
+    /// Keyboard shortcuts and dropped files, as actions.
     fn handle_input(&mut self, ctx: &egui::Context) {
         if let Ok(mut slot) = self.async_errors.lock()
             && let Some(e) = slot.take()
         {
-            self.error = Some(e);
+            self.state.error = Some(e);
         }
         let (undo, redo, fit, dropped) = ctx.input(|i| {
             let cmd = i.modifiers.command;
@@ -441,26 +431,32 @@ impl EditorApp {
             self.redo();
         }
         if fit {
-            self.view.fit_pending = true;
+            self.ui.view.fit_pending = true;
         }
         for p in dropped {
             self.open(&p);
         }
     }
 
-    /// One frame: input, panels, canvas, commands, results.
+    /// One frame: input, panels, canvas, actions, commands, results.
     pub fn frame(&mut self, ui: &mut egui::Ui) {
         let start = std::time::Instant::now();
         let ctx = ui.ctx().clone();
         self.drain();
         self.handle_input(&ctx);
-        crate::ui::show(self, ui);
-        let dragging = self.dragging.is_some();
-        if self.apply_pending() && (self.continuous || !dragging) {
+        let shown = (self.ui.quantity, self.ui.per_triangle);
+        crate::ui::show(&self.state, &mut self.ui, &mut self.actions, ui);
+        if shown != (self.ui.quantity, self.ui.per_triangle) {
+            self.rebuild_mesh();
+        }
+        self.apply_actions(&ctx);
+        let dragging = self.ui.dragging.is_some();
+        if self.apply_pending() && (self.ui.continuous || !dragging) {
             self.request();
         }
-        self.last_frame_ms = start.elapsed().as_secs_f64() * 1e3;
-        self.worst_frame_ms = self.worst_frame_ms.max(self.last_frame_ms);
+        let m = &mut self.state.metrics;
+        m.last_frame_ms = start.elapsed().as_secs_f64() * 1e3;
+        m.worst_frame_ms = m.worst_frame_ms.max(m.last_frame_ms);
     }
 }
 

@@ -9,13 +9,17 @@
 //!   newest request only, cancelling a running solve when a newer one arrives.
 //! - [`render`]: the wgpu mesh pipeline (created once, buffers updated in `prepare`, drawn in
 //!   `paint` through egui-wgpu's callback) with the distortion colormap.
-//! - [`ui`]: egui panels and the canvas. Widgets only emit commands; they never call the solver.
-//! - [`app`]: the eframe application that ties them together.
+//! - [`state`]: what the UI reads ([`state::EditorState`]), its own settings
+//!   ([`state::UiState`]) and what it asks for ([`state::Action`]).
+//! - [`ui`]: egui panels and the canvas. Widgets read the state and push actions; they never
+//!   call the solver.
+//! - [`app`]: the eframe application: owns the state and the worker, applies the actions.
 
 pub mod app;
 pub mod command;
 pub mod document;
 pub mod render;
+pub mod state;
 pub mod ui;
 pub mod worker;
 

@@ -183,6 +183,102 @@ fn c32(z: Complex64) -> [f32; 2] {
     [z.re as f32, z.im as f32]
 }
 
+/// The certificate line of the status bar: the samples' verdict and the proof's, or why a drag's
+/// update has no proof.
+fn describe(certificate: &bdh_core::certificate::Certificate, req: &Request) -> String {
+    match &certificate.proof {
+        Some(p) => format!(
+            "{}; {}",
+            certificate.describe(),
+            p.describe(certificate.boundary.count)
+        ),
+        None if !req.fresh && req.scene.space != Space::None => format!(
+            "{}; not proved during a drag (the result it ends on is)",
+            certificate.describe()
+        ),
+        None => certificate.describe(),
+    }
+}
+
+/// The scene's set-up: from scratch where the shape-dependent part of the scene changed (kept
+/// in `cache` for the next request), else on the kept discretization.
+fn scene_setup(
+    req: &Request,
+    cache: &mut Option<(String, PathBuf, Discretization)>,
+    references: &mut ReferenceCache,
+    stats: &Stats,
+) -> Result<SceneSetup, String> {
+    let key = setup_key(&req.scene);
+    match cache {
+        Some((k, b, disc)) if *k == key && *b == req.base => req
+            .scene
+            .setup_on(disc.clone(), references)
+            .map_err(|e| e.to_string()),
+        _ => {
+            let s = req
+                .scene
+                .setup_cached(&req.base, ProjectionSettings::default(), references)
+                .map_err(|e| e.to_string())?;
+            stats.setups.fetch_add(1, Ordering::Relaxed);
+            *cache = Some((key, req.base.clone(), s.discretization.clone()));
+            Ok(s)
+        }
+    }
+}
+
+/// The exported mesh: the projection's, refined where the smooth map holds and a triangle
+/// misses the bounds beyond the mesh tolerance (the display shows what an export writes), with
+/// `(f_z, f_z̄)` at its vertices; the mesh map of `deformed` where there is no projection.
+#[allow(clippy::type_complexity)]
+fn exported_mesh(
+    result: Option<&bdh_core::spaces::ProjectedMap>,
+    mesh: &bdh_core::mesh::Mesh,
+    deformed: Vec<Complex64>,
+    mut derivatives: Vec<bdh_core::harmonic_map::Wirtinger>,
+    bounds: &bdh_core::distortion::Bounds,
+) -> (
+    Vec<Complex64>,
+    Vec<Complex64>,
+    Vec<[u32; 3]>,
+    Vec<bdh_core::harmonic_map::Wirtinger>,
+    bdh_core::export::MeshCertificate,
+    usize,
+) {
+    let export_settings = bdh_core::export::ExportSettings::default();
+    match result {
+        Some(r) => {
+            let e = bdh_core::export::export(
+                &r.map,
+                mesh,
+                &deformed,
+                bounds,
+                r.certificate.worst.is_none(),
+                &export_settings,
+            );
+            derivatives.extend(r.map.derivatives_many(&e.source[mesh.vertices().len()..]));
+            (
+                e.source,
+                e.deformed,
+                e.triangles,
+                derivatives,
+                e.certificate,
+                e.added_vertices,
+            )
+        }
+        None => {
+            let c = bdh_core::export::MeshCertificate::new(
+                mesh.vertices(),
+                &deformed,
+                mesh.triangles(),
+                bounds,
+                export_settings.tolerance,
+            );
+            let t = mesh.triangles().to_vec();
+            (mesh.vertices().to_vec(), deformed, t, derivatives, c, 0)
+        }
+    }
+}
+
 fn solve(
     req: &Request,
     cache: &mut Option<(String, PathBuf, Discretization)>,
@@ -195,8 +291,6 @@ fn solve(
         generation: req.generation,
         message,
     };
-    let key = setup_key(&req.scene);
-    let fresh = !matches!(cache, Some((k, b, _)) if *k == key && *b == req.base);
     let setup_start = Instant::now();
     let SceneSetup {
         discretization,
@@ -204,24 +298,9 @@ fn solve(
         bounds,
         handle_vertices,
         ..
-    } = if fresh {
-        match req
-            .scene
-            .setup_cached(&req.base, ProjectionSettings::default(), references)
-        {
-            Ok(s) => {
-                stats.setups.fetch_add(1, Ordering::Relaxed);
-                *cache = Some((key.clone(), req.base.clone(), s.discretization.clone()));
-                s
-            }
-            Err(e) => return fail(e.to_string()),
-        }
-    } else {
-        let disc = cache.as_ref().expect("cached").2.clone();
-        match req.scene.setup_on(disc, references) {
-            Ok(s) => s,
-            Err(e) => return fail(e.to_string()),
-        }
+    } = match scene_setup(req, cache, references, stats) {
+        Ok(s) => s,
+        Err(e) => return fail(e),
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
@@ -273,43 +352,9 @@ fn solve(
             )
         }
     };
-    // The exported mesh: the projection's, refined where the smooth map holds and a triangle
-    // misses the bounds beyond the mesh tolerance (the display shows what an export writes).
-    let export_settings = bdh_core::export::ExportSettings::default();
+    let result = projection.as_ref().and_then(|p| p.result.as_ref());
     let (source, deformed, triangles, derivatives, mesh_certificate, mesh_added) =
-        match projection.as_ref().and_then(|p| p.result.as_ref()) {
-            Some(r) => {
-                let e = bdh_core::export::export(
-                    &r.map,
-                    mesh,
-                    &deformed,
-                    &bounds,
-                    r.certificate.worst.is_none(),
-                    &export_settings,
-                );
-                let mut derivatives = derivatives;
-                derivatives.extend(r.map.derivatives_many(&e.source[mesh.vertices().len()..]));
-                (
-                    e.source,
-                    e.deformed,
-                    e.triangles,
-                    derivatives,
-                    e.certificate,
-                    e.added_vertices,
-                )
-            }
-            None => {
-                let c = bdh_core::export::MeshCertificate::new(
-                    mesh.vertices(),
-                    &deformed,
-                    mesh.triangles(),
-                    &bounds,
-                    export_settings.tolerance,
-                );
-                let t = mesh.triangles().to_vec();
-                (mesh.vertices().to_vec(), deformed, t, derivatives, c, 0)
-            }
-        };
+        exported_mesh(result, mesh, deformed, derivatives, &bounds);
     let per_vertex = Distortions::of(&derivatives);
     let per_triangle = Distortions::of(
         &bdh_core::distortion::PlDistortion::new(&source, &deformed, &triangles).triangles,
@@ -345,23 +390,12 @@ fn solve(
                 .proof
                 .as_ref()
                 .is_none_or(|p| p.status == bdh_core::proof::ProofStatus::Proved),
-        certificate: match &certificate.proof {
-            Some(p) => format!(
-                "{}; {}",
-                certificate.describe(),
-                p.describe(certificate.boundary.count)
-            ),
-            None if !req.fresh && req.scene.space != Space::None => format!(
-                "{}; not proved during a drag (the result it ends on is)",
-                certificate.describe()
-            ),
-            None => certificate.describe(),
-        },
+        certificate: describe(&certificate, req),
         latency_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     // The samples added by resampling and the warm start stay for the next drag.
     if let Some((k, b, cached)) = cache.as_mut()
-        && *k == key
+        && *k == setup_key(&req.scene)
         && *b == req.base
     {
         *cached = disc;

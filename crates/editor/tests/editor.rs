@@ -4,50 +4,18 @@
 use std::time::{Duration, Instant};
 
 use editor::EditorApp;
-use editor::app::Mode;
+use editor::state::{Action, Mode};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
-fn harness() -> Harness<'static, EditorApp> {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|cc| EditorApp::new(cc, None));
-    h.state_mut().show_timings = false;
-    settle(&mut h);
-    h
-}
-
-/// Steps frames until the newest request's result (or an error) is on screen.
-fn settle(h: &mut Harness<'static, EditorApp>) {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        h.step();
-        let s = h.state();
-        let done = s
-            .solution
-            .as_ref()
-            .is_some_and(|x| x.generation == s.generation)
-            && s.pending.is_empty();
-        if done {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "no result in time; error: {:?}",
-            s.error
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    h.step();
-    h.step();
-}
+mod common;
+use common::{harness, settle};
 
 #[test]
 fn starts_on_the_built_in_shape_and_switches_space() {
     let mut h = harness();
     h.get_by_label("space h");
-    assert!(h.state().solution.as_ref().unwrap().bounds_hold);
+    assert!(h.state().solution().unwrap().bounds_hold);
     h.get_by_label("Lψ").click();
     settle(&mut h);
     h.get_by_label("space lpsi");
@@ -60,12 +28,13 @@ fn starts_on_the_built_in_shape_and_switches_space() {
 #[test]
 fn dragging_a_cage_vertex_deforms_and_undo_restores() {
     let mut h = harness();
-    let before = h.state().solution.as_ref().unwrap().deformed.clone();
-    let original_scene = h.state().doc.scene.clone();
+    let before = h.state().solution().unwrap().deformed.clone();
+    let original_scene = h.state().doc().scene.clone();
     let (start, end) = {
         let app = h.state();
-        let target = app.doc.cage_targets().unwrap()[4];
-        let p = editor::ui::canvas::to_screen(app, app.canvas_rect, target);
+        let target = app.doc().cage_targets().unwrap()[4];
+        let p =
+            editor::ui::canvas::to_screen(&app.ui_state().view, app.ui_state().canvas_rect, target);
         (p, p + egui::vec2(40.0, -30.0))
     };
     h.hover_at(start);
@@ -78,9 +47,9 @@ fn dragging_a_cage_vertex_deforms_and_undo_restores() {
     }
     h.drop_at(end);
     settle(&mut h);
-    let after = h.state().solution.as_ref().unwrap().deformed.clone();
+    let after = h.state().solution().unwrap().deformed.clone();
     assert_ne!(
-        h.state().doc.scene,
+        h.state().doc().scene,
         original_scene,
         "the drag edited the scene"
     );
@@ -88,20 +57,20 @@ fn dragging_a_cage_vertex_deforms_and_undo_restores() {
     // Undo restores the scene exactly, and the mesh with it.
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     settle(&mut h);
-    assert_eq!(h.state().doc.scene, original_scene);
-    assert_eq!(h.state().solution.as_ref().unwrap().deformed, before);
+    assert_eq!(h.state().doc().scene, original_scene);
+    assert_eq!(h.state().solution().unwrap().deformed, before);
 }
 
 #[test]
 fn points_mode_adds_a_constraint_by_click() {
     let mut h = harness();
-    h.state_mut().mode = Mode::Points;
-    let count = h.state().doc.scene.handles.len();
+    h.state_mut().ui_state_mut().mode = Mode::Points;
+    let count = h.state().doc().scene.handles.len();
     // Click on the deformed image of the source point (3, 0.5): the constraint's source is the
     // preimage of the click.
     let (p, image) = {
         let app = h.state();
-        let s = app.solution.as_ref().unwrap();
+        let s = app.solution().unwrap();
         let v = s
             .source
             .iter()
@@ -114,7 +83,7 @@ fn points_mode_adds_a_constraint_by_click() {
             .0;
         let image = [s.deformed[v][0] as f64, s.deformed[v][1] as f64];
         (
-            editor::ui::canvas::to_screen(app, app.canvas_rect, image),
+            editor::ui::canvas::to_screen(&app.ui_state().view, app.ui_state().canvas_rect, image),
             s.source[v],
         )
     };
@@ -124,7 +93,7 @@ fn points_mode_adds_a_constraint_by_click() {
     h.step();
     h.drop_at(p);
     settle(&mut h);
-    let handles = &h.state().doc.scene.handles;
+    let handles = &h.state().doc().scene.handles;
     assert_eq!(handles.len(), count + 1);
     let added = handles.last().unwrap().source;
     let d = ((added[0] - image[0] as f64).powi(2) + (added[1] - image[1] as f64).powi(2)).sqrt();
@@ -142,13 +111,13 @@ fn points_mode_adds_a_constraint_by_click() {
         h.step();
     }
     settle(&mut h);
-    assert_eq!(h.state().doc.scene.handles.len(), count);
+    assert_eq!(h.state().doc().scene.handles.len(), count);
 }
 
 #[test]
 fn a_bad_file_shows_an_error_and_keeps_the_scene() {
     let mut h = harness();
-    let scene = h.state().doc.scene.clone();
+    let scene = h.state().doc().scene.clone();
     let dir = std::env::temp_dir().join(format!("bdh-editor-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bowtie.json");
@@ -157,12 +126,12 @@ fn a_bad_file_shows_an_error_and_keeps_the_scene() {
     h.step();
     h.step();
     h.get_by_label_contains("intersect");
-    assert_eq!(h.state().doc.scene, scene);
+    assert_eq!(h.state().doc().scene, scene);
     let missing = dir.join("missing.json");
     h.state_mut().open(&missing);
     h.step();
     h.get_by_label_contains("cannot read");
-    assert_eq!(h.state().doc.scene, scene);
+    assert_eq!(h.state().doc().scene, scene);
 }
 
 #[test]
@@ -177,14 +146,9 @@ fn bounds_typed_into_the_fields_are_applied() {
     h.step();
     h.key_press(egui::Key::Enter);
     settle(&mut h);
-    assert_eq!(h.state().doc.scene.bounds.sigma_min, 0.35);
+    assert_eq!(h.state().doc().scene.bounds.sigma_min, 0.35);
     assert!(
-        h.state()
-            .solution
-            .as_ref()
-            .unwrap()
-            .certificate
-            .contains("σ_min"),
+        h.state().solution().unwrap().certificate.contains("σ_min"),
         "certified again"
     );
 }
@@ -193,181 +157,6 @@ fn bounds_typed_into_the_fields_are_applied() {
 fn window_snapshot() {
     let mut h = harness();
     h.snapshot("editor_built_in");
-}
-
-/// The document on an offset cage of `cage` vertices with |A| `samples` and 10k triangles, its
-/// reference the cage bent by 250° along the bar.
-fn bend_at(doc: &mut editor::document::Document, cage: usize, samples: usize) {
-    use bdh_core::scene::{CageSpec, ReferenceSpec, SamplesSpec};
-    doc.scene.cage = Some(CageSpec {
-        offset: Some(0.001),
-        min_vertices: Some(cage),
-        points: None,
-    });
-    doc.scene.samples = Some(SamplesSpec { boundary: samples });
-    doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 10_000 });
-    doc.scene.reference = ReferenceSpec::Cage { targets: vec![] };
-    let cage_vertices = {
-        let poly = doc.polygon().unwrap();
-        doc.scene.cage(&poly).unwrap().vertices().to_vec()
-    };
-    let targets = cage_vertices
-        .iter()
-        .map(|&z| {
-            let w = bdh_core::examples::bend(z, 250.0);
-            [w.re, w.im]
-        })
-        .collect();
-    doc.scene.reference = ReferenceSpec::Cage { targets };
-}
-
-/// Not a check but a measurement (`cargo test --release -p editor --test editor -- --ignored
-/// --nocapture`): UI frame times while the worker solves, and the time from an edit to its
-/// result on screen, at cage 150 / |A| 1000 and cage 50 / |A| 300, in each space.
-#[test]
-#[ignore]
-fn measure_frames_and_latency() {
-    use bdh_core::spaces::Space;
-    let cases = [Space::H, Space::Lpsi, Space::Lnu]
-        .into_iter()
-        .flat_map(|space| [(space, 150usize, 1000usize), (space, 50, 300)]);
-    for (space, cage, samples) in cases {
-        let mut h = harness();
-        let mut doc = h.state().doc.clone();
-        bend_at(&mut doc, cage, samples);
-        // Bounds the bent reference breaks (σ_f reaches 0.47 and Σ_f 1.6 along the bend), so
-        // every drag goes through the solver.
-        doc.scene.bounds = bdh_core::scene::BoundsSpec {
-            sigma_min: 0.7,
-            sigma_max: 1.3,
-            k: 0.2,
-        };
-        doc.scene.space = space;
-        h.state_mut()
-            .pending
-            .push(editor::command::Command::Load(Box::new(doc)));
-        settle(&mut h);
-        // Now nudge one cage target, six times in a row (a drag), and time the frames until
-        // each result arrives.
-        let mut latencies = Vec::new();
-        let mut worst: f64 = 0.0;
-        let mut frames = 0;
-        for step in 0..6 {
-            let t0 = Instant::now();
-            let target = h.state().doc.cage_targets().unwrap()[3];
-            h.state_mut()
-                .pending
-                .push(editor::command::Command::MoveCageTarget {
-                    index: 3,
-                    target: [target[0] + 0.02, target[1]],
-                });
-            loop {
-                let t = Instant::now();
-                h.step();
-                worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
-                frames += 1;
-                let s = h.state();
-                if s.solution
-                    .as_ref()
-                    .is_some_and(|x| x.generation == s.generation)
-                {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            latencies.push(t0.elapsed().as_secs_f64() * 1e3);
-            let s = h.state().solution.as_ref().unwrap();
-            eprintln!(
-                "{space:?} cage {cage} |A| {samples} step {step}: drag-to-screen {:.0} ms; {} ; \
-                 {} solver iterations; {}",
-                latencies[step], s.timings, s.iterations, s.certificate
-            );
-        }
-        let mut sorted = latencies[1..].to_vec();
-        sorted.sort_by(f64::total_cmp);
-        eprintln!(
-            "{space:?} cage {cage} |A| {samples}: drag-to-screen first {:.0} ms, then median \
-             {:.0} ms (max {:.0}) over {frames} frames, worst frame {worst:.1} ms",
-            latencies[0],
-            sorted[sorted.len() / 2],
-            sorted[sorted.len() - 1]
-        );
-    }
-}
-
-/// Pushes `command` and steps frames until its result is on screen: the milliseconds from
-/// the edit to the result, and the worst frame meanwhile.
-fn time_to_result(
-    h: &mut Harness<'static, EditorApp>,
-    command: editor::command::Command,
-) -> (f64, f64) {
-    let t0 = Instant::now();
-    h.state_mut().pending.push(command);
-    let mut worst: f64 = 0.0;
-    loop {
-        let t = Instant::now();
-        h.step();
-        worst = worst.max(t.elapsed().as_secs_f64() * 1e3);
-        let s = h.state();
-        if s.pending.is_empty()
-            && s.solution
-                .as_ref()
-                .is_some_and(|x| x.generation == s.generation)
-        {
-            return (t0.elapsed().as_secs_f64() * 1e3, worst);
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-}
-
-/// Not a check but a measurement (`cargo test --release -p editor --test editor
-/// measure_space_toggle_and_bounds_change -- --ignored --nocapture`): the time from a space
-/// toggle and from a bounds change to the result on screen (a projection from nothing), at
-/// the editor's default scene and at cage 150 / |A| 1000, with the worst UI frame meanwhile.
-#[test]
-#[ignore]
-fn measure_space_toggle_and_bounds_change() {
-    use bdh_core::spaces::Space;
-    use editor::command::Command;
-    for large in [false, true] {
-        let mut h = harness();
-        if large {
-            let mut doc = h.state().doc.clone();
-            bend_at(&mut doc, 150, 1000);
-            h.state_mut().pending.push(Command::Load(Box::new(doc)));
-            settle(&mut h);
-        }
-        let label = if large {
-            "cage 150 |A| 1000"
-        } else {
-            "default scene"
-        };
-        for space in [Space::Lpsi, Space::Lnu, Space::H] {
-            let (ms, worst) = time_to_result(&mut h, Command::SetSpace(space));
-            let s = h.state().solution.as_ref().unwrap();
-            eprintln!(
-                "{label}: toggle to {space:?} {ms:.0} ms (worst frame {worst:.1} ms); {}; {} iterations",
-                s.timings, s.iterations
-            );
-            let b = h.state().doc.scene.bounds;
-            let (ms, worst) = time_to_result(
-                &mut h,
-                Command::SetBounds {
-                    sigma_min: b.sigma_min * 1.2,
-                    sigma_max: b.sigma_max,
-                    k: b.k,
-                },
-            );
-            let s = h.state().solution.as_ref().unwrap();
-            eprintln!(
-                "{label}: {space:?} σ {:.3} -> {:.3}: {ms:.0} ms (worst frame {worst:.1} ms); {}; {} iterations",
-                b.sigma_min,
-                b.sigma_min * 1.2,
-                s.timings,
-                s.iterations
-            );
-        }
-    }
 }
 
 #[test]
@@ -382,7 +171,7 @@ fn export_png_and_obj_of_the_canvas() {
         h.step();
     }
     let img = image::open(&png).expect("the PNG was written").to_rgba8();
-    let canvas = h.state().canvas_rect;
+    let canvas = h.state().ui_state().canvas_rect;
     let ppp = ctx.pixels_per_point();
     assert_eq!(img.width(), (canvas.width() * ppp) as u32);
     assert_eq!(img.height(), (canvas.height() * ppp) as u32);
@@ -392,7 +181,7 @@ fn export_png_and_obj_of_the_canvas() {
     let obj = dir.join("mesh.obj");
     h.state().export_obj(&obj).unwrap();
     let text = std::fs::read_to_string(&obj).unwrap();
-    let s = h.state().solution.as_ref().unwrap();
+    let s = h.state().solution().unwrap();
     assert_eq!(
         text.lines().filter(|l| l.starts_with("v ")).count(),
         s.deformed.len()
@@ -426,25 +215,33 @@ fn every_reference_kind_in_the_panel_solves() {
         let shift = 0.1 * (step + 1) as f64;
         h.get_by_label(label).click();
         settle(&mut h);
-        assert_eq!(h.state().doc.scene.reference.kind(), kind);
-        assert!(h.state().error.is_none(), "{label}: {:?}", h.state().error);
-        let before = h.state().solution.as_ref().unwrap().deformed.clone();
-        let command = if h.state().doc.scene.reference.uses_handles() {
+        assert_eq!(h.state().doc().scene.reference.kind(), kind);
+        assert!(
+            h.state().error().is_none(),
+            "{label}: {:?}",
+            h.state().error()
+        );
+        let before = h.state().solution().unwrap().deformed.clone();
+        let command = if h.state().doc().scene.reference.uses_handles() {
             Command::MoveHandle {
                 index: 1,
                 target: [4.0 + shift, 2.0],
             }
         } else {
-            let z = h.state().cage[3];
+            let z = h.state().cage()[3];
             Command::MoveCageTarget {
                 index: 3,
                 target: [z.re + 0.3, z.im + shift],
             }
         };
-        h.state_mut().pending.push(command);
+        h.state_mut().act(Action::Edit(command));
         settle(&mut h);
-        let s = h.state().solution.as_ref().unwrap();
-        assert!(h.state().error.is_none(), "{label}: {:?}", h.state().error);
+        let s = h.state().solution().unwrap();
+        assert!(
+            h.state().error().is_none(),
+            "{label}: {:?}",
+            h.state().error()
+        );
         assert!(s.deformed != before, "{label}: the edit changed nothing");
         assert!(s.bounds_hold, "{label}: {}", s.certificate);
     }
@@ -486,8 +283,8 @@ fn drop_file(h: &mut Harness<'static, EditorApp>, path: &std::path::Path) {
 #[test]
 fn a_dropped_file_opens_or_is_refused_keeping_the_document() {
     let mut h = harness();
-    let scene = h.state().doc.scene.clone();
-    let result = h.state().solution.as_ref().unwrap().deformed.clone();
+    let scene = h.state().doc().scene.clone();
+    let result = h.state().solution().unwrap().deformed.clone();
     let dir = scratch("drop");
     let garbage = dir.join("garbage.obj");
     let mut x: u64 = 0x2545_f491_4f6c_dd1d;
@@ -513,16 +310,16 @@ fn a_dropped_file_opens_or_is_refused_keeping_the_document() {
         (&bowtie, "intersect"),
     ] {
         drop_file(&mut h, file);
-        let error = h.state().error.clone().unwrap_or_default();
+        let error = h.state().error().cloned().unwrap_or_default();
         assert!(error.contains(says), "{}: {error}", file.display());
         h.get_by_label_contains(says);
         assert_eq!(
-            h.state().doc.scene,
+            h.state().doc().scene,
             scene,
             "{} kept the document",
             file.display()
         );
-        let s = h.state().solution.as_ref().unwrap();
+        let s = h.state().solution().unwrap();
         assert_eq!(s.deformed, result, "{} kept the result", file.display());
     }
     let valid = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -530,10 +327,10 @@ fn a_dropped_file_opens_or_is_refused_keeping_the_document() {
     drop_file(&mut h, &valid);
     settle(&mut h);
     let app = h.state();
-    assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.doc.path.as_deref(), Some(valid.as_path()));
-    assert_ne!(app.doc.scene, scene);
-    assert!(app.solution.as_ref().unwrap().bounds_hold);
+    assert!(app.error().is_none(), "{:?}", app.error());
+    assert_eq!(app.doc().path.as_deref(), Some(valid.as_path()));
+    assert_ne!(app.doc().scene, scene);
+    assert!(app.solution().unwrap().bounds_hold);
 }
 
 /// A request the worker cannot solve (here one it refuses: more triangles than
@@ -542,31 +339,31 @@ fn a_dropped_file_opens_or_is_refused_keeping_the_document() {
 #[test]
 fn a_solve_that_fails_keeps_the_last_result_and_says_why() {
     let mut h = harness();
-    let good = h.state().solution.as_ref().unwrap().clone();
-    let mesh = h.state().doc.scene.mesh.clone();
-    h.state_mut().doc.scene.mesh = Some(bdh_core::scene::MeshSpec {
-        triangles: 1_000_000_000,
-    });
-    h.state_mut().request();
+    let good = h.state().solution().unwrap().clone();
+    let mesh = h.state().doc().scene.mesh.clone();
+    h.state_mut()
+        .act(Action::Edit(editor::command::Command::SetTriangles(
+            1_000_000_000,
+        )));
     let deadline = Instant::now() + Duration::from_secs(60);
-    while h.state().error.is_none() {
+    while h.state().error().is_none() {
         assert!(Instant::now() < deadline, "the failure was not reported");
         h.step();
         std::thread::sleep(Duration::from_millis(10));
     }
     h.step();
-    let error = h.state().error.clone().unwrap();
+    let error = h.state().error().cloned().unwrap();
     assert!(error.contains("last valid result kept"), "{error}");
     assert!(error.contains("triangle count"), "{error}");
     h.get_by_label_contains("last valid result kept");
-    let kept = h.state().solution.as_ref().unwrap();
+    let kept = h.state().solution().unwrap();
     assert_eq!(kept.generation, good.generation);
     assert_eq!(kept.deformed, good.deformed);
-    h.state_mut().doc.scene.mesh = mesh;
-    h.state_mut().request();
+    h.state_mut().undo();
+    assert_eq!(h.state().doc().scene.mesh, mesh);
     settle(&mut h);
-    assert!(h.state().error.is_none(), "{:?}", h.state().error);
-    assert!(h.state().solution.as_ref().unwrap().bounds_hold);
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    assert!(h.state().solution().unwrap().bounds_hold);
 }
 
 /// A minute of random drags of random cage vertices, with the space switched between drags:
@@ -584,12 +381,12 @@ fn a_minute_of_random_drags_shows_only_certified_results() {
         x ^= x << 17;
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
-    let home = h.state().doc.cage_targets().unwrap().to_vec();
+    let home = h.state().doc().cage_targets().unwrap().to_vec();
     let start = Instant::now();
     let (mut shown, mut drags) = (0, 0);
-    let mut last_seen = h.state().solution.as_ref().unwrap().generation;
+    let mut last_seen = h.state().solution().unwrap().generation;
     let mut check = |h: &Harness<'static, EditorApp>| {
-        let s = h.state().solution.as_ref().unwrap();
+        let s = h.state().solution().unwrap();
         if s.generation != last_seen {
             last_seen = s.generation;
             shown += 1;
@@ -599,27 +396,35 @@ fn a_minute_of_random_drags_shows_only_certified_results() {
                 s.generation, s.certificate
             );
         }
-        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+        assert!(h.state().error().is_none(), "{:?}", h.state().error());
     };
     while start.elapsed() < Duration::from_secs(60) {
         let space = [Space::H, Space::Lpsi, Space::Lnu][(random() * 3.0) as usize % 3];
-        if space != h.state().doc.scene.space {
-            h.state_mut().pending.push(Command::SetSpace(space));
+        if space != h.state().doc().scene.space {
+            h.state_mut().act(Action::Edit(Command::SetSpace(space)));
             settle(&mut h);
             check(&h);
         }
         let index = (random() * home.len() as f64) as usize % home.len();
         let (from, to) = {
             let app = h.state();
-            let now = app.doc.cage_targets().unwrap()[index];
+            let now = app.doc().cage_targets().unwrap()[index];
             // A move of up to half a unit, pulled back towards where the vertex started.
             let goal = [
                 now[0] + random() - 0.5 + 0.3 * (home[index][0] - now[0]),
                 now[1] + random() - 0.5 + 0.3 * (home[index][1] - now[1]),
             ];
             (
-                editor::ui::canvas::to_screen(app, app.canvas_rect, now),
-                editor::ui::canvas::to_screen(app, app.canvas_rect, goal),
+                editor::ui::canvas::to_screen(
+                    &app.ui_state().view,
+                    app.ui_state().canvas_rect,
+                    now,
+                ),
+                editor::ui::canvas::to_screen(
+                    &app.ui_state().view,
+                    app.ui_state().canvas_rect,
+                    goal,
+                ),
             )
         };
         h.hover_at(from);
@@ -637,7 +442,7 @@ fn a_minute_of_random_drags_shows_only_certified_results() {
         settle(&mut h);
         check(&h);
         drags += 1;
-        let s = h.state().solution.as_ref().unwrap();
+        let s = h.state().solution().unwrap();
         assert!(
             s.certificate.contains("bounds proved"),
             "drag {drags} ended unproved: {}",
@@ -646,7 +451,7 @@ fn a_minute_of_random_drags_shows_only_certified_results() {
     }
     assert!(drags >= 5, "only {drags} drags in a minute");
     assert_ne!(
-        h.state().doc.cage_targets().unwrap(),
+        h.state().doc().cage_targets().unwrap(),
         &home[..],
         "the drags moved the cage"
     );
@@ -659,7 +464,7 @@ fn a_minute_of_random_drags_shows_only_certified_results() {
 fn values_beyond_the_sliders_ranges_are_not_rewritten() {
     use editor::command::Command;
     let mut h = harness();
-    let mut doc = h.state().doc.clone();
+    let mut doc = h.state().doc().clone();
     doc.scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: 50_000 });
     doc.scene.samples = Some(bdh_core::scene::SamplesSpec { boundary: 3000 });
     doc.scene.bounds = bdh_core::scene::BoundsSpec {
@@ -668,15 +473,14 @@ fn values_beyond_the_sliders_ranges_are_not_rewritten() {
         k: 0.995,
     };
     h.state_mut()
-        .pending
-        .push(Command::Load(Box::new(doc.clone())));
+        .act(Action::Edit(Command::Load(Box::new(doc.clone()))));
     settle(&mut h);
     h.run_steps(4);
-    assert_eq!(h.state().doc.scene, doc.scene);
+    assert_eq!(h.state().doc().scene, doc.scene);
     h.state_mut().undo();
     h.run_steps(2);
     assert_ne!(
-        h.state().doc.scene,
+        h.state().doc().scene,
         doc.scene,
         "one undo leaves the loaded scene"
     );

@@ -1,43 +1,36 @@
 //! The canvas: the mesh drawn by the wgpu callback, cage and handles on top; dragging handles
 //! emits commands; pan (middle or right drag, or space + drag), zoom at the cursor, fit (F).
 
-use crate::app::{EditorApp, Mode};
 use crate::command::Command;
 use crate::render::{MeshCallback, View};
-
-/// A handle being dragged.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Drag {
-    Cage(usize),
-    Handle(usize),
-    Pan,
-}
+use crate::state::{Action, Drag, EditorState, Mode, UiState, ViewState};
 
 const HANDLE_RADIUS: f32 = 7.0;
 
-/// Screen position of world point `p` on the canvas `rect`.
-pub fn to_screen(app: &EditorApp, rect: egui::Rect, p: [f64; 2]) -> egui::Pos2 {
+/// Screen position of world point `p` on the canvas `rect` under `view`.
+pub fn to_screen(view: &ViewState, rect: egui::Rect, p: [f64; 2]) -> egui::Pos2 {
     let c = rect.center();
     egui::pos2(
-        c.x + ((p[0] - app.view.center[0]) * app.view.zoom) as f32,
-        c.y - ((p[1] - app.view.center[1]) * app.view.zoom) as f32,
+        c.x + ((p[0] - view.center[0]) * view.zoom) as f32,
+        c.y - ((p[1] - view.center[1]) * view.zoom) as f32,
     )
 }
 
-fn to_world(app: &EditorApp, rect: egui::Rect, p: egui::Pos2) -> [f64; 2] {
+fn to_world(view: &ViewState, rect: egui::Rect, p: egui::Pos2) -> [f64; 2] {
     let c = rect.center();
     [
-        app.view.center[0] + (p.x - c.x) as f64 / app.view.zoom,
-        app.view.center[1] - (p.y - c.y) as f64 / app.view.zoom,
+        view.center[0] + (p.x - c.x) as f64 / view.zoom,
+        view.center[1] - (p.y - c.y) as f64 / view.zoom,
     ]
 }
 
-fn fit(app: &mut EditorApp, rect: egui::Rect) {
-    let mut pts: Vec<[f64; 2]> = app.cage.iter().map(|z| [z.re, z.im]).collect();
-    if let Some(s) = &app.solution {
+/// `view` fitted to the cage, the deformed mesh and the cage's targets.
+fn fit(state: &EditorState, view: &mut ViewState, rect: egui::Rect) {
+    let mut pts: Vec<[f64; 2]> = state.cage.iter().map(|z| [z.re, z.im]).collect();
+    if let Some(s) = &state.solution {
         pts.extend(s.deformed.iter().map(|p| [p[0] as f64, p[1] as f64]));
     }
-    if let Some(t) = app.doc.cage_targets() {
+    if let Some(t) = state.doc.cage_targets() {
         pts.extend_from_slice(t);
     }
     if pts.is_empty() {
@@ -50,25 +43,25 @@ fn fit(app: &mut EditorApp, rect: egui::Rect) {
             hi[k] = hi[k].max(p[k]);
         }
     }
-    app.view.center = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+    view.center = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
     let w = (hi[0] - lo[0]).max(1e-9);
     let h = (hi[1] - lo[1]).max(1e-9);
-    app.view.zoom = 0.9 * (rect.width() as f64 / w).min(rect.height() as f64 / h);
-    app.view.fit_pending = false;
+    view.zoom = 0.9 * (rect.width() as f64 / w).min(rect.height() as f64 / h);
+    view.fit_pending = false;
 }
 
 /// Positions of the draggable handles in world coordinates.
-fn handle_positions(app: &EditorApp) -> Vec<(Drag, [f64; 2])> {
-    match app.mode {
+fn handle_positions(state: &EditorState, mode: Mode) -> Vec<(Drag, [f64; 2])> {
+    match mode {
         Mode::Cage => {
-            let targets = handle_positions_for_cage(app);
+            let targets = handle_positions_for_cage(state);
             targets
                 .into_iter()
                 .enumerate()
                 .map(|(i, p)| (Drag::Cage(i), p))
                 .collect()
         }
-        Mode::Points => app
+        Mode::Points => state
             .doc
             .scene
             .handles
@@ -80,216 +73,236 @@ fn handle_positions(app: &EditorApp) -> Vec<(Drag, [f64; 2])> {
 }
 
 /// Draws and handles the canvas.
-pub fn show(app: &mut EditorApp, ui: &mut egui::Ui) {
+pub fn show(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     let (rect, response) =
         ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
-    app.canvas_rect = rect;
-    if app.view.fit_pending && (app.solution.is_some() || !app.cage.is_empty()) {
-        fit(app, rect);
+    local.canvas_rect = rect;
+    if local.view.fit_pending && (state.solution.is_some() || !state.cage.is_empty()) {
+        fit(state, &mut local.view, rect);
     }
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, egui::Color32::from_gray(30));
+    draw_mesh(state, local, &painter, rect);
+    draw_overlays(state, local, &painter, rect);
+    let handles = handle_positions(state, local.mode);
+    let pointer = response.interact_pointer_pos().or(response.hover_pos());
+    let hovered = pointer.and_then(|p| {
+        handles
+            .iter()
+            .map(|(d, w)| (*d, to_screen(&local.view, rect, *w).distance(p)))
+            .filter(|(_, d)| *d <= HANDLE_RADIUS + 3.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|x| x.0)
+    });
+    draw_handles(state, local, &handles, hovered, &painter, rect);
+    interact(state, local, actions, ui, &response, hovered);
+}
 
-    // The mesh through the wgpu pipeline.
-    if app.solution.is_some() {
-        let zoom = app.view.zoom as f32;
-        let scale = [2.0 * zoom / rect.width(), 2.0 * zoom / rect.height()];
-        let [lo, hi] = app.value_range();
-        let view = View {
-            scale,
-            offset: [
-                -(app.view.center[0] as f32) * scale[0],
-                -(app.view.center[1] as f32) * scale[1],
-            ],
-            range: [lo, hi],
-            colormap: app.colormap as u32,
-            texture: match (app.texture, &app.image) {
-                (false, _) => 0,
-                (true, None) => 1,
-                (true, Some(_)) => 2,
-            },
-        };
-        painter.add(egui_wgpu::Callback::new_paint_callback(
-            rect,
-            MeshCallback {
-                mesh: app.mesh.clone(),
-                view,
-                image: app.image.clone(),
-            },
-        ));
+/// The mesh through the wgpu pipeline.
+fn draw_mesh(state: &EditorState, local: &UiState, painter: &egui::Painter, rect: egui::Rect) {
+    if state.solution.is_none() {
+        return;
     }
-    if let Some(s) = &app.solution {
-        if app.show_edges {
+    let zoom = local.view.zoom as f32;
+    let scale = [2.0 * zoom / rect.width(), 2.0 * zoom / rect.height()];
+    let [lo, hi] = state.value_range(local.quantity);
+    let view = View {
+        scale,
+        offset: [
+            -(local.view.center[0] as f32) * scale[0],
+            -(local.view.center[1] as f32) * scale[1],
+        ],
+        range: [lo, hi],
+        colormap: local.colormap as u32,
+        texture: match (local.texture, &state.image) {
+            (false, _) => 0,
+            (true, None) => 1,
+            (true, Some(_)) => 2,
+        },
+    };
+    painter.add(egui_wgpu::Callback::new_paint_callback(
+        rect,
+        MeshCallback {
+            mesh: state.mesh.clone(),
+            view,
+            image: state.image.clone(),
+        },
+    ));
+}
+
+/// Mesh edges, boundary samples, the images of the zeros of `g_z`, and the cage.
+fn draw_overlays(state: &EditorState, local: &UiState, painter: &egui::Painter, rect: egui::Rect) {
+    let screen = |p: [f64; 2]| to_screen(&local.view, rect, p);
+    if let Some(s) = &state.solution {
+        if local.show_edges {
             let stroke = egui::Stroke::new(0.5, egui::Color32::from_black_alpha(90));
             for t in &s.triangles {
                 let p = t.map(|i| {
                     let d = s.deformed[i as usize];
-                    to_screen(app, rect, [d[0] as f64, d[1] as f64])
+                    screen([d[0] as f64, d[1] as f64])
                 });
                 painter.line_segment([p[0], p[1]], stroke);
                 painter.line_segment([p[1], p[2]], stroke);
             }
         }
-        if app.show_samples {
+        if local.show_samples {
             for p in &s.samples {
-                painter.circle_filled(to_screen(app, rect, *p), 1.5, egui::Color32::WHITE);
+                painter.circle_filled(screen(*p), 1.5, egui::Color32::WHITE);
             }
         }
-        if app.show_zeros {
+        if local.show_zeros {
             // Zeros live in the source domain: draw them where the map takes them.
             for z in s.zeros.iter().filter_map(|z| forward(s, *z)) {
-                let c = to_screen(app, rect, z);
                 painter.circle_stroke(
-                    c,
+                    screen(z),
                     6.0,
                     egui::Stroke::new(2.0, egui::Color32::from_rgb(255, 0, 255)),
                 );
             }
         }
     }
-    if app.show_cage && !app.cage.is_empty() {
-        let pts: Vec<egui::Pos2> = handle_positions_for_cage(app)
+    if local.show_cage && !state.cage.is_empty() {
+        let pts: Vec<egui::Pos2> = handle_positions_for_cage(state)
             .iter()
-            .map(|p| to_screen(app, rect, *p))
+            .map(|p| screen(*p))
             .collect();
         let stroke = egui::Stroke::new(1.0, egui::Color32::from_rgb(120, 200, 255));
         for i in 0..pts.len() {
             painter.line_segment([pts[i], pts[(i + 1) % pts.len()]], stroke);
         }
     }
-    // Handles.
-    let handles = handle_positions(app);
-    let pointer = response.interact_pointer_pos().or(response.hover_pos());
-    let hovered = pointer.and_then(|p| {
-        handles
-            .iter()
-            .map(|(d, w)| (*d, to_screen(app, rect, *w).distance(p)))
-            .filter(|(_, d)| *d <= HANDLE_RADIUS + 3.0)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|x| x.0)
-    });
-    for (drag, w) in &handles {
-        let c = to_screen(app, rect, *w);
-        let active = app.dragging == Some(*drag) || hovered == Some(*drag);
+}
+
+/// The handles: cage vertices, or positional constraints with their sources and where the
+/// result takes them.
+fn draw_handles(
+    state: &EditorState,
+    local: &UiState,
+    handles: &[(Drag, [f64; 2])],
+    hovered: Option<Drag>,
+    painter: &egui::Painter,
+    rect: egui::Rect,
+) {
+    let screen = |p: [f64; 2]| to_screen(&local.view, rect, p);
+    for (drag, w) in handles {
+        let c = screen(*w);
+        let active = local.dragging == Some(*drag) || hovered == Some(*drag);
+        let highlight = |normal| {
+            if active {
+                egui::Color32::YELLOW
+            } else {
+                normal
+            }
+        };
         match drag {
             Drag::Cage(_) => {
-                painter.circle_filled(
-                    c,
-                    HANDLE_RADIUS * 0.8,
-                    if active {
-                        egui::Color32::YELLOW
-                    } else {
-                        egui::Color32::from_rgb(120, 200, 255)
-                    },
-                );
+                let fill = highlight(egui::Color32::from_rgb(120, 200, 255));
+                painter.circle_filled(c, HANDLE_RADIUS * 0.8, fill);
             }
             Drag::Handle(i) => {
-                let h = &app.doc.scene.handles[*i];
-                let src = to_screen(app, rect, h.source);
-                painter.circle_stroke(
-                    src,
-                    HANDLE_RADIUS,
-                    egui::Stroke::new(2.0, egui::Color32::from_rgb(80, 220, 120)),
-                );
-                painter.line_segment(
-                    [src, c],
-                    egui::Stroke::new(1.0, egui::Color32::from_gray(200)),
-                );
-                painter.circle_filled(
-                    c,
-                    HANDLE_RADIUS,
-                    if active {
-                        egui::Color32::YELLOW
-                    } else {
-                        egui::Color32::from_rgb(230, 60, 60)
-                    },
-                );
-                if let Some(s) = &app.solution
+                let src = screen(state.doc.scene.handles[*i].source);
+                let green = egui::Stroke::new(2.0, egui::Color32::from_rgb(80, 220, 120));
+                painter.circle_stroke(src, HANDLE_RADIUS, green);
+                let grey = egui::Stroke::new(1.0, egui::Color32::from_gray(200));
+                painter.line_segment([src, c], grey);
+                let fill = highlight(egui::Color32::from_rgb(230, 60, 60));
+                painter.circle_filled(c, HANDLE_RADIUS, fill);
+                if let Some(s) = &state.solution
                     && let Some(reached) = s.handles_reached.get(*i)
                 {
-                    let r = to_screen(app, rect, *reached);
-                    painter.circle_stroke(
-                        r,
-                        HANDLE_RADIUS * 0.6,
-                        egui::Stroke::new(2.0, egui::Color32::WHITE),
-                    );
+                    let white = egui::Stroke::new(2.0, egui::Color32::WHITE);
+                    painter.circle_stroke(screen(*reached), HANDLE_RADIUS * 0.6, white);
                 }
             }
             Drag::Pan => {}
         }
     }
+}
 
-    // Interaction.
+/// Drags (of a handle, or a pan), clicks (a constraint added where the shape is clicked,
+/// removed by a right click on it) and zoom at the cursor.
+fn interact(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &egui::Ui,
+    response: &egui::Response,
+    hovered: Option<Drag>,
+) {
+    let rect = response.rect;
     let space_held = ui.input(|i| i.key_down(egui::Key::Space));
     if response.drag_started() {
         let pan = response.dragged_by(egui::PointerButton::Middle)
             || response.dragged_by(egui::PointerButton::Secondary)
             || space_held;
-        app.dragging = if pan {
+        local.dragging = if pan {
             Some(Drag::Pan)
         } else {
             hovered.or(Some(Drag::Pan))
         };
     }
     if response.dragged()
-        && let (Some(drag), Some(p)) = (app.dragging, response.interact_pointer_pos())
+        && let (Some(drag), Some(p)) = (local.dragging, response.interact_pointer_pos())
     {
-        let w = to_world(app, rect, p);
+        let w = to_world(&local.view, rect, p);
         match drag {
             Drag::Pan => {
                 let d = response.drag_delta();
-                app.view.center[0] -= d.x as f64 / app.view.zoom;
-                app.view.center[1] += d.y as f64 / app.view.zoom;
+                local.view.center[0] -= d.x as f64 / local.view.zoom;
+                local.view.center[1] += d.y as f64 / local.view.zoom;
             }
-            Drag::Cage(index) => app
-                .pending
-                .push(Command::MoveCageTarget { index, target: w }),
-            Drag::Handle(index) => app.pending.push(Command::MoveHandle { index, target: w }),
+            Drag::Cage(index) => {
+                actions.push(Action::Edit(Command::MoveCageTarget { index, target: w }))
+            }
+            Drag::Handle(index) => {
+                actions.push(Action::Edit(Command::MoveHandle { index, target: w }))
+            }
         }
     }
     if response.drag_stopped() {
-        let was_moving = matches!(app.dragging, Some(Drag::Cage(_) | Drag::Handle(_)));
-        app.dragging = None;
-        app.history.seal();
-        // The result a drag ends on is a fresh projection's (the drag's updates carry samples
-        // and a margin from one to the next).
-        if was_moving {
-            app.request();
-        }
+        let moved = matches!(local.dragging, Some(Drag::Cage(_) | Drag::Handle(_)));
+        local.dragging = None;
+        actions.push(Action::EndDrag { moved });
     }
     if response.clicked()
-        && app.mode == Mode::Points
+        && local.mode == Mode::Points
         && hovered.is_none()
         && let Some(p) = response.interact_pointer_pos()
     {
         // The click is on the deformed shape: its source point is the preimage under the
         // piecewise-linear mesh map.
-        let w = to_world(app, rect, p);
-        if let Some(source) = app.solution.as_ref().and_then(|s| preimage(s, w)) {
-            app.pending.push(Command::AddHandle { source, target: w });
+        let w = to_world(&local.view, rect, p);
+        if let Some(source) = state.solution.as_ref().and_then(|s| preimage(s, w)) {
+            actions.push(Action::Edit(Command::AddHandle { source, target: w }));
         }
     }
     if response.secondary_clicked()
         && let Some(Drag::Handle(index)) = hovered
     {
-        app.pending.push(Command::RemoveHandle { index });
+        actions.push(Action::Edit(Command::RemoveHandle { index }));
     }
     if let Some(p) = response.hover_pos() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
-            let before = to_world(app, rect, p);
-            app.view.zoom *= (scroll as f64 * 0.002).exp();
-            let after = to_world(app, rect, p);
-            app.view.center[0] += before[0] - after[0];
-            app.view.center[1] += before[1] - after[1];
+            let before = to_world(&local.view, rect, p);
+            local.view.zoom *= (scroll as f64 * 0.002).exp();
+            let after = to_world(&local.view, rect, p);
+            local.view.center[0] += before[0] - after[0];
+            local.view.center[1] += before[1] - after[1];
         }
     }
 }
 
-fn handle_positions_for_cage(app: &EditorApp) -> Vec<[f64; 2]> {
-    match app.doc.scene.reference.cage_targets() {
-        Some(targets) if targets.len() == app.cage.len() => targets.clone(),
-        _ => app.cage.iter().map(|z| [z.re, z.im]).collect(),
+/// The cage's targets where the reference is a cage deformation, else its vertices.
+fn handle_positions_for_cage(state: &EditorState) -> Vec<[f64; 2]> {
+    match state.doc.scene.reference.cage_targets() {
+        Some(targets) if targets.len() == state.cage.len() => targets.clone(),
+        _ => state.cage.iter().map(|z| [z.re, z.im]).collect(),
     }
 }
 

@@ -2,13 +2,18 @@
 
 use bdh_core::spaces::Space;
 
-use crate::app::{EditorApp, Mode, Quantity};
 use crate::command::Command;
 use crate::document::Document;
 use crate::render::{Colormap, colormap};
+use crate::state::{Action, EditorState, Mode, Quantity, UiState};
 
 /// File and Edit menus.
-pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
+pub fn menu_bar(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("File", |ui| {
             if ui.button("Open scene or shape…").clicked() {
@@ -16,13 +21,12 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                     .add_filter("scene or shape", &["json", "obj", "svg"])
                     .pick_file()
                 {
-                    app.open(&p);
+                    actions.push(Action::Open(p));
                 }
                 ui.close();
             }
             if ui.button("Built-in bar").clicked() {
-                app.pending
-                    .push(Command::Load(Box::new(Document::built_in())));
+                actions.push(Action::Edit(Command::Load(Box::new(Document::built_in()))));
                 ui.close();
             }
             if ui.button("Save scene…").clicked() {
@@ -30,10 +34,7 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                     .add_filter("scene", &["json"])
                     .save_file()
                 {
-                    match app.doc.save(&p) {
-                        Ok(()) => app.doc.path = Some(p),
-                        Err(e) => app.error = Some(e),
-                    }
+                    actions.push(Action::Save(p));
                 }
                 ui.close();
             }
@@ -41,9 +42,8 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                 if let Some(p) = rfd::FileDialog::new()
                     .add_filter("OBJ", &["obj"])
                     .save_file()
-                    && let Err(e) = app.export_obj(&p)
                 {
-                    app.error = Some(e);
+                    actions.push(Action::ExportObj(p));
                 }
                 ui.close();
             }
@@ -52,40 +52,39 @@ pub fn menu_bar(app: &mut EditorApp, ui: &mut egui::Ui) {
                     .add_filter("PNG", &["png"])
                     .save_file()
                 {
-                    let ctx = ui.ctx().clone();
-                    app.export_png(&ctx, p);
+                    actions.push(Action::ExportPng(p));
                 }
                 ui.close();
             }
         });
         ui.menu_button("Edit", |ui| {
             if ui
-                .add_enabled(app.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)"))
+                .add_enabled(state.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)"))
                 .clicked()
             {
-                app.undo();
+                actions.push(Action::Undo);
                 ui.close();
             }
             if ui
                 .add_enabled(
-                    app.history.can_redo(),
+                    state.history.can_redo(),
                     egui::Button::new("Redo (Ctrl+Shift+Z)"),
                 )
                 .clicked()
             {
-                app.redo();
+                actions.push(Action::Redo);
                 ui.close();
             }
             if ui.button("Reset to identity").clicked() {
-                app.pending.push(Command::Reset);
+                actions.push(Action::Edit(Command::Reset));
                 ui.close();
             }
             if ui.button("Fit to view (F)").clicked() {
-                app.view.fit_pending = true;
+                local.view.fit_pending = true;
                 ui.close();
             }
         });
-        ui.label(egui::RichText::new(&app.doc.scene.name).strong());
+        ui.label(egui::RichText::new(&state.doc.scene.name).strong());
     });
 }
 
@@ -98,20 +97,46 @@ fn space_name(s: Space) -> &'static str {
     }
 }
 
-/// The controls.
-pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
+/// The controls: handles and reference, space, bounds, discretization, display, histogram.
+pub fn side_panel(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
+    handles_section(state, local, actions, ui);
+    ui.separator();
+    space_section(state, actions, ui);
+    ui.separator();
+    bounds_section(state, local, actions, ui);
+    ui.separator();
+    discretization_section(state, local, actions, ui);
+    ui.separator();
+    display_section(state, local, actions, ui);
+    ui.separator();
+    ui.heading("Histogram");
+    histogram(state, local, ui);
+}
+
+/// What the canvas drags, and the reference map.
+fn handles_section(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     ui.heading("Handles");
     ui.horizontal(|ui| {
-        ui.radio_value(&mut app.mode, Mode::Cage, "cage");
-        ui.radio_value(&mut app.mode, Mode::Points, "points");
+        ui.radio_value(&mut local.mode, Mode::Cage, "cage");
+        ui.radio_value(&mut local.mode, Mode::Points, "points");
     });
-    ui.label(match app.mode {
+    ui.label(match local.mode {
         Mode::Cage => "Drag cage vertices: the reference is the Cauchy cage deformation, or harmonic coordinates when chosen below.",
         Mode::Points => "Click the shape to add a constraint, drag its target, right-click to remove. With the point-to-point, ARAP or harmonic ARAP reference every space follows them; Lψ also imposes them (softly).",
     });
     ui.horizontal_wrapped(|ui| {
         ui.label("reference");
-        let current = crate::command::ReferenceKind::of(&app.doc.scene.reference);
+        let current = crate::command::ReferenceKind::of(&state.doc.scene.reference);
         for (kind, name) in [
             (crate::command::ReferenceKind::Cage, "cage deformation"),
             (
@@ -123,23 +148,34 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
             (crate::command::ReferenceKind::HarArap, "harmonic ARAP"),
         ] {
             if ui.selectable_label(current == Some(kind), name).clicked() && current != Some(kind) {
-                app.pending.push(Command::SetReference(kind));
+                actions.push(Action::Edit(Command::SetReference(kind)));
             }
         }
     });
-    ui.separator();
+}
+
+/// The projection space.
+fn space_section(state: &EditorState, actions: &mut Vec<Action>, ui: &mut egui::Ui) {
     ui.heading("Space");
-    let current = app.doc.scene.space;
+    let current = state.doc.scene.space;
     ui.horizontal_wrapped(|ui| {
         for s in [Space::None, Space::H, Space::Lnu, Space::Lpsi] {
             if ui.selectable_label(current == s, space_name(s)).clicked() && current != s {
-                app.pending.push(Command::SetSpace(s));
+                actions.push(Action::Edit(Command::SetSpace(s)));
             }
         }
     });
-    ui.separator();
+}
+
+/// The bounds, by sliders and by text fields (submitted with Enter).
+fn bounds_section(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     ui.heading("Bounds");
-    let b = app.doc.scene.bounds;
+    let b = state.doc.scene.bounds;
     let (mut sigma, mut big, mut k) = (b.sigma_min, b.sigma_max, b.k);
     let mut changed = false;
     changed |= ui
@@ -152,11 +188,11 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         .add(clamped(egui::Slider::new(&mut k, 0.0..=0.99).text("k")))
         .changed();
     if changed {
-        app.pending.push(Command::SetBounds {
+        actions.push(Action::Edit(Command::SetBounds {
             sigma_min: sigma,
             sigma_max: big.max(sigma),
             k,
-        });
+        }));
     }
     let names = ["sigma min", "sigma max", "k bound"];
     let mut submit = false;
@@ -164,32 +200,43 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         for (i, name) in names.iter().enumerate() {
             let label = ui.label(*name);
             let r = ui
-                .add(egui::TextEdit::singleline(&mut app.bound_text[i]).desired_width(80.0))
+                .add(egui::TextEdit::singleline(&mut local.bound_text[i]).desired_width(80.0))
                 .labelled_by(label.id);
             submit |= r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             ui.end_row();
         }
     });
     if submit {
-        let parsed: Vec<Option<f64>> = app
+        let parsed: Vec<Option<f64>> = local
             .bound_text
             .iter()
             .map(|t| t.trim().parse().ok())
             .collect();
-        match parsed[..] {
-            [Some(sigma_min), Some(sigma_max), Some(k)] => {
-                app.pending.push(Command::SetBounds {
-                    sigma_min,
-                    sigma_max,
-                    k,
-                });
-            }
-            _ => app.error = Some("bounds: each field needs a number".into()),
-        }
+        actions.push(match parsed[..] {
+            [Some(sigma_min), Some(sigma_max), Some(k)] => Action::Edit(Command::SetBounds {
+                sigma_min,
+                sigma_max,
+                k,
+            }),
+            _ => Action::Error("bounds: each field needs a number".into()),
+        });
     }
-    ui.separator();
+}
+
+/// |A|, the triangle count, and whether to solve while dragging.
+fn discretization_section(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     ui.heading("Discretization");
-    let samples = app.doc.scene.samples.as_ref().map_or(1000, |s| s.boundary);
+    let samples = state
+        .doc
+        .scene
+        .samples
+        .as_ref()
+        .map_or(1000, |s| s.boundary);
     let mut s = samples;
     if ui
         .add(clamped(
@@ -198,9 +245,14 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         .drag_stopped()
         || (s != samples && !ui.ctx().egui_is_using_pointer())
     {
-        app.pending.push(Command::SetBoundarySamples(s));
+        actions.push(Action::Edit(Command::SetBoundarySamples(s)));
     }
-    let tris = app.doc.scene.mesh.as_ref().map_or(10_000, |m| m.triangles);
+    let tris = state
+        .doc
+        .scene
+        .mesh
+        .as_ref()
+        .map_or(10_000, |m| m.triangles);
     let mut t = tris;
     if ui
         .add(clamped(
@@ -211,14 +263,21 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
         .drag_stopped()
         || (t != tris && !ui.ctx().egui_is_using_pointer())
     {
-        app.pending.push(Command::SetTriangles(t));
+        actions.push(Action::Edit(Command::SetTriangles(t)));
     }
-    ui.checkbox(&mut app.continuous, "solve while dragging");
-    ui.separator();
+    ui.checkbox(&mut local.continuous, "solve while dragging");
+}
+
+/// The colormap and its quantity, the legend, the texture and the overlays.
+fn display_section(
+    state: &EditorState,
+    local: &mut UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     ui.heading("Display");
-    let before = (app.quantity, app.colormap, app.per_triangle);
     egui::ComboBox::from_label("colormap of")
-        .selected_text(app.quantity.label())
+        .selected_text(local.quantity.label())
         .show_ui(ui, |ui| {
             for q in [
                 Quantity::Tau,
@@ -226,24 +285,21 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
                 Quantity::Sigma,
                 Quantity::BigSigma,
             ] {
-                ui.selectable_value(&mut app.quantity, q, q.label());
+                ui.selectable_value(&mut local.quantity, q, q.label());
             }
         });
     ui.horizontal(|ui| {
-        ui.radio_value(&mut app.colormap, Colormap::Turbo, "turbo");
-        ui.radio_value(&mut app.colormap, Colormap::Viridis, "viridis");
-        ui.radio_value(&mut app.colormap, Colormap::Jet, "jet");
+        ui.radio_value(&mut local.colormap, Colormap::Turbo, "turbo");
+        ui.radio_value(&mut local.colormap, Colormap::Viridis, "viridis");
+        ui.radio_value(&mut local.colormap, Colormap::Jet, "jet");
     });
-    ui.checkbox(&mut app.per_triangle, "per exported triangle")
+    ui.checkbox(&mut local.per_triangle, "per exported triangle")
         .on_hover_text("colour by each triangle's affine map, as an exported OBJ carries it");
-    if before != (app.quantity, app.colormap, app.per_triangle) {
-        app.rebuild_mesh();
-    }
-    legend(app, ui);
+    legend(state, local, ui);
     ui.horizontal(|ui| {
         ui.checkbox(
-            &mut app.texture,
-            if app.image.is_some() {
+            &mut local.texture,
+            if state.image.is_some() {
                 "texture image"
             } else {
                 "checkerboard texture"
@@ -254,29 +310,26 @@ pub fn side_panel(app: &mut EditorApp, ui: &mut egui::Ui) {
                 .add_filter("image", &["png", "jpg", "jpeg"])
                 .pick_file()
         {
-            app.load_image(&p);
+            actions.push(Action::LoadImage(p));
         }
-        if app.image.is_some() && ui.button("Checkerboard").clicked() {
-            app.image = None;
+        if state.image.is_some() && ui.button("Checkerboard").clicked() {
+            actions.push(Action::ClearImage);
         }
     });
-    ui.checkbox(&mut app.show_edges, "mesh edges");
-    ui.checkbox(&mut app.show_cage, "cage");
-    ui.checkbox(&mut app.show_samples, "boundary samples");
-    ui.checkbox(&mut app.show_zeros, "zeros of g_z");
-    ui.separator();
-    ui.heading("Histogram");
-    histogram(app, ui);
+    ui.checkbox(&mut local.show_edges, "mesh edges");
+    ui.checkbox(&mut local.show_cage, "cage");
+    ui.checkbox(&mut local.show_samples, "boundary samples");
+    ui.checkbox(&mut local.show_zeros, "zeros of g_z");
 }
 
-fn legend(app: &EditorApp, ui: &mut egui::Ui) {
-    let [lo, hi] = app.value_range();
+fn legend(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
+    let [lo, hi] = state.value_range(local.quantity);
     let (rect, _) =
         ui.allocate_exact_size(egui::vec2(ui.available_width(), 14.0), egui::Sense::hover());
     let n = 48;
     for i in 0..n {
         let t = i as f32 / (n - 1) as f32;
-        let c = colormap(app.colormap, t);
+        let c = colormap(local.colormap, t);
         let x0 = rect.left() + rect.width() * i as f32 / n as f32;
         let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
         ui.painter().rect_filled(
@@ -300,12 +353,12 @@ fn legend(app: &EditorApp, ui: &mut egui::Ui) {
     });
 }
 
-fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
-    let Some(values) = app.values() else {
+fn histogram(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
+    let Some(values) = state.values(local.quantity, local.per_triangle) else {
         ui.label("no result yet");
         return;
     };
-    let [lo, hi] = app.value_range();
+    let [lo, hi] = state.value_range(local.quantity);
     let bins = 32;
     let mut counts = vec![0usize; bins];
     for &v in values {
@@ -318,7 +371,7 @@ fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
     for (i, &c) in counts.iter().enumerate() {
         let w = rect.width() / bins as f32;
         let h = rect.height() * c as f32 / max;
-        let col = colormap(app.colormap, (i as f32 + 0.5) / bins as f32);
+        let col = colormap(local.colormap, (i as f32 + 0.5) / bins as f32);
         ui.painter().rect_filled(
             egui::Rect::from_min_max(
                 egui::pos2(rect.left() + i as f32 * w, rect.bottom() - h),
@@ -335,16 +388,16 @@ fn histogram(app: &EditorApp, ui: &mut egui::Ui) {
     ui.label(format!(
         "{} vertices, {} from {lo:.2} to {hi:.2}",
         values.len(),
-        app.quantity.label()
+        local.quantity.label()
     ));
 }
 
 /// Solver status, timings, certificate.
-pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
-    if let Some(e) = &app.error {
+pub fn status_bar(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
+    if let Some(e) = &state.error {
         ui.colored_label(egui::Color32::from_rgb(220, 60, 60), format!("error: {e}"));
     }
-    match &app.solution {
+    match &state.solution {
         None => {
             ui.label("computing…");
         }
@@ -354,17 +407,17 @@ pub fn status_bar(app: &EditorApp, ui: &mut egui::Ui) {
                 ui.separator();
                 ui.label(format!("solver {} · {} iterations", s.status, s.iterations));
                 ui.separator();
-                if app.show_timings {
+                if local.show_timings {
                     ui.label(&s.timings);
                     ui.separator();
                     ui.label(format!(
                         "latency {:.0} ms · frame {:.1} ms (worst {:.1})",
-                        app.last_latency_ms.unwrap_or(s.latency_ms),
-                        app.last_frame_ms,
-                        app.worst_frame_ms
+                        state.metrics.last_latency_ms.unwrap_or(s.latency_ms),
+                        state.metrics.last_frame_ms,
+                        state.metrics.worst_frame_ms
                     ));
                 }
-                if s.generation != app.generation {
+                if s.generation != state.generation {
                     ui.separator();
                     ui.label("updating…");
                 }

@@ -1,0 +1,208 @@
+//! What the editor shows and what the UI may ask of it. The UI reads an [`EditorState`] (the
+//! document, its history, the last result, the error), changes its own [`UiState`]
+//! (presentation settings, pan and zoom, the drag in progress, the bound fields' text) and pushes
+//! [`Action`]s; the app ([`crate::app`]) owns both, applies the actions once per frame and talks
+//! to the worker.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use bdh_core::Complex64;
+
+use crate::command::{Command, History};
+use crate::document::Document;
+use crate::render::{Colormap, MeshData, TextureImage};
+use crate::worker::Solution;
+
+/// Which handles the canvas drags.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Drag the Cauchy cage's vertices (reference = Cauchy cage deformation).
+    Cage,
+    /// Positional constraints: left-click adds, drag moves the target, right-click removes.
+    Points,
+}
+
+/// The quantity the colormap shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    Tau,
+    K,
+    Sigma,
+    BigSigma,
+}
+
+impl Quantity {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Quantity::Tau => "τ_f = max(Σ_f, 1/σ_f)",
+            Quantity::K => "k_f",
+            Quantity::Sigma => "σ_f",
+            Quantity::BigSigma => "Σ_f",
+        }
+    }
+}
+
+/// Pan and zoom of the canvas: world point at the canvas center, pixels per unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewState {
+    pub center: [f64; 2],
+    pub zoom: f64,
+    pub fit_pending: bool,
+}
+
+/// A handle being dragged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drag {
+    Cage(usize),
+    Handle(usize),
+    Pan,
+}
+
+/// What the UI asks of the app: an edit, a step in the history, a file to open, save or
+/// write, the end of a drag, or an error to show.
+#[derive(Debug, Clone)]
+pub enum Action {
+    Edit(Command),
+    Undo,
+    Redo,
+    Open(PathBuf),
+    Save(PathBuf),
+    ExportObj(PathBuf),
+    ExportPng(PathBuf),
+    LoadImage(PathBuf),
+    ClearImage,
+    /// A drag ended; `moved` when it moved a handle (the result it ends on is a fresh
+    /// projection's).
+    EndDrag {
+        moved: bool,
+    },
+    Error(String),
+}
+
+/// The frame and latency figures of the status bar.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FrameMetrics {
+    /// Longest frame seen, and the last frame's duration, in ms.
+    pub worst_frame_ms: f64,
+    pub last_frame_ms: f64,
+    /// Drag-to-screen latency of the newest result shown.
+    pub last_latency_ms: Option<f64>,
+}
+
+/// The editor's state as the UI reads it; only the app changes it.
+pub struct EditorState {
+    pub(crate) doc: Document,
+    pub(crate) history: History,
+    /// The cage of the current document.
+    pub(crate) cage: Vec<Complex64>,
+    /// The last good result (kept on screen when a solve fails).
+    pub(crate) solution: Option<Box<Solution>>,
+    /// The last error, shown in the window.
+    pub(crate) error: Option<String>,
+    /// A texture image loaded from file, mapped by the source positions.
+    pub(crate) image: Option<Arc<TextureImage>>,
+    /// The mesh the renderer draws.
+    pub(crate) mesh: Arc<MeshData>,
+    /// Generation of the last request sent.
+    pub(crate) generation: u64,
+    pub(crate) metrics: FrameMetrics,
+}
+
+impl EditorState {
+    pub fn doc(&self) -> &Document {
+        &self.doc
+    }
+
+    pub fn cage(&self) -> &[Complex64] {
+        &self.cage
+    }
+
+    pub fn solution(&self) -> Option<&Solution> {
+        self.solution.as_deref()
+    }
+
+    pub fn error(&self) -> Option<&String> {
+        self.error.as_ref()
+    }
+
+    /// The values of `quantity`: per vertex (the smooth map), or per triangle (the affine maps
+    /// of the exported mesh).
+    pub fn values(&self, quantity: Quantity, per_triangle: bool) -> Option<&[f32]> {
+        let s = self.solution.as_ref()?;
+        let d = if per_triangle {
+            &s.per_triangle
+        } else {
+            &s.per_vertex
+        };
+        Some(match quantity {
+            Quantity::Tau => &d.tau,
+            Quantity::K => &d.k,
+            Quantity::Sigma => &d.sigma,
+            Quantity::BigSigma => &d.big_sigma,
+        })
+    }
+
+    /// The value range of the legend for `quantity`: the bounds where they apply.
+    pub fn value_range(&self, quantity: Quantity) -> [f32; 2] {
+        let b = &self.doc.scene.bounds;
+        match quantity {
+            Quantity::Tau => [1.0, b.sigma_max.max(1.0 / b.sigma_min) as f32],
+            Quantity::K => [0.0, 1.0],
+            Quantity::Sigma => [0.0, 1.0f32.max(b.sigma_min as f32 * 2.0)],
+            Quantity::BigSigma => [0.0, b.sigma_max as f32],
+        }
+    }
+}
+
+/// The UI's own state: presentation settings, which change nothing but what is drawn, the
+/// canvas's pan, zoom and drag, and the text of the bound fields.
+pub struct UiState {
+    pub mode: Mode,
+    pub quantity: Quantity,
+    pub colormap: Colormap,
+    pub show_edges: bool,
+    /// Colour by each exported triangle's affine map instead of the smooth map at the vertices.
+    pub per_triangle: bool,
+    pub show_cage: bool,
+    pub show_samples: bool,
+    pub show_zeros: bool,
+    /// Texture: checkerboard (when no image is loaded) or the loaded image.
+    pub texture: bool,
+    /// Solve while dragging (else on release).
+    pub continuous: bool,
+    /// Show timings in the status bar (off for reproducible snapshots).
+    pub show_timings: bool,
+    pub view: ViewState,
+    pub dragging: Option<Drag>,
+    /// Text of the bound fields.
+    pub bound_text: [String; 3],
+    /// Where the canvas was drawn last frame.
+    pub canvas_rect: egui::Rect,
+}
+
+impl Default for UiState {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Cage,
+            quantity: Quantity::Tau,
+            colormap: Colormap::Turbo,
+            show_edges: true,
+            per_triangle: false,
+            show_cage: true,
+            show_samples: false,
+            show_zeros: true,
+            texture: true,
+            continuous: true,
+            show_timings: true,
+            view: ViewState {
+                center: [0.0, 0.0],
+                zoom: 100.0,
+                fit_pending: true,
+            },
+            dragging: None,
+            bound_text: Default::default(),
+            canvas_rect: egui::Rect::NOTHING,
+        }
+    }
+}
