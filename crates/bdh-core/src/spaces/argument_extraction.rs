@@ -8,7 +8,10 @@ use num_complex::Complex64;
 
 use super::*;
 use crate::cauchy::{self, Order};
+use crate::conic::SolveStatus;
+use crate::distortion::Bounds;
 use crate::reference::ReferenceMap;
+use working_set::WarmStart;
 
 /// `Γ ≈ g_z` for argument extraction: the reference's own holomorphic `g_z` when it has one,
 /// else the least-squares fit (30) on A in the orthonormal value basis
@@ -97,4 +100,42 @@ pub(crate) fn gamma_at_samples(
         Order::First if own_cage => cauchy::apply(&disc.d_a, &gamma.coeffs),
         _ => disc.a.iter().map(|&p| gamma.eval(p)).collect(),
     }
+}
+
+/// The resampling loop of a log space (Lν, Lψ): the zeros of `Γ ≈ g_z` found once, before the
+/// rounds, and each round's `solve` handed the branch of `arg Γ` at that round's samples. The
+/// zeros are returned for what the space does after the loop.
+pub(crate) fn project_log_space(
+    disc: &mut Discretization,
+    g: &dyn ReferenceMap,
+    bounds: &Bounds,
+    space: Space,
+    mut solve: impl FnMut(
+        &Discretization,
+        &ReferenceSamples,
+        &crate::argument::ArgumentExtraction,
+        &Bounds,
+        &mut WarmStart,
+        &mut Vec<SolveRecord>,
+    ) -> Result<Solved, SolveStatus>,
+) -> (Projection, ReferenceZeros) {
+    let zeros = ReferenceZeros::new(disc, g);
+    let mut p = project_with_resampling(
+        disc,
+        g,
+        bounds,
+        space,
+        |disc, refs, imposed, warm, records| {
+            solve(
+                disc,
+                refs,
+                &zeros.branch(disc, refs),
+                imposed,
+                warm,
+                records,
+            )
+        },
+    );
+    p.diagnostics.argument_ms = Some(zeros.ms);
+    (p, zeros)
 }

@@ -21,15 +21,12 @@
 //! The certificate then checks the result between the samples; violated dense samples are added
 //! to A and the problem solved again, a bounded number of rounds.
 
-use std::time::Instant;
-
 use nalgebra::DVector;
-use num_complex::Complex64;
 
 use super::working_set::{self, WarmStart};
 use super::{
-    Discretization, Projection, ReferenceSamples, SolveRecord, Solved, Space, Timings, fit_log,
-    solve_psi_given_r, worse,
+    Discretization, Projection, ReferenceSamples, SolveRecord, Solved, Space, fit_log,
+    solve_psi_given_r,
 };
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
 use crate::distortion::Bounds;
@@ -215,28 +212,6 @@ fn solve_once(
     })
 }
 
-/// A projected map with its deformed mesh (`Φ(vertex) = value`) and certificate.
-pub(crate) fn finish(
-    disc: &Discretization,
-    map: LogHarmonicMap,
-    vertex: u32,
-    value: Complex64,
-    bounds: &Bounds,
-    timings: &mut Timings,
-) -> super::ProjectedMap {
-    let t = Instant::now();
-    let vertices = disc.integrate(&map, vertex, value);
-    timings.integrate += t.elapsed().as_secs_f64() * 1e3;
-    let t = Instant::now();
-    let certificate = disc.certify(&map, &vertices, bounds);
-    timings.certificate += t.elapsed().as_secs_f64() * 1e3;
-    super::ProjectedMap {
-        map,
-        vertices,
-        certificate,
-    }
-}
-
 /// Algorithm 1 with the certificate and resampling rounds. `disc` keeps the samples added to A.
 pub fn project(
     disc: &mut Discretization,
@@ -251,13 +226,6 @@ pub fn project(
         Space::H,
         |disc, refs, imposed, warm, records| solve_once(disc, refs, imposed, warm, solver, records),
     )
-}
-
-/// The worst of the statuses of `records`.
-pub(crate) fn overall_status(records: &[SolveRecord]) -> SolveStatus {
-    records
-        .iter()
-        .fold(SolveStatus::Solved, |acc, r| worse(acc, r.status))
 }
 
 #[cfg(test)]

@@ -20,8 +20,8 @@ use num_complex::Complex64;
 
 use super::working_set::WarmStart;
 use super::{
-    Discretization, Projection, QuadraticTerm, ReferenceSamples, ReferenceZeros, SolveRecord,
-    Solved, Space, project_with_resampling, push_l1_fit, solve_psi_given_r, timed_solve,
+    Discretization, Projection, QuadraticTerm, ReferenceSamples, SolveRecord, Solved, Space,
+    project_log_space, push_l1_fit, solve_psi_given_r, timed_solve,
 };
 use crate::argument::ArgumentExtraction;
 use crate::conic::{Cone, ConicProblem, ConicSolver, SolveStatus, Triplets};
@@ -349,26 +349,15 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
-    let zeros = ReferenceZeros::new(disc, g);
-    let mut p = project_with_resampling(
+    let (mut p, _) = project_log_space(
         disc,
         g,
         bounds,
         Space::Lpsi,
-        |disc, refs, imposed, warm, records| {
-            solve_once(
-                disc,
-                refs,
-                &zeros.branch(disc, refs),
-                handles,
-                imposed,
-                warm,
-                solver,
-                records,
-            )
+        |disc, refs, arg, imposed, warm, records| {
+            solve_once(disc, refs, arg, handles, imposed, warm, solver, records)
         },
     );
-    p.diagnostics.argument_ms = Some(zeros.ms);
     if let Some(r) = &p.result {
         p.diagnostics.handle_errors = handles
             .iter()

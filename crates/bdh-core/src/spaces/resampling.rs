@@ -8,6 +8,7 @@ use num_complex::Complex64;
 use super::*;
 use crate::conic::{ConicProblem, ConicSolver, SolveStatus};
 use crate::distortion::Bounds;
+use crate::harmonic_map::LogHarmonicMap;
 use crate::reference::ReferenceMap;
 use working_set::WarmStart;
 
@@ -101,7 +102,7 @@ pub(crate) fn project_with_resampling(
         timings.solve += ms(t);
         let Ok(solved) = attempt else { break None };
         diagnostics = solved.diagnostics;
-        let projected = h::finish(
+        let projected = finish(
             disc,
             solved.map,
             solved.phi_vertex,
@@ -169,7 +170,7 @@ pub(crate) fn project_with_resampling(
         diagnostics,
         rounds: round_log,
         space,
-        status: h::overall_status(&records),
+        status: overall_status(&records),
         solves: records,
         result,
         resampling_rounds: rounds,
@@ -231,4 +232,33 @@ pub(crate) fn timed_solve_from<'a>(
         backend: sol.backend,
     });
     sol
+}
+
+/// A projected map with its deformed mesh (`Φ(vertex) = value`) and certificate.
+pub(crate) fn finish(
+    disc: &Discretization,
+    map: LogHarmonicMap,
+    vertex: u32,
+    value: Complex64,
+    bounds: &Bounds,
+    timings: &mut Timings,
+) -> ProjectedMap {
+    let t = Instant::now();
+    let vertices = disc.integrate(&map, vertex, value);
+    timings.integrate += t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let certificate = disc.certify(&map, &vertices, bounds);
+    timings.certificate += t.elapsed().as_secs_f64() * 1e3;
+    ProjectedMap {
+        map,
+        vertices,
+        certificate,
+    }
+}
+
+/// The worst of the statuses of `records`.
+pub(crate) fn overall_status(records: &[SolveRecord]) -> SolveStatus {
+    records
+        .iter()
+        .fold(SolveStatus::Solved, |acc, r| worse(acc, r.status))
 }
