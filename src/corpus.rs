@@ -248,15 +248,8 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-/// Runs every case of the corpus in `dir` (in name order, at most `limit`), printing a row each
-/// and a summary; the rows go to `report` as JSON. Fails (exit 1) when a case is not certified,
-/// fell back or had a failed solve.
-pub fn run(
-    dir: &Path,
-    limit: Option<usize>,
-    report: Option<&Path>,
-    solver_arg: SolverArg,
-) -> Result<(), Failure> {
+/// The scene files of the corpus in `dir`, in name order, at most `limit`.
+fn scene_files(dir: &Path, limit: Option<usize>) -> Result<Vec<PathBuf>, Failure> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| bad_input(format!("cannot read {}: {e}", dir.display())))?
         .flatten()
@@ -273,44 +266,12 @@ pub fn run(
     if files.is_empty() {
         return Err(bad_input(format!("no scenes in {}", dir.display())));
     }
-    let (ipm, clarabel) = (Ipm::default(), Clarabel::default());
-    let solver: &dyn ConicSolver = match solver_arg {
-        SolverArg::Ipm => &ipm,
-        SolverArg::Clarabel => &clarabel,
-    };
-    println!(
-        "{:<44} {:>4} {:>9} {:>5} {:<9} {:>3} {:<28} {:>4} {:>2} {:>8} {:>7} {:>7} {:>7} {:>6} {:>6}",
-        "case",
-        "cage",
-        "|A|",
-        "tris",
-        "outcome",
-        "sol",
-        "backends",
-        "its",
-        "rd",
-        "total ms",
-        "setup",
-        "ref",
-        "solve",
-        "integ",
-        "cert"
-    );
-    let mut rows = Vec::new();
-    for path in &files {
-        let row =
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(path, solver)))
-            {
-                Ok(row) => row,
-                Err(_) => Row {
-                    error: Some("panicked".to_owned()),
-                    ..Row::failed(case_name(path))
-                },
-            };
-        print_row(&row);
-        std::io::stdout().flush().ok();
-        rows.push(row);
-    }
+    Ok(files)
+}
+
+/// The summary after the rows: outcomes, fallbacks and failed solves, the proofs, the median
+/// and largest time per space, and the slowest ten cases.
+fn print_summary(rows: &[Row]) {
     let count = |o: &str| rows.iter().filter(|r| r.outcome == o).count();
     let fallbacks: usize = rows.iter().map(|r| r.fallbacks).sum();
     let failed_solves: usize = rows.iter().map(|r| r.failed_solves).sum();
@@ -366,6 +327,60 @@ pub fn run(
             r.slowest_stage()
         );
     }
+}
+
+/// Runs every case of the corpus in `dir` (in name order, at most `limit`), printing a row each
+/// and a summary; the rows go to `report` as JSON. Fails (exit 1) when a case is not certified,
+/// fell back or had a failed solve.
+pub fn run(
+    dir: &Path,
+    limit: Option<usize>,
+    report: Option<&Path>,
+    solver_arg: SolverArg,
+) -> Result<(), Failure> {
+    let files = scene_files(dir, limit)?;
+    let (ipm, clarabel) = (Ipm::default(), Clarabel::default());
+    let solver: &dyn ConicSolver = match solver_arg {
+        SolverArg::Ipm => &ipm,
+        SolverArg::Clarabel => &clarabel,
+    };
+    println!(
+        "{:<44} {:>4} {:>9} {:>5} {:<9} {:>3} {:<28} {:>4} {:>2} {:>8} {:>7} {:>7} {:>7} {:>6} {:>6}",
+        "case",
+        "cage",
+        "|A|",
+        "tris",
+        "outcome",
+        "sol",
+        "backends",
+        "its",
+        "rd",
+        "total ms",
+        "setup",
+        "ref",
+        "solve",
+        "integ",
+        "cert"
+    );
+    let mut rows = Vec::new();
+    for path in &files {
+        let row =
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(path, solver)))
+            {
+                Ok(row) => row,
+                Err(_) => Row {
+                    error: Some("panicked".to_owned()),
+                    ..Row::failed(case_name(path))
+                },
+            };
+        print_row(&row);
+        std::io::stdout().flush().ok();
+        rows.push(row);
+    }
+    print_summary(&rows);
+    let certified = rows.iter().filter(|r| r.outcome == "certified").count();
+    let fallbacks: usize = rows.iter().map(|r| r.fallbacks).sum();
+    let failed_solves: usize = rows.iter().map(|r| r.failed_solves).sum();
     if let Some(path) = report {
         std::fs::write(
             path,
@@ -373,7 +388,7 @@ pub fn run(
         )
         .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))?;
     }
-    if count("certified") == rows.len() && fallbacks == 0 && failed_solves == 0 {
+    if certified == rows.len() && fallbacks == 0 && failed_solves == 0 {
         Ok(())
     } else {
         Err(Failure {

@@ -270,10 +270,11 @@ pub fn generate(seed: u64, count: usize, library: &[LibraryShape]) -> Vec<Case> 
         .collect()
 }
 
-/// One case, or `None` where a draw made an invalid shape or cage (drawn again).
-fn draw_case(rng: &mut StdRng, index: usize, library: &[LibraryShape]) -> Option<Case> {
+/// A shape family, its raw outline and the size it is scaled to: a star, a rough star, a bar,
+/// a blob, or (with a library) a shape handed in.
+fn draw_shape(rng: &mut StdRng, library: &[LibraryShape]) -> (&'static str, Vec<[f64; 2]>, f64) {
     let families = if library.is_empty() { 4 } else { 5 };
-    let (family, raw, size) = match rng.random_range(0..families) {
+    match rng.random_range(0..families) {
         0 => ("star", star(rng, false), rng.random_range(2.0..4.0)),
         1 => ("roughstar", star(rng, true), rng.random_range(2.0..4.0)),
         2 => {
@@ -288,7 +289,12 @@ fn draw_case(rng: &mut StdRng, index: usize, library: &[LibraryShape]) -> Option
             let pts: Vec<[f64; 2]> = shape.polygon.vertices().iter().map(|&z| pair(z)).collect();
             ("lib", pts, rng.random_range(2.0..6.0))
         }
-    };
+    }
+}
+
+/// One case, or `None` where a draw made an invalid shape or cage (drawn again).
+fn draw_case(rng: &mut StdRng, index: usize, library: &[LibraryShape]) -> Option<Case> {
+    let (family, raw, size) = draw_shape(rng, library);
     let points = normalized(&raw, size);
     let polygon = Polygon::new(&points).ok()?;
     let points: Vec<[f64; 2]> = polygon.vertices().iter().map(|&z| pair(z)).collect();

@@ -234,6 +234,37 @@ fn violates(w: Wirtinger, bounds: &Bounds, tol: f64) -> bool {
         || d.k > bounds.k + tol * bounds.k_scale()
 }
 
+/// The segments between consecutive distinct `points` (the loop closes), with `(f_z, f_z̄)` at
+/// their ends.
+fn initial_segments(points: &[Complex64], at: &[Wirtinger]) -> Vec<Segment> {
+    let n = points.len();
+    (0..n)
+        .filter(|&i| points[i] != points[(i + 1) % n])
+        .map(|i| Segment {
+            p: points[i],
+            q: points[(i + 1) % n],
+            at_p: at[i],
+            at_q: at[(i + 1) % n],
+            from: i,
+            to: (i + 1) % n,
+            depth: 0,
+        })
+        .collect()
+}
+
+impl ProofMargins {
+    /// Takes a proved segment's relative margins `(σ, Σ, k)` into the smallest so far; returns
+    /// the segment's smallest margin and its quantity.
+    fn take(&mut self, (m_sigma, m_big, m_k): (f64, f64, f64)) -> (f64, &'static str) {
+        self.sigma_min = self.sigma_min.min(m_sigma);
+        self.sigma_max = self.sigma_max.min(m_big);
+        self.k = self.k.min(m_k);
+        [(m_sigma, "sigma_min"), (m_big, "sigma_max"), (m_k, "k_max")]
+            .into_iter()
+            .fold((f64::INFINITY, ""), |a, b| if b.0 < a.0 { b } else { a })
+    }
+}
+
 /// Proves `bounds` (relaxed by `tol`) on the boundary through `points`, the boundary points in
 /// counterclockwise order (consecutive ones on one polygon edge; the loop closes) with `(f_z,
 /// f_z̄)` of `map` there. Splitting adds at most `budget` points.
@@ -246,7 +277,6 @@ pub fn prove(
     budget: usize,
 ) -> BoundaryProof {
     let start = Instant::now();
-    let n = points.len();
     let mut margins = ProofMargins {
         sigma_min: f64::INFINITY,
         sigma_max: f64::INFINITY,
@@ -264,18 +294,7 @@ pub fn prove(
             refuted_at = Some(points[i]);
         }
     }
-    let mut queue: Vec<Segment> = (0..n)
-        .filter(|&i| points[i] != points[(i + 1) % n])
-        .map(|i| Segment {
-            p: points[i],
-            q: points[(i + 1) % n],
-            at_p: at[i],
-            at_q: at[(i + 1) % n],
-            from: i,
-            to: (i + 1) % n,
-            depth: 0,
-        })
-        .collect();
+    let mut queue = initial_segments(points, at);
     let mut spent = 0;
     while !queue.is_empty() {
         let mut split = Vec::new();
@@ -288,13 +307,7 @@ pub fn prove(
             );
             if m_sigma >= -tol && m_big >= -tol && m_k >= -tol {
                 proved += 1;
-                margins.sigma_min = margins.sigma_min.min(m_sigma);
-                margins.sigma_max = margins.sigma_max.min(m_big);
-                margins.k = margins.k.min(m_k);
-                let (smallest, quantity) =
-                    [(m_sigma, "sigma_min"), (m_big, "sigma_max"), (m_k, "k_max")]
-                        .into_iter()
-                        .fold((f64::INFINITY, ""), |a, b| if b.0 < a.0 { b } else { a });
+                let (smallest, quantity) = margins.take((m_sigma, m_big, m_k));
                 if worst.as_ref().is_none_or(|w| smallest < w.0) {
                     worst = Some((smallest, (s.p, s.q, quantity)));
                 }

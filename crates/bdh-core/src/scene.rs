@@ -504,117 +504,169 @@ impl Scene {
             ReferenceSpec::Arap {} => {
                 let (mesh, handle_vertices) =
                     mesh.ok_or_else(|| SceneError::Reference("arap: needs the mesh".into()))?;
-                if handle_vertices.is_empty() {
-                    return Err(SceneError::Reference(
-                        "arap: needs at least one handle".into(),
-                    ));
-                }
-                if cache.arap.is_none() {
-                    let arap = crate::reference::arap::Arap::new(
-                        mesh.vertices(),
-                        mesh.triangles(),
-                        handle_vertices,
-                    )
-                    .map_err(SceneError::Reference)?;
-                    let identity = crate::reference::arap::PlMap::new(
-                        mesh.vertices(),
-                        mesh.vertices(),
-                        mesh.triangles(),
-                    );
-                    cache.arap = Some((arap, identity, None));
-                }
-                let (arap, identity, previous) = cache.arap.as_mut().expect("just set");
-                let solution = arap.solve(&targets, previous.as_deref(), 200, 1e-6);
-                let map = identity.with_positions(&solution.positions);
-                *previous = Some(solution.positions);
-                Ok(Box::new(map))
+                cache.arap(mesh, handle_vertices, &targets)
             }
             ReferenceSpec::HarArap {} => {
                 let (mesh, _) =
                     mesh.ok_or_else(|| SceneError::Reference("har_arap: needs the mesh".into()))?;
-                if cache.har_arap.is_none() {
-                    let system = crate::reference::har_arap::HarArap::new(
-                        cage.vertices(),
-                        &mesh.barycenters(),
-                        &mesh.areas(),
-                        &sources,
-                        polygon.area(),
-                        polygon.diameter(),
-                    )
-                    .map_err(SceneError::Reference)?;
-                    cache.har_arap = Some((system, None));
-                }
-                let (system, previous) = cache.har_arap.as_mut().expect("just set");
-                let map = system.solve(&targets, previous.as_ref(), 200, 1e-6).map;
-                *previous = Some(map.clone());
-                Ok(Box::new(map))
+                cache.har_arap(polygon, cage, mesh, &sources, &targets)
             }
             ReferenceSpec::HarmonicCoordinates { targets } => {
                 let targets = cage_targets("harmonic_coordinates", targets, cage)?;
-                if cache.harmonic_coordinates.is_none() {
-                    let triangles = mesh.map_or(10_000, |(m, _)| m.triangles().len());
-                    cache.harmonic_coordinates = Some(
-                        crate::reference::harmonic_coordinates::HarmonicCoordinates::new(
-                            cage.vertices(),
-                            triangles,
-                        )
-                        .map_err(SceneError::Reference)?,
-                    );
-                }
-                let coordinates = cache.harmonic_coordinates.as_ref().expect("just set");
-                Ok(Box::new(coordinates.deform(&targets)))
+                let triangles = mesh.map_or(10_000, |(m, _)| m.triangles().len());
+                cache.harmonic_coordinates(cage, triangles, &targets)
             }
-            ReferenceSpec::P2p {} => {
-                if cache.p2p.is_none() {
-                    let samples = 400;
-                    let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
-                    cache.p2p = Some(crate::reference::p2p::P2pSystem::new(
-                        cage.vertices(),
-                        &a,
-                        polygon.perimeter() / samples as f64,
-                        &sources,
-                        polygon.diameter(),
-                    ));
-                }
-                let system = cache.p2p.as_ref().expect("just set");
-                let map = system.solve(&targets).ok_or_else(|| {
-                    SceneError::Reference("p2p: the system could not be factored".into())
-                })?;
-                Ok(Box::new(map))
-            }
+            ReferenceSpec::P2p {} => cache.p2p(polygon, cage, &sources, &targets),
             ReferenceSpec::Cage { targets } => Ok(Box::new(HarmonicMap {
                 cage: cage.vertices().to_vec(),
                 phi: cage_targets("cage", targets, cage)?,
                 psi: vec![Complex64::new(0.0, 0.0); cage.len()],
             })),
             ReferenceSpec::Harmonic { cage, phi, psi } => {
-                if phi.len() != cage.len() || psi.len() != cage.len() {
-                    return Err(SceneError::Reference(format!(
-                        "harmonic: cage has {} vertices but phi has {} and psi {}",
-                        cage.len(),
-                        phi.len(),
-                        psi.len()
-                    )));
-                }
-                // The map's coordinates are singular on its cage: it must contain the shape.
-                // Its vertices are kept as given (no reordering), since φ, ψ refer to them.
-                let (_, reversed) = Cage::winding_once(cage, polygon)
-                    .map_err(|e| SceneError::Reference(format!("harmonic: cage: {e}")))?;
-                let mut map = HarmonicMap {
-                    cage: cage.iter().map(|&p| cx(p)).collect(),
-                    phi: phi.iter().map(|&p| cx(p)).collect(),
-                    psi: psi.iter().map(|&p| cx(p)).collect(),
-                };
-                if reversed {
-                    // A clockwise cage: reverse all three together (the basis is orientation
-                    // independent up to this reordering).
-                    map.cage.reverse();
-                    map.phi.reverse();
-                    map.psi.reverse();
-                }
-                Ok(Box::new(map))
+                harmonic_reference(polygon, cage, phi, psi)
             }
         }
+    }
+}
+
+/// The `harmonic` reference of a scene: its own cage with φ and ψ, checked to contain the
+/// shape and turned counterclockwise (the three reversed together) where given clockwise.
+fn harmonic_reference(
+    polygon: &Polygon,
+    cage: &[[f64; 2]],
+    phi: &[[f64; 2]],
+    psi: &[[f64; 2]],
+) -> Result<Box<dyn ReferenceMap>, SceneError> {
+    if phi.len() != cage.len() || psi.len() != cage.len() {
+        return Err(SceneError::Reference(format!(
+            "harmonic: cage has {} vertices but phi has {} and psi {}",
+            cage.len(),
+            phi.len(),
+            psi.len()
+        )));
+    }
+    // The map's coordinates are singular on its cage: it must contain the shape. Its vertices
+    // are kept as given (no reordering), since φ, ψ refer to them.
+    let (_, reversed) = Cage::winding_once(cage, polygon)
+        .map_err(|e| SceneError::Reference(format!("harmonic: cage: {e}")))?;
+    let mut map = HarmonicMap {
+        cage: cage.iter().map(|&p| cx(p)).collect(),
+        phi: phi.iter().map(|&p| cx(p)).collect(),
+        psi: psi.iter().map(|&p| cx(p)).collect(),
+    };
+    if reversed {
+        map.cage.reverse();
+        map.phi.reverse();
+        map.psi.reverse();
+    }
+    Ok(Box::new(map))
+}
+
+impl ReferenceCache {
+    /// ARAP on `mesh` with its factorisation kept, from the last solution.
+    fn arap(
+        &mut self,
+        mesh: &Mesh,
+        handle_vertices: &[u32],
+        targets: &[Complex64],
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        if handle_vertices.is_empty() {
+            return Err(SceneError::Reference(
+                "arap: needs at least one handle".into(),
+            ));
+        }
+        if self.arap.is_none() {
+            let arap = crate::reference::arap::Arap::new(
+                mesh.vertices(),
+                mesh.triangles(),
+                handle_vertices,
+            )
+            .map_err(SceneError::Reference)?;
+            let identity = crate::reference::arap::PlMap::new(
+                mesh.vertices(),
+                mesh.vertices(),
+                mesh.triangles(),
+            );
+            self.arap = Some((arap, identity, None));
+        }
+        let (arap, identity, previous) = self.arap.as_mut().expect("just set");
+        let solution = arap.solve(targets, previous.as_deref(), 200, 1e-6);
+        let map = identity.with_positions(&solution.positions);
+        *previous = Some(solution.positions);
+        Ok(Box::new(map))
+    }
+
+    /// ARAP over the harmonic subspace with its prefactored step kept, from the last map.
+    fn har_arap(
+        &mut self,
+        polygon: &Polygon,
+        cage: &Cage,
+        mesh: &Mesh,
+        sources: &[Complex64],
+        targets: &[Complex64],
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        if self.har_arap.is_none() {
+            let system = crate::reference::har_arap::HarArap::new(
+                cage.vertices(),
+                &mesh.barycenters(),
+                &mesh.areas(),
+                sources,
+                polygon.area(),
+                polygon.diameter(),
+            )
+            .map_err(SceneError::Reference)?;
+            self.har_arap = Some((system, None));
+        }
+        let (system, previous) = self.har_arap.as_mut().expect("just set");
+        let map = system.solve(targets, previous.as_ref(), 200, 1e-6).map;
+        *previous = Some(map.clone());
+        Ok(Box::new(map))
+    }
+
+    /// Harmonic coordinates of `cage` (one Laplace solve per vertex, kept) deformed to `targets`.
+    fn harmonic_coordinates(
+        &mut self,
+        cage: &Cage,
+        triangles: usize,
+        targets: &[Complex64],
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        if self.harmonic_coordinates.is_none() {
+            self.harmonic_coordinates = Some(
+                crate::reference::harmonic_coordinates::HarmonicCoordinates::new(
+                    cage.vertices(),
+                    triangles,
+                )
+                .map_err(SceneError::Reference)?,
+            );
+        }
+        let coordinates = self.harmonic_coordinates.as_ref().expect("just set");
+        Ok(Box::new(coordinates.deform(targets)))
+    }
+
+    /// Point-to-point Cauchy-Green with its normal matrix kept.
+    fn p2p(
+        &mut self,
+        polygon: &Polygon,
+        cage: &Cage,
+        sources: &[Complex64],
+        targets: &[Complex64],
+    ) -> Result<Box<dyn ReferenceMap>, SceneError> {
+        if self.p2p.is_none() {
+            let samples = 400;
+            let a = crate::samples::BoundarySamples::uniform(polygon, samples).points;
+            self.p2p = Some(crate::reference::p2p::P2pSystem::new(
+                cage.vertices(),
+                &a,
+                polygon.perimeter() / samples as f64,
+                sources,
+                polygon.diameter(),
+            ));
+        }
+        let system = self.p2p.as_ref().expect("just set");
+        let map = system
+            .solve(targets)
+            .ok_or_else(|| SceneError::Reference("p2p: the system could not be factored".into()))?;
+        Ok(Box::new(map))
     }
 }
 
