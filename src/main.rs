@@ -122,7 +122,8 @@ struct ProjectArgs {
     /// Target triangle count of the mesh.
     #[arg(long)]
     triangles: Option<usize>,
-    /// Write the deformed mesh here (OBJ with `vt` = source positions normalised to the bounding box).
+    /// Write the deformed mesh here (OBJ with `vt` by the scene's texture convention, else the
+    /// source positions normalised to the bounding box).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Write the reference map applied to the same mesh here.

@@ -10,7 +10,6 @@ use bdh_core::Complex64;
 use bdh_core::certificate::Certificate;
 use bdh_core::conic::Clarabel;
 use bdh_core::export::ExportedMesh;
-use bdh_core::obj;
 use bdh_core::scene::{Scene, SceneSetup};
 use bdh_core::spaces::{self, Projection, ProjectionSettings, Space};
 
@@ -20,8 +19,10 @@ use crate::{Failure, ProjectArgs, SolverArg, SpaceArg, bad_input};
 pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let total = Instant::now();
     let scene = load_scene(args)?;
+    let base = args.scene.parent().unwrap_or(Path::new("."));
+    let texture = texture_size(&scene, base)?;
     let run = Run::compute(args, &scene)?;
-    let out = Outcome::of(args, &run)?;
+    let out = Outcome::of(args, &scene, &run, texture)?;
     write_outputs(args, &scene, &run, &out)?;
     if let Some(path) = &args.report {
         let report = report_json(&scene, &run, &out, total.elapsed().as_secs_f64() * 1e3);
@@ -63,6 +64,18 @@ fn load_scene(args: &ProjectArgs) -> Result<Scene, Failure> {
         scene.mesh = Some(bdh_core::scene::MeshSpec { triangles: n });
     }
     Ok(scene)
+}
+
+/// The size of the scene's texture image in pixels, read before anything is computed (a
+/// missing or unreadable image is an error that names it).
+fn texture_size(scene: &Scene, base: &Path) -> Result<Option<(u32, u32)>, Failure> {
+    let Some(t) = &scene.texture else {
+        return Ok(None);
+    };
+    let path = t.path(base);
+    image::image_dimensions(&path)
+        .map(Some)
+        .map_err(|e| bad_input(format!("texture: cannot read {}: {e}", path.display())))
 }
 
 /// The scene set up and projected, with the reference's certificate.
@@ -161,7 +174,12 @@ impl Outcome {
     /// The projection's result (the reference itself for `Space::None`); exit 3 when the solver
     /// gave no map. The mesh is measured, and refined where the smooth map holds and a triangle
     /// misses.
-    fn of(args: &ProjectArgs, run: &Run) -> Result<Self, Failure> {
+    fn of(
+        args: &ProjectArgs,
+        scene: &Scene,
+        run: &Run,
+        texture: Option<(u32, u32)>,
+    ) -> Result<Self, Failure> {
         let mesh = &run.setup.discretization.mesh;
         let result = run.projection.as_ref().and_then(|p| p.result.as_ref());
         let (certificate, status) = match &run.projection {
@@ -212,8 +230,10 @@ impl Outcome {
                 ms: 0.0,
             },
         };
-        let (lo, hi) = run.setup.discretization.polygon.bounding_box();
-        let tc = obj::normalized_texcoords(&exported.source, lo, hi);
+        // `vt` by the scene's texture convention, else the bounding box.
+        let bbox = run.setup.discretization.polygon.bounding_box();
+        let uv = scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
+        let tc = uv.coordinates(&exported.source, bbox, texture.unwrap_or((1, 1)));
         let mut reference_vertices = run.reference_vertices.clone();
         if exported.added_vertices > 0 {
             let added = &exported.source[mesh.vertices().len()..];
@@ -501,7 +521,7 @@ fn write_mesh(
     tc: &[[f64; 2]],
     tris: &[[u32; 3]],
 ) -> Result<(), Failure> {
-    obj::write_obj_file(path, comment, vertices, Some(tc), tris)
+    bdh_core::obj::write_obj_file(path, comment, vertices, Some(tc), tris)
         .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))
 }
 

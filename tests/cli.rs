@@ -410,3 +410,44 @@ fn a_closed_pipe_ends_the_command_quietly() {
 fn libc_sigpipe() -> i32 {
     13
 }
+
+/// A scene's texture sets the exported `vt`: with the shared cages' convention
+/// `u = 0.5 + 100 x / W`, `v = 0.5 + 100 y / H` for a 400 × 200 image, at every source vertex
+/// (read back by tobj); a missing image is exit 2 naming it, before anything is computed.
+#[test]
+fn a_scene_texture_sets_the_exported_texture_coordinates() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    image::RgbaImage::from_pixel(400, 200, image::Rgba([200, 100, 50, 255]))
+        .save(p("bar.png"))
+        .unwrap();
+    let mut scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(asset("../scenes/bar_bend.json")).unwrap())
+            .unwrap();
+    let shape = std::fs::canonicalize(asset("bar.json")).unwrap();
+    scene["shape"] = serde_json::json!({"file": shape.to_str().unwrap()});
+    scene["texture"] = serde_json::json!({"image": "bar.png", "uv": {"kind": "pixels"}});
+    scene["mesh"] = serde_json::json!({"triangles": 1000});
+    std::fs::write(p("scene.json"), scene.to_string()).unwrap();
+    let o = bdh(&["project", &p("scene.json"), "--source-out", &p("src.obj")]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let src = read_obj(Path::new(&p("src.obj")));
+    assert_eq!(src.texcoords.len() / 2, src.positions.len() / 3);
+    for (uv, xyz) in src.texcoords.chunks(2).zip(src.positions.chunks(3)) {
+        let (u, v) = (0.5 + 100.0 * xyz[0] / 400.0, 0.5 + 100.0 * xyz[1] / 200.0);
+        assert!(
+            (uv[0] - u).abs() < 1e-5 && (uv[1] - v).abs() < 1e-5,
+            "{uv:?} at {xyz:?}"
+        );
+    }
+    scene["texture"] = serde_json::json!({"image": "missing.png"});
+    std::fs::write(p("missing.json"), scene.to_string()).unwrap();
+    let o = bdh(&["project", &p("missing.json")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("texture: cannot read"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).contains("missing.png"), "{}", stderr(&o));
+}

@@ -64,6 +64,7 @@ fn scene(cage: usize, samples: usize, space: Space) -> Scene {
         space,
         samples: Some(SamplesSpec { boundary: samples }),
         anchor: None,
+        texture: None,
     }
 }
 

@@ -402,6 +402,7 @@ fn draw_case(rng: &mut StdRng, index: usize, library: &[LibraryShape]) -> Option
                 boundary: rng.random_range(200..=1000),
             }),
             anchor: None,
+            texture: None,
         },
         name,
     })

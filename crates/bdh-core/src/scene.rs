@@ -45,6 +45,68 @@ pub struct Scene {
     pub samples: Option<SamplesSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub anchor: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture: Option<TextureSpec>,
+}
+
+/// A texture drawn on the shape: an image file (PNG or JPEG; a path relative to the scene's
+/// folder, or absolute) and how shape points map to its coordinates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureSpec {
+    pub image: String,
+    #[serde(default)]
+    pub uv: UvSpec,
+}
+
+impl TextureSpec {
+    /// The image's path for a scene in `base`.
+    pub fn path(&self, base: &Path) -> PathBuf {
+        base.join(&self.image)
+    }
+}
+
+/// How a shape point `(x, y)` maps to texture coordinates `(u, v)`, `v` upward (OpenGL's and
+/// OBJ's `vt`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum UvSpec {
+    /// The shape's bounding box onto `[0, 1]²`.
+    #[default]
+    BoundingBox,
+    /// `u = 0.5 + scale · x / W`, `v = 0.5 + scale · y / H`, with `W × H` the image's size in
+    /// pixels: the convention of Chen & Weber's release (scale 100), in which the shared cages'
+    /// images are drawn.
+    Pixels {
+        #[serde(default = "default_pixel_scale")]
+        scale: f64,
+    },
+}
+
+fn default_pixel_scale() -> f64 {
+    100.0
+}
+
+impl UvSpec {
+    /// The texture coordinates of `points` for a shape with bounding box `(lo, hi)` and an
+    /// image of `size` pixels (which only [`UvSpec::Pixels`] reads).
+    pub fn coordinates(
+        &self,
+        points: &[Complex64],
+        (lo, hi): (Complex64, Complex64),
+        size: (u32, u32),
+    ) -> Vec<[f64; 2]> {
+        match *self {
+            UvSpec::BoundingBox => crate::obj::normalized_texcoords(points, lo, hi),
+            UvSpec::Pixels { scale } => {
+                let (w, h) = (f64::from(size.0.max(1)), f64::from(size.1.max(1)));
+                points
+                    .iter()
+                    .map(|z| [0.5 + scale * z.re / w, 0.5 + scale * z.im / h])
+                    .collect()
+            }
+        }
+    }
 }
 
 fn default_space() -> Space {
@@ -218,6 +280,8 @@ pub enum SceneError {
     },
     #[error("{0}")]
     Limit(#[from] crate::limits::LimitError),
+    #[error("texture: {0}")]
+    Texture(String),
     #[error("samples: boundary needs at least 3 samples, got {0}")]
     Samples(usize),
     #[error("reference: {0}")]
@@ -249,6 +313,17 @@ impl Scene {
             serde_json::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
         if scene.format != FORMAT {
             return Err(SceneError::Format(scene.format));
+        }
+        if let Some(t) = &scene.texture {
+            let scale_ok = match t.uv {
+                UvSpec::Pixels { scale } => scale.is_finite() && scale > 0.0,
+                UvSpec::BoundingBox => true,
+            };
+            if t.image.trim().is_empty() || !scale_ok {
+                return Err(SceneError::Texture(
+                    "needs an image path and a finite positive scale".into(),
+                ));
+            }
         }
         Ok(scene)
     }
@@ -732,6 +807,61 @@ fn deepest_vertex(mesh: &Mesh, polygon: &Polygon) -> u32 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    fn with_texture(texture: &str) -> String {
+        format!(
+            r#"{{"format": "bdh-scene/1", "shape": {{"points": [[0,0],[2,0],[2,1],[0,1]]}},
+               "reference": {{"kind": "cage", "targets": []}},
+               "bounds": {{"sigma_min": 0.2, "sigma_max": 5, "k": 0.7}}, "texture": {texture}}}"#
+        )
+    }
+
+    /// The texture of a scene: read with its uv convention (the bounding box by default, the
+    /// shared cages' scale 100 for `pixels`), written back the same, and refused without an
+    /// image or with a scale that is not finite and positive.
+    #[test]
+    fn a_texture_is_read_written_and_checked() {
+        let s = Scene::from_json_str(&with_texture(r#"{"image": "a.png"}"#)).unwrap();
+        let t = s.texture.clone().unwrap();
+        assert_eq!((t.image.as_str(), t.uv), ("a.png", UvSpec::BoundingBox));
+        assert_eq!(t.path(Path::new("scenes")), Path::new("scenes/a.png"));
+        let s = Scene::from_json_str(&with_texture(
+            r#"{"image": "a.png", "uv": {"kind": "pixels"}}"#,
+        ))
+        .unwrap();
+        assert_eq!(
+            s.texture.as_ref().unwrap().uv,
+            UvSpec::Pixels { scale: 100.0 }
+        );
+        let again = Scene::from_json_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(again, s);
+        for bad in [
+            r#"{"image": ""}"#,
+            r#"{"image": "a.png", "uv": {"kind": "pixels", "scale": -1}}"#,
+            r#"{"image": "a.png", "uv": {"kind": "pixels", "scale": 0}}"#,
+            r#"{"image": "a.png", "colour": 1}"#,
+            r#"{"image": "a.png", "uv": {"kind": "cylinder"}}"#,
+        ] {
+            assert!(Scene::from_json_str(&with_texture(bad)).is_err(), "{bad}");
+        }
+        let plain = Scene::from_json_str(&with_texture("null")).unwrap();
+        assert!(plain.texture.is_none());
+        assert!(!serde_json::to_string(&plain).unwrap().contains("texture"));
+    }
+
+    /// The conventions in closed form: the bounding box onto the unit square, and the release's
+    /// `u = 0.5 + 100 x / W`, `v = 0.5 + 100 y / H` for a 400 × 200 image.
+    #[test]
+    fn uv_conventions_in_closed_form() {
+        let pts = [crate::c(0.0, 0.0), crate::c(2.0, 1.0), crate::c(1.0, 0.5)];
+        let bbox = (crate::c(0.0, 0.0), crate::c(2.0, 1.0));
+        let uv = UvSpec::BoundingBox.coordinates(&pts, bbox, (400, 200));
+        assert_eq!(uv, vec![[0.0, 0.0], [1.0, 1.0], [0.5, 0.5]]);
+        let uv = UvSpec::Pixels { scale: 100.0 }.coordinates(&pts, bbox, (400, 200));
+        assert_eq!(uv, vec![[0.5, 0.5], [1.0, 1.0], [0.75, 0.75]]);
+    }
+
     /// A save that fails halfway (a writer that takes half the bytes, then errors) leaves the
     /// old file as it was and no temporary file beside it.
     #[test]
@@ -762,8 +892,6 @@ mod tests {
         scene.save(&path).unwrap();
         assert_eq!(Scene::from_file(&path).unwrap().name, "changed");
     }
-
-    use super::*;
 
     const MINIMAL: &str = r#"{
         "format": "bdh-scene/1",

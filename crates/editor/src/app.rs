@@ -23,6 +23,9 @@ pub struct EditorApp {
     actions: Vec<Action>,
     /// Request time of the newest generation, to measure drag-to-screen latency.
     requested_at: Option<(u64, std::time::Instant)>,
+    /// The image file and uv convention of the texture on screen, to load the document's when it
+    /// changes.
+    texture_source: Option<(std::path::PathBuf, bdh_core::scene::UvSpec)>,
     /// Errors of work that finishes outside a frame (a screenshot written to file).
     async_errors: Arc<std::sync::Mutex<Option<String>>>,
 }
@@ -52,6 +55,7 @@ impl EditorApp {
                 cage,
                 solution: None,
                 error: None,
+                texture_error: None,
                 image: None,
                 mesh: Arc::new(MeshData::default()),
                 generation: 0,
@@ -62,12 +66,14 @@ impl EditorApp {
             pending: vec![],
             actions: vec![],
             requested_at: None,
+            texture_source: None,
             async_errors: Default::default(),
         };
         if let Some(p) = path {
             app.open(p);
         }
         app.sync_bound_text();
+        app.sync_texture();
         app.request();
         app
     }
@@ -147,9 +153,11 @@ impl EditorApp {
         });
     }
 
-    /// Applies the queued commands; returns whether the document changed.
+    /// Applies the queued commands; returns whether the document changed in more than its
+    /// texture (which needs no new projection).
     fn apply_pending(&mut self) -> bool {
         let mut changed = false;
+        let mut solve = false;
         let state = &mut self.state;
         for cmd in std::mem::take(&mut self.pending) {
             let mut next = state.doc.clone();
@@ -173,14 +181,16 @@ impl EditorApp {
                     state.doc = next;
                     state.error = None;
                     changed = true;
+                    solve |= !matches!(cmd, Command::SetTexture(_));
                 }
                 Err(e) => state.error = Some(e),
             }
         }
         if changed {
             self.sync_bound_text();
+            self.sync_texture();
         }
-        changed
+        solve
     }
 
     pub fn undo(&mut self) {
@@ -198,7 +208,34 @@ impl EditorApp {
     fn after_history(&mut self) {
         self.state.cage = self.state.doc.cage_vertices().unwrap_or_default();
         self.sync_bound_text();
+        self.sync_texture();
         self.request();
+    }
+
+    /// Loads the document's texture image where it differs from the one on screen; an image
+    /// that cannot be read is an error shown beside the scene, which stays, with the
+    /// checkerboard.
+    fn sync_texture(&mut self) {
+        let doc = &self.state.doc;
+        let wanted = doc
+            .scene
+            .texture
+            .as_ref()
+            .map(|t| (t.path(&doc.base), t.uv));
+        if wanted == self.texture_source {
+            return;
+        }
+        let same_file = wanted.as_ref().map(|w| &w.0) == self.texture_source.as_ref().map(|s| &s.0);
+        self.texture_source = wanted.clone();
+        if !same_file {
+            self.state.texture_error = None;
+        }
+        match wanted {
+            None => self.state.image = None,
+            Some((path, _)) if !same_file => self.load_image(&path),
+            Some(_) => {}
+        }
+        self.rebuild_mesh();
     }
 
     /// Takes finished results from the worker.
@@ -230,6 +267,31 @@ impl EditorApp {
         }
     }
 
+    /// Makes the image at `path` the document's texture (an undoable edit, saved with the scene),
+    /// relative to the scene's folder where it lies inside it, with the uv convention the
+    /// document had.
+    fn set_texture(&mut self, path: &Path) {
+        let doc = &self.state.doc;
+        let image = path
+            .strip_prefix(&doc.base)
+            .unwrap_or(path)
+            .to_string_lossy()
+            .into_owned();
+        let uv = doc.scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
+        let spec = bdh_core::scene::TextureSpec { image, uv };
+        self.pending.push(Command::SetTexture(Some(spec)));
+    }
+
+    /// The texture coordinates of `points` (source positions): by the document's texture
+    /// convention where its image is on screen, else the bounding box.
+    fn texcoords(&self, points: &[Complex64]) -> Vec<[f64; 2]> {
+        let bbox = bdh_core::polygon::bounding_box(points);
+        match (&self.state.doc.scene.texture, &self.state.image) {
+            (Some(t), Some(img)) => t.uv.coordinates(points, bbox, (img.width, img.height)),
+            _ => bdh_core::scene::UvSpec::BoundingBox.coordinates(points, bbox, (1, 1)),
+        }
+    }
+
     /// Saves the scene to `path`, which becomes the document's path.
     fn save(&mut self, path: std::path::PathBuf) {
         match self.state.doc.save(&path) {
@@ -253,8 +315,8 @@ impl EditorApp {
                     }
                 }
                 Action::ExportPng(p) => self.export_png(ctx, p),
-                Action::LoadImage(p) => self.load_image(&p),
-                Action::ClearImage => self.state.image = None,
+                Action::LoadImage(p) => self.set_texture(&p),
+                Action::ClearImage => self.pending.push(Command::SetTexture(None)),
                 Action::EndDrag { moved } => {
                     self.state.history.seal();
                     // The result a drag ends on is a fresh projection's (the drag's updates
@@ -279,23 +341,16 @@ impl EditorApp {
         let Some(s) = &self.state.solution else {
             return;
         };
-        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-        for p in &s.source {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        let vertex = |i: usize, v: f32| {
-            let src = s.source[i];
-            Vertex {
-                position: s.deformed[i],
-                uv: [
-                    (src[0] - lo[0]) / (hi[0] - lo[0]).max(1e-9),
-                    (src[1] - lo[1]) / (hi[1] - lo[1]).max(1e-9),
-                ],
-                value: if v.is_finite() { v } else { 1e3 },
-            }
+        let source: Vec<Complex64> = s
+            .source
+            .iter()
+            .map(|p| Complex64::new(p[0] as f64, p[1] as f64))
+            .collect();
+        let uv = self.texcoords(&source);
+        let vertex = |i: usize, v: f32| Vertex {
+            position: s.deformed[i],
+            uv: [uv[i][0] as f32, uv[i][1] as f32],
+            value: if v.is_finite() { v } else { 1e3 },
         };
         // Per triangle, each triangle gets its own three vertices (flat colours).
         let (vertices, indices) = if per_triangle {
@@ -339,8 +394,7 @@ impl EditorApp {
             .iter()
             .map(|p| Complex64::new(p[0] as f64, p[1] as f64))
             .collect();
-        let (lo, hi) = bdh_core::polygon::bounding_box(&src);
-        let tc = bdh_core::obj::normalized_texcoords(&src, lo, hi);
+        let tc = self.texcoords(&src);
         bdh_core::obj::write_obj_file(
             path,
             &format!(
@@ -369,7 +423,13 @@ impl EditorApp {
                 }));
                 self.ui.texture = true;
             }
-            Err(e) => self.state.error = Some(format!("cannot read image {}: {e}", path.display())),
+            Err(e) => {
+                self.state.image = None;
+                self.state.texture_error = Some(format!(
+                    "texture: cannot read {} (showing the checkerboard): {e}",
+                    path.display()
+                ));
+            }
         }
     }
 

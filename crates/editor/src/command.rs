@@ -1,7 +1,7 @@
 //! Every edit of the scene is a [`Command`], applied once per frame by the app. Undo and redo
 //! keep snapshots of the document (scenes are small), so undo restores a state exactly.
 
-use bdh_core::scene::{Handle, ReferenceSpec};
+use bdh_core::scene::{Handle, ReferenceSpec, TextureSpec};
 use bdh_core::spaces::Space;
 
 use crate::document::Document;
@@ -43,6 +43,8 @@ pub enum Command {
     },
     SetBoundarySamples(usize),
     SetTriangles(usize),
+    /// The scene's texture image and its uv convention (`None`: the checkerboard).
+    SetTexture(Option<TextureSpec>),
     /// Move cage vertex `index` to `target` (cage mode).
     MoveCageTarget {
         index: usize,
@@ -122,6 +124,7 @@ impl Command {
                     triangles: (*n).max(10),
                 })
             }
+            Command::SetTexture(texture) => scene.texture = texture.clone(),
             Command::MoveCageTarget { index, target } => {
                 let mut targets = match scene.reference.cage_targets() {
                     Some(targets) if targets.len() == cage.len() => targets.clone(),

@@ -114,6 +114,7 @@ pub fn scene_for_shape(polygon: &Polygon, path: &Path) -> Scene {
         space: Space::H,
         samples: Some(bdh_core::scene::SamplesSpec { boundary: 300 }),
         anchor: None,
+        texture: None,
     };
     let cage = scene
         .cage(polygon)

@@ -70,7 +70,9 @@ pub enum Action {
     Save(PathBuf),
     ExportObj(PathBuf),
     ExportPng(PathBuf),
+    /// Make the image the document's texture (an edit: saved with the scene, undoable).
     LoadImage(PathBuf),
+    /// Back to the checkerboard (an edit).
     ClearImage,
     /// A drag ended; `moved` when it moved a handle (the result it ends on is a fresh
     /// projection's).
@@ -100,6 +102,8 @@ pub struct EditorState {
     pub(crate) solution: Option<Box<Solution>>,
     /// The last error, shown in the window.
     pub(crate) error: Option<String>,
+    /// Why the document's texture image is not on screen, shown until the texture changes.
+    pub(crate) texture_error: Option<String>,
     /// A texture image loaded from file, mapped by the source positions.
     pub(crate) image: Option<Arc<TextureImage>>,
     /// The mesh the renderer draws.
@@ -122,8 +126,14 @@ impl EditorState {
         self.solution.as_deref()
     }
 
+    /// The last error, else why the texture is not on screen.
     pub fn error(&self) -> Option<&String> {
-        self.error.as_ref()
+        self.error.as_ref().or(self.texture_error.as_ref())
+    }
+
+    /// The texture image on screen, if one is loaded.
+    pub fn texture_image(&self) -> Option<&TextureImage> {
+        self.image.as_deref()
     }
 
     /// The values of `quantity`: per vertex (the smooth map), or per triangle (the affine maps

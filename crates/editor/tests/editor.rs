@@ -485,3 +485,57 @@ fn values_beyond_the_sliders_ranges_are_not_rewritten() {
         "one undo leaves the loaded scene"
     );
 }
+
+/// A scene's texture is loaded with the scene; a missing image is an error shown beside the
+/// scene, which opens with the checkerboard; "Load image…" makes an image the document's
+/// texture (relative to the scene's folder), and undo takes it back.
+#[test]
+fn a_scene_texture_loads_and_a_missing_one_keeps_the_scene() {
+    let mut h = harness();
+    let dir = scratch("texture");
+    image::RgbaImage::from_pixel(64, 32, image::Rgba([40, 160, 90, 255]))
+        .save(dir.join("tex.png"))
+        .unwrap();
+    let mut scene: serde_json::Value = serde_json::from_str(editor::document::BUILT_IN).unwrap();
+    scene["texture"] = serde_json::json!({"image": "tex.png", "uv": {"kind": "pixels"}});
+    std::fs::write(dir.join("textured.json"), scene.to_string()).unwrap();
+    scene["texture"] = serde_json::json!({"image": "nope.png"});
+    std::fs::write(dir.join("missing.json"), scene.to_string()).unwrap();
+
+    h.state_mut().open(&dir.join("textured.json"));
+    settle(&mut h);
+    let image = h
+        .state()
+        .state()
+        .texture_image()
+        .expect("the texture is loaded");
+    assert_eq!((image.width, image.height), (64, 32));
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+
+    h.state_mut().open(&dir.join("missing.json"));
+    settle(&mut h);
+    let error = h.state().error().cloned().unwrap_or_default();
+    assert!(
+        error.contains("texture: cannot read") && error.contains("nope.png"),
+        "{error}"
+    );
+    assert_eq!(
+        h.state().doc().path.as_deref(),
+        Some(dir.join("missing.json").as_path())
+    );
+    assert!(h.state().state().texture_image().is_none());
+    assert!(h.state().solution().is_some_and(|s| s.bounds_hold));
+
+    h.state_mut().act(Action::LoadImage(dir.join("tex.png")));
+    h.run_steps(2);
+    let texture = h.state().doc().scene.texture.clone().expect("a texture");
+    assert_eq!(texture.image, "tex.png");
+    assert!(h.state().state().texture_image().is_some());
+    h.state_mut().undo();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc().scene.texture.as_ref().unwrap().image,
+        "nope.png"
+    );
+    assert!(h.state().state().texture_image().is_none());
+}

@@ -1,5 +1,6 @@
 //! Menu bar, side panel (reference and space, bounds, samples, display), status bar, histogram.
 
+use bdh_core::scene::{TextureSpec, UvSpec};
 use bdh_core::spaces::Space;
 
 use crate::command::Command;
@@ -312,10 +313,28 @@ fn display_section(
         {
             actions.push(Action::LoadImage(p));
         }
-        if state.image.is_some() && ui.button("Checkerboard").clicked() {
+        if state.doc.scene.texture.is_some() && ui.button("Checkerboard").clicked() {
             actions.push(Action::ClearImage);
         }
     });
+    if let Some(texture) = &state.doc.scene.texture {
+        ui.horizontal(|ui| {
+            ui.label("uv");
+            let conventions = [
+                (UvSpec::BoundingBox, "bounding box"),
+                (UvSpec::Pixels { scale: 100.0 }, "pixels ×100"),
+            ];
+            for (uv, name) in conventions {
+                if ui.selectable_label(texture.uv == uv, name).clicked() && texture.uv != uv {
+                    let spec = TextureSpec {
+                        uv,
+                        ..texture.clone()
+                    };
+                    actions.push(Action::Edit(Command::SetTexture(Some(spec))));
+                }
+            }
+        });
+    }
     ui.checkbox(&mut local.show_edges, "mesh edges");
     ui.checkbox(&mut local.show_cage, "cage");
     ui.checkbox(&mut local.show_samples, "boundary samples");
@@ -394,7 +413,7 @@ fn histogram(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
 
 /// Solver status, timings, certificate.
 pub fn status_bar(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
-    if let Some(e) = &state.error {
+    for e in [&state.error, &state.texture_error].into_iter().flatten() {
         ui.colored_label(egui::Color32::from_rgb(220, 60, 60), format!("error: {e}"));
     }
     match &state.solution {
