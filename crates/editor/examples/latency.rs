@@ -67,11 +67,13 @@ fn measure_frames_and_latency() {
         h.state_mut()
             .act(Action::Edit(editor::command::Command::Load(Box::new(doc))));
         settle(&mut h);
-        // Now nudge one cage target, six times in a row (a drag), and time the frames until
-        // each result arrives.
+        // Now nudge one cage target, six times in a row during one drag (the updates carry what
+        // the last one left, as a drag on the canvas does), and time the frames until each
+        // result arrives.
         let mut latencies = Vec::new();
         let mut worst: f64 = 0.0;
         let mut frames = 0;
+        h.state_mut().ui_state_mut().dragging = Some(editor::state::Drag::Cage(3));
         for step in 0..6 {
             let t0 = Instant::now();
             let target = h.state().doc().cage_targets().unwrap()[3];
@@ -99,6 +101,9 @@ fn measure_frames_and_latency() {
                 latencies[step], s.timings, s.iterations, s.certificate
             );
         }
+        h.state_mut().ui_state_mut().dragging = None;
+        h.state_mut().act(Action::EndDrag { moved: true });
+        settle(&mut h);
         let mut sorted = latencies[1..].to_vec();
         sorted.sort_by(f64::total_cmp);
         eprintln!(
