@@ -44,7 +44,7 @@ fn mesh_10k(c: &mut Criterion) {
 }
 
 fn cauchy_d1(c: &mut Criterion) {
-    let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+    let poly = bdh_core::examples::bar();
     let cage = Cage::offset(
         &poly,
         &CageParams {

@@ -6,7 +6,6 @@ use std::hint::black_box;
 
 use bdh_core::cage::{Cage, CageParams};
 use bdh_core::mesh::{Mesh, MeshParams};
-use bdh_core::polygon::Polygon;
 use bdh_core::reference::arap::Arap;
 use bdh_core::reference::har_arap::HarArap;
 use bdh_core::reference::harmonic_coordinates::HarmonicCoordinates;
@@ -16,7 +15,7 @@ use bdh_core::{Complex64, c};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn references(cr: &mut Criterion) {
-    let poly = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+    let poly = bdh_core::examples::bar();
     let sources = vec![c(0.5, 0.5), c(5.5, 0.5), c(3.0, 0.5)];
     let mesh = Mesh::build(
         &poly,

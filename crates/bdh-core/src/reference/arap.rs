@@ -379,10 +379,9 @@ mod tests {
     use super::*;
     use crate::c;
     use crate::mesh::{Mesh, MeshParams};
-    use crate::polygon::Polygon;
 
     fn bar_mesh(extra: Vec<Complex64>) -> Mesh {
-        let p = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+        let p = crate::examples::bar();
         Mesh::build(
             &p,
             &MeshParams {

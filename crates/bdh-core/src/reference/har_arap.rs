@@ -220,7 +220,7 @@ mod tests {
     use crate::reference::ReferenceMap;
 
     fn setup(sources: &[Complex64]) -> (Polygon, HarArap) {
-        let p = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+        let p = crate::examples::bar();
         let cage = Cage::offset(
             &p,
             &CageParams {

@@ -92,7 +92,7 @@ mod tests {
     use crate::samples::BoundarySamples;
 
     fn bar() -> (Polygon, Cage, Vec<Complex64>) {
-        let p = Polygon::new(&[[0.0, 0.0], [6.0, 0.0], [6.0, 1.0], [0.0, 1.0]]).unwrap();
+        let p = crate::examples::bar();
         let cage = Cage::offset(
             &p,
             &CageParams {
