@@ -204,11 +204,11 @@ fn describe(certificate: &bdh_core::certificate::Certificate, req: &Request) -> 
 /// in `cache` for the next request), else on the kept discretization.
 fn scene_setup(
     req: &Request,
+    key: &str,
     cache: &mut Option<(String, PathBuf, Discretization)>,
     references: &mut ReferenceCache,
     stats: &Stats,
 ) -> Result<SceneSetup, String> {
-    let key = setup_key(&req.scene);
     match cache {
         Some((k, b, disc)) if *k == key && *b == req.base => req
             .scene
@@ -220,7 +220,7 @@ fn scene_setup(
                 .setup_cached(&req.base, ProjectionSettings::default(), references)
                 .map_err(|e| e.to_string())?;
             stats.setups.fetch_add(1, Ordering::Relaxed);
-            *cache = Some((key, req.base.clone(), s.discretization.clone()));
+            *cache = Some((key.to_owned(), req.base.clone(), s.discretization.clone()));
             Ok(s)
         }
     }
@@ -292,13 +292,14 @@ fn solve(
         message,
     };
     let setup_start = Instant::now();
+    let key = setup_key(&req.scene);
     let SceneSetup {
         discretization,
         reference,
         bounds,
         handle_vertices,
         ..
-    } = match scene_setup(req, cache, references, stats) {
+    } = match scene_setup(req, &key, cache, references, stats) {
         Ok(s) => s,
         Err(e) => return fail(e),
     };
@@ -395,7 +396,7 @@ fn solve(
     };
     // The samples added by resampling and the warm start stay for the next drag.
     if let Some((k, b, cached)) = cache.as_mut()
-        && *k == setup_key(&req.scene)
+        && *k == key
         && *b == req.base
     {
         *cached = disc;

@@ -274,7 +274,8 @@ struct Progress {
     best: Option<Point>,
     /// Iterations in a row with the gap met and only the dual residual left.
     stalled: u32,
-    /// The smallest relative gap seen, and since when it has not improved by 10%.
+    /// The smallest relative gap seen, and how many iterations since it last fell by a tenth
+    /// (the stall test's measure of progress).
     best_gap: f64,
     since_best: u32,
 }

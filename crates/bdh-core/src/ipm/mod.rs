@@ -66,7 +66,7 @@ mod tests;
 pub(crate) use cholesky::lower_gram;
 pub use settings::{INTERACTIVE_TOL, Ipm};
 
-use iteration::{Breakdown, Solution, iterate};
+use iteration::{Solution, iterate};
 use restart::{fits, shifted};
 use structure::Structure;
 
@@ -202,9 +202,7 @@ impl Ipm {
                     restart,
                     restarted: start.is_some(),
                 },
-                Err(
-                    breakdown @ (Breakdown::RestartAbandoned { .. } | Breakdown::Numerical { .. }),
-                ) => fail(SolveStatus::NumericalError, first + breakdown.iterations()),
+                Err(breakdown) => fail(SolveStatus::NumericalError, first + breakdown.iterations()),
             };
             let failed = |s: &ConicSolution| {
                 matches!(

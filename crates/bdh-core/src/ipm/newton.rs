@@ -191,8 +191,8 @@ impl<'a> NewtonSystem<'a> {
     /// towards `μ = 0` sets `σ = (gap_a / gap)³`, and the corrector
     /// `d = -λ∘λ - (W⁻¹ds_a)∘(W dz_a) + σμe` (for an exponential cone `ds + H dz = -s - σμ∇f*(z)`)
     /// is the step. `centre_only` (a restart's first step) takes `σ = 1`. Returns the
-    /// corrector's direction and its primal and dual step lengths at 99% of the way to the
-    /// boundary.
+    /// corrector's direction and its primal and dual step lengths, kept a little short of the
+    /// cones' boundary so that the iterate stays interior.
     pub(super) fn predictor_corrector(
         &self,
         s: &[f64],

@@ -184,7 +184,7 @@ fn a_restart_reaches_the_same_optimum_in_fewer_iterations() {
         let problem = random_problem(seed, 12, 10, 8);
         let first = Ipm::default().solve(&problem);
         let restart = first.restart.clone().expect("a restart point");
-        // The next problem of a drag: q and h moved by 1%.
+        // The next problem of a drag: q and h perturbed a little, as a drag moves them.
         let mut moved = problem.clone();
         let mut rng = rand::rngs::StdRng::seed_from_u64(100 + seed);
         for v in moved.q.iter_mut().chain(moved.h.iter_mut()) {

@@ -23,12 +23,8 @@ use crate::samples::BoundarySamples;
 use working_set::WarmStart;
 
 /// Interior samples of Lν's `E_ν` (24) per real degree of freedom of `ν` (`2n` for a cage of `n`
-/// vertices), at most [`INTERIOR_SUBSAMPLE_MAX`] in all. On the bench bend (10k triangles), the full objective
-/// `E_l + λ_ν Σ_B |ν - ν_g|` at the optimum on `S`, against the optimum on all of B, each sample
-/// weighted by its Voronoi cell: cage 50 (100 degrees of freedom) +0.33% at |S| 300, +0.075% at
-/// 500; cage 150 (300) +1.5% at 500, +2.9% at 300. Weighted uniformly (`|B|/|S|`, as before):
-/// cage 50 +1.14% at 300, +0.27% at 500; cage 150 +1.66% at 500. At cage 50 the problem on 300
-/// samples has 400 fewer of the 2571 rows of `R` it has on 500.
+/// vertices), at most [`INTERIOR_SUBSAMPLE_MAX`] in all: more moves the objective less from its
+/// value on all of B, at the price of rows in every Newton step (docs/tuning.md).
 pub const INTERIOR_PER_DOF: usize = 3;
 /// The most interior samples of Lν's `E_ν` (see [`INTERIOR_PER_DOF`]).
 pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;

@@ -238,14 +238,7 @@ fn discretization_section(
         .samples
         .as_ref()
         .map_or(1000, |s| s.boundary);
-    let mut s = samples;
-    if ui
-        .add(clamped(
-            egui::Slider::new(&mut s, 50..=2000).text("boundary samples |A|"),
-        ))
-        .drag_stopped()
-        || (s != samples && !ui.ctx().egui_is_using_pointer())
-    {
+    if let Some(s) = settled(ui, samples, 50..=2000, false, "boundary samples |A|") {
         actions.push(Action::Edit(Command::SetBoundarySamples(s)));
     }
     let tris = state
@@ -254,19 +247,27 @@ fn discretization_section(
         .mesh
         .as_ref()
         .map_or(10_000, |m| m.triangles);
-    let mut t = tris;
-    if ui
-        .add(clamped(
-            egui::Slider::new(&mut t, 200..=20_000)
-                .logarithmic(true)
-                .text("triangles"),
-        ))
-        .drag_stopped()
-        || (t != tris && !ui.ctx().egui_is_using_pointer())
-    {
+    if let Some(t) = settled(ui, tris, 200..=20_000, true, "triangles") {
         actions.push(Action::Edit(Command::SetTriangles(t)));
     }
     ui.checkbox(&mut local.continuous, "solve while dragging");
+}
+
+/// A slider over `current` in `range` (clamped as [`clamped`] says), whose new value counts once
+/// it is settled: at the end of a drag, or at once for a click or a key.
+fn settled(
+    ui: &mut egui::Ui,
+    current: usize,
+    range: std::ops::RangeInclusive<usize>,
+    logarithmic: bool,
+    text: &str,
+) -> Option<usize> {
+    let mut v = current;
+    let slider = egui::Slider::new(&mut v, range)
+        .logarithmic(logarithmic)
+        .text(text);
+    let response = ui.add(clamped(slider));
+    (response.drag_stopped() || (v != current && !ui.ctx().egui_is_using_pointer())).then_some(v)
 }
 
 /// The colormap and its quantity, the legend, the texture and the overlays.

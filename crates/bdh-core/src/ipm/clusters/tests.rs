@@ -429,7 +429,7 @@ fn an_editable_problem_is_followed_at_its_editable_entries() {
         let first = Ipm::default().solve_editable(&kept, None, &prepared);
         assert_eq!(first.status, SolveStatus::Solved, "seed {seed}");
         assert_eq!(lineage_of(&prepared), Some(kept.lineage()), "seed {seed}");
-        // Edits: the local coefficients by 1.5 and h by 1%.
+        // Edits at the editable entries: the local coefficients scaled and h perturbed.
         let moved = with_local_coefficients_scaled(&problem, 8, 1.5);
         for (w, &k) in editable.iter().enumerate() {
             kept.set_entry(w, moved.g.entries[k].2);
