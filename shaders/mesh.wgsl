@@ -7,7 +7,7 @@ struct View {
     offset: vec2<f32>,
     // value -> [0, 1]: t = (value - lo) / (hi - lo)
     range: vec2<f32>,
-    // 0 turbo, 1 viridis, 2 jet
+    // 0 turbo, 1 viridis, 2 jet, 3 none (light grey)
     colormap: u32,
     // 0 none, 1 checkerboard, 2 image
     texture: u32,
@@ -76,6 +76,8 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
         color = viridis(t);
     } else if (view.colormap == 2u) {
         color = jet(t);
+    } else if (view.colormap == 3u) {
+        color = vec3<f32>(0.85, 0.85, 0.85);
     } else {
         color = turbo(t);
     }

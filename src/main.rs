@@ -13,8 +13,11 @@ use bdh_core::obj;
 use bdh_core::polygon::Polygon;
 use clap::{Args, Parser, Subcommand};
 
+mod compare;
 mod corpus;
+mod picture;
 mod project;
+mod render;
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +36,12 @@ enum Command {
     Mesh(MeshArgs),
     /// Project a scene's reference map onto bounded-distortion harmonic maps and certify it.
     Project(ProjectArgs),
+    /// Project a scene through one space and draw it offscreen to a PNG with a legend and a
+    /// caption.
+    Render(render::RenderArgs),
+    /// Project a scene through none, H, Lν and Lψ: one PNG per space, a side-by-side PNG, and
+    /// compare.md / compare.json with one row per space.
+    Compare(compare::CompareArgs),
     /// Generate or run the seeded corpus of random scenes.
     #[command(subcommand)]
     Corpus(CorpusCommand),
@@ -100,13 +109,11 @@ enum SpaceArg {
     Lpsi,
 }
 
+/// The scene and the overrides that `project`, `render` and `compare` share.
 #[derive(Args)]
-struct ProjectArgs {
+struct SceneArgs {
     /// Scene file in the `bdh-scene/1` format.
     scene: PathBuf,
-    /// Space to project through (overrides the scene).
-    #[arg(long, value_enum)]
-    space: Option<SpaceArg>,
     /// Lower bound σ on the smaller singular value.
     #[arg(long)]
     sigma_min: Option<f64>,
@@ -122,6 +129,25 @@ struct ProjectArgs {
     /// Target triangle count of the mesh.
     #[arg(long)]
     triangles: Option<usize>,
+    /// Conic back end: the structure-exploiting interior-point method (exponential cones
+    /// included, Lψ's LP by the warm-started simplex, clarabel as its fallback), or clarabel
+    /// alone.
+    #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
+    solver: SolverArg,
+    /// Tolerance of the exported mesh's triangles against the bounds: relative for σ and Σ,
+    /// absolute for k. Where the smooth map holds and a triangle misses by more, the mesh is
+    /// refined there.
+    #[arg(long, default_value_t = bdh_core::export::MESH_TOLERANCE)]
+    mesh_tolerance: f64,
+}
+
+#[derive(Args)]
+struct ProjectArgs {
+    #[command(flatten)]
+    input: SceneArgs,
+    /// Space to project through (overrides the scene).
+    #[arg(long, value_enum)]
+    space: Option<SpaceArg>,
     /// Write the deformed mesh here (OBJ with `vt` by the scene's texture convention, else the
     /// source positions normalised to the bounding box).
     #[arg(long)]
@@ -138,16 +164,6 @@ struct ProjectArgs {
     /// Write a JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Conic back end: the structure-exploiting interior-point method (exponential cones
-    /// included, Lψ's LP by the warm-started simplex, clarabel as its fallback), or clarabel
-    /// alone.
-    #[arg(long, value_enum, default_value_t = SolverArg::Ipm)]
-    solver: SolverArg,
-    /// Tolerance of the exported mesh's triangles against the bounds: relative for σ and Σ,
-    /// absolute for k. Where the smooth map holds and a triangle misses by more, the mesh is
-    /// refined there.
-    #[arg(long, default_value_t = bdh_core::export::MESH_TOLERANCE)]
-    mesh_tolerance: f64,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -190,6 +206,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Mesh(args) => mesh(&args),
         Command::Project(args) => project::project(&args),
+        Command::Render(args) => render::render(&args),
+        Command::Compare(args) => compare::compare(&args),
         Command::Info { shape } => info(&shape),
         Command::Corpus(CorpusCommand::Generate {
             seed,

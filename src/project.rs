@@ -10,19 +10,20 @@ use bdh_core::Complex64;
 use bdh_core::certificate::Certificate;
 use bdh_core::conic::Clarabel;
 use bdh_core::export::ExportedMesh;
+use bdh_core::harmonic_map::Wirtinger;
 use bdh_core::scene::{Scene, SceneSetup};
 use bdh_core::spaces::{self, Projection, ProjectionSettings, Space};
 
-use crate::{Failure, ProjectArgs, SolverArg, SpaceArg, bad_input};
+use crate::{Failure, ProjectArgs, SceneArgs, SolverArg, SpaceArg, bad_input};
 
 /// `bdh project`.
 pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let total = Instant::now();
-    let scene = load_scene(args)?;
-    let base = args.scene.parent().unwrap_or(Path::new("."));
+    let scene = load_scene(&args.input, args.space)?;
+    let base = args.input.scene.parent().unwrap_or(Path::new("."));
     let texture = texture_size(&scene, base)?;
-    let run = Run::compute(args, &scene)?;
-    let out = Outcome::of(args, &scene, &run, texture)?;
+    let run = Run::compute(&args.input, &scene)?;
+    let out = Outcome::of(&args.input, &scene, &run, texture)?;
     write_outputs(args, &scene, &run, &out)?;
     if let Some(path) = &args.report {
         let report = report_json(&scene, &run, &out, total.elapsed().as_secs_f64() * 1e3);
@@ -37,10 +38,10 @@ pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
 }
 
 /// The scene file with the command line's overrides.
-fn load_scene(args: &ProjectArgs) -> Result<Scene, Failure> {
+pub(crate) fn load_scene(args: &SceneArgs, space: Option<SpaceArg>) -> Result<Scene, Failure> {
     let mut scene = Scene::from_file(&args.scene)
         .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
-    if let Some(space) = args.space {
+    if let Some(space) = space {
         scene.space = match space {
             SpaceArg::None => Space::None,
             SpaceArg::H => Space::H,
@@ -68,7 +69,7 @@ fn load_scene(args: &ProjectArgs) -> Result<Scene, Failure> {
 
 /// The size of the scene's texture image in pixels, read before anything is computed (a
 /// missing or unreadable image is an error that names it).
-fn texture_size(scene: &Scene, base: &Path) -> Result<Option<(u32, u32)>, Failure> {
+pub(crate) fn texture_size(scene: &Scene, base: &Path) -> Result<Option<(u32, u32)>, Failure> {
     let Some(t) = &scene.texture else {
         return Ok(None);
     };
@@ -79,24 +80,27 @@ fn texture_size(scene: &Scene, base: &Path) -> Result<Option<(u32, u32)>, Failur
 }
 
 /// The scene set up and projected, with the reference's certificate.
-struct Run {
-    name: String,
-    setup: SceneSetup,
-    setup_ms: f64,
+pub(crate) struct Run {
+    pub(crate) name: String,
+    pub(crate) space: Space,
+    pub(crate) setup: SceneSetup,
+    pub(crate) setup_ms: f64,
     /// |A| as set up (raised to the per-cage-vertex minimum where asked for fewer) and as asked.
     samples: usize,
     requested: usize,
-    reference_cert: Certificate,
+    pub(crate) reference_cert: Certificate,
     reference_vertices: Vec<Complex64>,
-    reference_cert_ms: f64,
-    projection: Option<Projection>,
+    /// `(g_z, g_z̄)` at the mesh vertices.
+    pub(crate) reference_derivatives: Vec<Wirtinger>,
+    pub(crate) reference_cert_ms: f64,
+    pub(crate) projection: Option<Projection>,
 }
 
 impl Run {
     /// Sets up the scene and projects it, the reference's certificate computed beside the
     /// projection on a thread of its own (on a copy of the discretization as it was before the
     /// projection added samples).
-    fn compute(args: &ProjectArgs, scene: &Scene) -> Result<Self, Failure> {
+    pub(crate) fn compute(args: &SceneArgs, scene: &Scene) -> Result<Self, Failure> {
         let base = args.scene.parent().unwrap_or(Path::new("."));
         let bar = progress("meshing and precomputing");
         let t = Instant::now();
@@ -148,12 +152,14 @@ impl Run {
         };
         Ok(Self {
             name,
+            space: scene.space,
             setup,
             setup_ms,
             samples,
             requested,
             reference_cert: reference.certificate,
             reference_vertices: reference.vertices,
+            reference_derivatives: reference.derivatives,
             reference_cert_ms,
             projection,
         })
@@ -162,20 +168,21 @@ impl Run {
 
 /// What leaves the tool: the result's certificate and status, and the exported mesh with the
 /// reference and texture coordinates on its vertices.
-struct Outcome {
-    certificate: Certificate,
-    status: String,
-    exported: ExportedMesh,
+pub(crate) struct Outcome {
+    pub(crate) certificate: Certificate,
+    pub(crate) status: String,
+    pub(crate) exported: ExportedMesh,
     reference_vertices: Vec<Complex64>,
-    tc: Vec<[f64; 2]>,
+    /// Texture coordinates of the exported mesh's vertices.
+    pub(crate) tc: Vec<[f64; 2]>,
 }
 
 impl Outcome {
     /// The projection's result (the reference itself for `Space::None`); exit 3 when the solver
     /// gave no map. The mesh is measured, and refined where the smooth map holds and a triangle
     /// misses.
-    fn of(
-        args: &ProjectArgs,
+    pub(crate) fn of(
+        args: &SceneArgs,
         scene: &Scene,
         run: &Run,
         texture: Option<(u32, u32)>,

@@ -135,8 +135,10 @@ fn lpsi_meets_positional_constraints_of_an_admissible_map() {
                 target: g.eval(s),
             })
             .collect();
-        let p = l_psi::project(&mut disc, &g, &handles, &bounds, solver);
+        let p = spaces::project(Space::Lpsi, &mut disc, &g, &handles, &bounds, solver)
+            .expect("a projection");
         holds(&p);
+        assert_eq!(p.diagnostics.handle_errors.len(), handles.len());
         let diameter = disc.polygon.diameter();
         for (i, e) in p.diagnostics.handle_errors.iter().enumerate() {
             assert!(

@@ -11,6 +11,9 @@ use bdh_core::Complex64;
 
 use crate::command::{Command, History};
 use crate::document::Document;
+pub use bdh_render::Quantity;
+use bdh_render::ViewTransform;
+
 use crate::render::{Colormap, MeshData, TextureImage};
 use crate::worker::Solution;
 
@@ -23,31 +26,10 @@ pub enum Mode {
     Points,
 }
 
-/// The quantity the colormap shows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Quantity {
-    Tau,
-    K,
-    Sigma,
-    BigSigma,
-}
-
-impl Quantity {
-    pub fn label(&self) -> &'static str {
-        match self {
-            Quantity::Tau => "τ_f = max(Σ_f, 1/σ_f)",
-            Quantity::K => "k_f",
-            Quantity::Sigma => "σ_f",
-            Quantity::BigSigma => "Σ_f",
-        }
-    }
-}
-
-/// Pan and zoom of the canvas: world point at the canvas center, pixels per unit.
+/// Pan and zoom of the canvas, and whether it is to be fitted to the shape on the next frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewState {
-    pub center: [f64; 2],
-    pub zoom: f64,
+    pub transform: ViewTransform,
     pub fit_pending: bool,
 }
 
@@ -145,23 +127,12 @@ impl EditorState {
         } else {
             &s.per_vertex
         };
-        Some(match quantity {
-            Quantity::Tau => &d.tau,
-            Quantity::K => &d.k,
-            Quantity::Sigma => &d.sigma,
-            Quantity::BigSigma => &d.big_sigma,
-        })
+        Some(quantity.values(d))
     }
 
     /// The value range of the legend for `quantity`: the bounds where they apply.
     pub fn value_range(&self, quantity: Quantity) -> [f32; 2] {
-        let b = &self.doc.scene.bounds;
-        match quantity {
-            Quantity::Tau => [1.0, b.sigma_max.max(1.0 / b.sigma_min) as f32],
-            Quantity::K => [0.0, 1.0],
-            Quantity::Sigma => [0.0, 1.0f32.max(b.sigma_min as f32 * 2.0)],
-            Quantity::BigSigma => [0.0, b.sigma_max as f32],
-        }
+        quantity.range(&self.doc.scene.bounds.bounds())
     }
 }
 
@@ -206,8 +177,7 @@ impl Default for UiState {
             continuous: true,
             show_timings: true,
             view: ViewState {
-                center: [0.0, 0.0],
-                zoom: 100.0,
+                transform: ViewTransform::default(),
                 fit_pending: true,
             },
             dragging: None,

@@ -15,9 +15,9 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use bdh_core::Complex64;
-use bdh_core::distortion::PointDistortion;
 use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
 use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
+pub use bdh_render::Distortions;
 
 /// What the UI asks for.
 #[derive(Debug, Clone)]
@@ -57,36 +57,6 @@ pub struct Solution {
     pub bounds_hold: bool,
     /// Milliseconds from receiving the request to sending this.
     pub latency_ms: f64,
-}
-
-/// τ, k, σ and Σ at a set of points or triangles, for the colormap (non-finite values where
-/// the map is not orientation preserving: τ infinite, σ 0).
-#[derive(Debug, Clone, Default)]
-pub struct Distortions {
-    pub tau: Vec<f32>,
-    pub k: Vec<f32>,
-    pub sigma: Vec<f32>,
-    pub big_sigma: Vec<f32>,
-}
-
-impl Distortions {
-    fn of(derivatives: &[bdh_core::harmonic_map::Wirtinger]) -> Self {
-        let mut out = Self::default();
-        for w in derivatives {
-            let d = PointDistortion::new(*w);
-            let preserving = d.orientation_preserving;
-            out.tau.push(if preserving {
-                d.tau as f32
-            } else {
-                f32::INFINITY
-            });
-            out.k.push(d.k.min(1e3) as f32);
-            out.sigma
-                .push(if preserving { d.sigma as f32 } else { 0.0 });
-            out.big_sigma.push(d.big_sigma as f32);
-        }
-        out
-    }
 }
 
 /// The outcome of a request.

@@ -349,7 +349,7 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
-    let (mut p, _) = project_log_space(
+    project_log_space(
         disc,
         g,
         bounds,
@@ -357,14 +357,8 @@ pub fn project(
         |disc, refs, arg, imposed, warm, records| {
             solve_once(disc, refs, arg, handles, imposed, warm, solver, records)
         },
-    );
-    if let Some(r) = &p.result {
-        p.diagnostics.handle_errors = handles
-            .iter()
-            .map(|h| (r.vertices[h.vertex as usize] - h.target).norm())
-            .collect();
-    }
-    p
+    )
+    .0
 }
 
 #[cfg(test)]

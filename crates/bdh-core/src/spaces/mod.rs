@@ -151,8 +151,8 @@ impl ProjectionSettings {
     }
 }
 
-/// Projects `g` through `space` (`None` for [`Space::None`]); `handles` are Lψ's positional
-/// constraints.
+/// Projects `g` through `space` (`None` for [`Space::None`]); `handles` are the positional
+/// constraints, which Lψ imposes and every space's diagnostics measure.
 pub fn project(
     space: Space,
     disc: &mut Discretization,
@@ -161,12 +161,19 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Option<Projection> {
-    match space {
-        Space::H => Some(h::project(disc, g, bounds, solver)),
-        Space::Lnu => Some(l_nu::project(disc, g, bounds, solver)),
-        Space::Lpsi => Some(l_psi::project(disc, g, handles, bounds, solver)),
-        Space::None => None,
+    let mut p = match space {
+        Space::H => h::project(disc, g, bounds, solver),
+        Space::Lnu => l_nu::project(disc, g, bounds, solver),
+        Space::Lpsi => l_psi::project(disc, g, handles, bounds, solver),
+        Space::None => return None,
+    };
+    if let Some(r) = &p.result {
+        p.diagnostics.handle_errors = handles
+            .iter()
+            .map(|h| (r.vertices[h.vertex as usize] - h.target).norm())
+            .collect();
     }
+    Some(p)
 }
 
 /// The worse of two statuses (usable < not usable; Solved < AlmostSolved).

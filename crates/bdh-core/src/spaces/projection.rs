@@ -43,7 +43,8 @@ pub struct Diagnostics {
     pub argument_adjusted: bool,
     /// Boundary samples where Lν's convexified Σ constraint (19) is active.
     pub sigma_max_active: Option<usize>,
-    /// `|f(c_i) - f_i|` for each positional constraint (Lψ).
+    /// `|f(c_i) - f_i|` for each positional constraint, set by [`super::project`] in every
+    /// space (only Lψ imposes them).
     pub handle_errors: Vec<f64>,
     /// Milliseconds spent finding the zeros of `Γ` over the mesh (Lν, Lψ).
     pub argument_ms: Option<f64>,

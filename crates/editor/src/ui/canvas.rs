@@ -1,27 +1,34 @@
 //! The canvas: the mesh drawn by the wgpu callback, cage and handles on top; dragging handles
 //! emits commands; pan (middle or right drag, or space + drag), zoom at the cursor, fit (F).
 
+use bdh_render::ViewTransform;
+use bdh_render::glam::DVec2;
+
 use crate::command::Command;
-use crate::render::{MeshCallback, View};
+use crate::render::{MeshCallback, TextureMode};
 use crate::state::{Action, Drag, EditorState, Mode, UiState, ViewState};
 
 const HANDLE_RADIUS: f32 = 7.0;
 
+fn size(rect: egui::Rect) -> DVec2 {
+    DVec2::new(rect.width() as f64, rect.height() as f64)
+}
+
 /// Screen position of world point `p` on the canvas `rect` under `view`.
 pub fn to_screen(view: &ViewState, rect: egui::Rect, p: [f64; 2]) -> egui::Pos2 {
-    let c = rect.center();
-    egui::pos2(
-        c.x + ((p[0] - view.center[0]) * view.zoom) as f32,
-        c.y - ((p[1] - view.center[1]) * view.zoom) as f32,
-    )
+    let q = view
+        .transform
+        .world_to_pixel(size(rect))
+        .transform_point2(DVec2::from(p));
+    rect.min + egui::vec2(q.x as f32, q.y as f32)
 }
 
 fn to_world(view: &ViewState, rect: egui::Rect, p: egui::Pos2) -> [f64; 2] {
-    let c = rect.center();
-    [
-        view.center[0] + (p.x - c.x) as f64 / view.zoom,
-        view.center[1] - (p.y - c.y) as f64 / view.zoom,
-    ]
+    let d = p - rect.min;
+    view.transform
+        .pixel_to_world(size(rect))
+        .transform_point2(DVec2::new(d.x as f64, d.y as f64))
+        .to_array()
 }
 
 /// `view` fitted to the cage, the deformed mesh and the cage's targets.
@@ -36,17 +43,11 @@ fn fit(state: &EditorState, view: &mut ViewState, rect: egui::Rect) {
     if pts.is_empty() {
         return;
     }
-    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
-    for p in &pts {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    view.center = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
-    let w = (hi[0] - lo[0]).max(1e-9);
-    let h = (hi[1] - lo[1]).max(1e-9);
-    view.zoom = 0.9 * (rect.width() as f64 / w).min(rect.height() as f64 / h);
+    let (lo, hi) = pts.iter().map(|&p| DVec2::from(p)).fold(
+        (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
+    );
+    view.transform = ViewTransform::fit(lo, hi, size(rect), 0.9);
     view.fit_pending = false;
 }
 
@@ -108,23 +109,16 @@ fn draw_mesh(state: &EditorState, local: &UiState, painter: &egui::Painter, rect
     if state.solution.is_none() {
         return;
     }
-    let zoom = local.view.zoom as f32;
-    let scale = [2.0 * zoom / rect.width(), 2.0 * zoom / rect.height()];
-    let [lo, hi] = state.value_range(local.quantity);
-    let view = View {
-        scale,
-        offset: [
-            -(local.view.center[0] as f32) * scale[0],
-            -(local.view.center[1] as f32) * scale[1],
-        ],
-        range: [lo, hi],
-        colormap: local.colormap as u32,
-        texture: match (local.texture, &state.image) {
-            (false, _) => 0,
-            (true, None) => 1,
-            (true, Some(_)) => 2,
+    let view = local.view.transform.uniform(
+        size(rect).as_vec2(),
+        state.value_range(local.quantity),
+        local.colormap,
+        match (local.texture, &state.image) {
+            (false, _) => TextureMode::None,
+            (true, None) => TextureMode::Checkerboard,
+            (true, Some(_)) => TextureMode::Image,
         },
-    };
+    );
     painter.add(egui_wgpu::Callback::new_paint_callback(
         rect,
         MeshCallback {
@@ -253,8 +247,7 @@ fn interact(
         match drag {
             Drag::Pan => {
                 let d = response.drag_delta();
-                local.view.center[0] -= d.x as f64 / local.view.zoom;
-                local.view.center[1] += d.y as f64 / local.view.zoom;
+                local.view.transform.pan(DVec2::new(d.x as f64, d.y as f64));
             }
             Drag::Cage(index) => {
                 actions.push(Action::Edit(Command::MoveCageTarget { index, target: w }))
@@ -289,11 +282,12 @@ fn interact(
     if let Some(p) = response.hover_pos() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
-            let before = to_world(&local.view, rect, p);
-            local.view.zoom *= (scroll as f64 * 0.002).exp();
-            let after = to_world(&local.view, rect, p);
-            local.view.center[0] += before[0] - after[0];
-            local.view.center[1] += before[1] - after[1];
+            let at = p - rect.min;
+            local.view.transform.zoom_at(
+                size(rect),
+                DVec2::new(at.x as f64, at.y as f64),
+                (scroll as f64 * 0.002).exp(),
+            );
         }
     }
 }

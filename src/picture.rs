@@ -1,0 +1,243 @@
+//! The picture of one projection (`bdh render`, and each panel of `bdh compare`): the exported
+//! mesh coloured by a distortion quantity of the smooth map at its vertices, the legend with
+//! the bound marked, and a caption with the space, the bounds and the certificate's verdict.
+
+use std::path::Path;
+
+use bdh_core::Complex64;
+use bdh_core::scene::Scene;
+use bdh_render::glam::DVec2;
+use bdh_render::{Colormap, Distortions, Figure, Legend, MeshData, Offscreen, Quantity, Vertex};
+
+use crate::project::{Outcome, Run};
+use crate::{Failure, bad_input};
+
+/// What `--quantity` may name.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum QuantityArg {
+    Tau,
+    K,
+    Sigma,
+    #[value(name = "Sigma")]
+    BigSigma,
+    None,
+}
+
+/// What `--colormap` may name.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum ColormapArg {
+    Turbo,
+    Viridis,
+    Jet,
+}
+
+/// How a picture looks: the options `render` and `compare` share.
+#[derive(clap::Args, Clone)]
+pub(crate) struct LookArgs {
+    /// The quantity the colormap shows: τ = max(Σ_f, 1/σ_f), k_f, σ_f, Σ_f, or none.
+    #[arg(long, value_enum, default_value_t = QuantityArg::Tau)]
+    pub(crate) quantity: QuantityArg,
+    #[arg(long, value_enum, default_value_t = ColormapArg::Turbo)]
+    pub(crate) colormap: ColormapArg,
+    /// Multiply by the scene's texture image (by its uv convention), or a checkerboard when
+    /// the scene has none.
+    #[arg(long)]
+    pub(crate) texture: bool,
+    /// The picture's size in pixels, WIDTHxHEIGHT (a panel's, for `compare`).
+    #[arg(long, default_value = "960x540", value_parser = parse_size)]
+    pub(crate) size: (u32, u32),
+    /// Draw the mesh's edges.
+    #[arg(long)]
+    pub(crate) edges: bool,
+    /// Draw the cage (the targets of a cage reference, else the cage itself).
+    #[arg(long)]
+    pub(crate) cage: bool,
+    /// Draw the positional constraints: each target and where the map took its source.
+    #[arg(long)]
+    pub(crate) handles: bool,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected WIDTHxHEIGHT such as 960x540, got {s:?}");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!("{w}x{h}: each side must be 16 to 8192 pixels"));
+    }
+    Ok((w, h))
+}
+
+/// `(f_z, f_z̄)` of the result (the reference for `none`) at the exported mesh's vertices.
+pub(crate) fn vertex_derivatives(
+    run: &Run,
+    out: &Outcome,
+) -> Vec<bdh_core::harmonic_map::Wirtinger> {
+    let disc = &run.setup.discretization;
+    match run.projection.as_ref().and_then(|p| p.result.as_ref()) {
+        Some(r) => {
+            let mut d = disc.vertex_derivatives(&r.map);
+            let n = disc.mesh.vertices().len();
+            d.extend(r.map.derivatives_many(&out.exported.source[n..]));
+            d
+        }
+        None => run.reference_derivatives.clone(),
+    }
+}
+
+/// The certificate's verdict in a few words.
+pub(crate) fn verdict(run: &Run, out: &Outcome) -> String {
+    let c = &out.certificate;
+    let proved = c
+        .proof
+        .as_ref()
+        .map(|p| p.status == bdh_core::proof::ProofStatus::Proved);
+    let mesh = if out.exported.certificate.holds {
+        "mesh holds"
+    } else {
+        "mesh misses"
+    };
+    match (&c.worst, proved) {
+        (Some(w), _) => format!(
+            "bounds violated ({} {:.3} against {:.3}), {mesh}",
+            w.quantity.replace('_', " "),
+            w.value,
+            w.bound
+        ),
+        (None, Some(true)) => format!("certified: bounds proved on the boundary, {mesh}"),
+        (None, Some(false)) => format!("bounds hold at the samples, proof open, {mesh}"),
+        (None, None) if run.projection.is_none() => format!("reference within the bounds, {mesh}"),
+        (None, None) => format!("bounds hold at the samples, {mesh}"),
+    }
+}
+
+/// Renders the picture of `run` with `look`; RGBA8 rows top to bottom.
+pub(crate) fn render(
+    gpu: &mut Offscreen,
+    scene: &Scene,
+    base: &Path,
+    run: &Run,
+    out: &Outcome,
+    look: &LookArgs,
+) -> Result<Vec<u8>, Failure> {
+    let bounds = &run.setup.bounds;
+    let quantity = match look.quantity {
+        QuantityArg::Tau => Some(Quantity::Tau),
+        QuantityArg::K => Some(Quantity::K),
+        QuantityArg::Sigma => Some(Quantity::Sigma),
+        QuantityArg::BigSigma => Some(Quantity::BigSigma),
+        QuantityArg::None => None,
+    };
+    let colormap = match look.colormap {
+        ColormapArg::Turbo => Colormap::Turbo,
+        ColormapArg::Viridis => Colormap::Viridis,
+        ColormapArg::Jet => Colormap::Jet,
+    };
+    let distortions = Distortions::of(&vertex_derivatives(run, out));
+    let values = quantity.map_or(&[][..], |q| q.values(&distortions));
+    let e = &out.exported;
+    let mesh = MeshData {
+        vertices: (0..e.deformed.len())
+            .map(|i| Vertex {
+                position: [e.deformed[i].re as f32, e.deformed[i].im as f32],
+                uv: [out.tc[i][0] as f32, out.tc[i][1] as f32],
+                value: values
+                    .get(i)
+                    .map_or(0.0, |&v| if v.is_finite() { v } else { 1e3 }),
+            })
+            .collect(),
+        indices: e.triangles.iter().flatten().copied().collect(),
+        version: 1,
+    };
+    let image = match (&scene.texture, look.texture) {
+        (Some(t), true) => {
+            let path = t.path(base);
+            let rgba = image::open(&path)
+                .map_err(|e| bad_input(format!("texture: cannot read {}: {e}", path.display())))?
+                .to_rgba8();
+            Some(bdh_render::TextureImage {
+                width: rgba.width(),
+                height: rgba.height(),
+                rgba: rgba.into_raw(),
+                version: 1,
+            })
+        }
+        _ => None,
+    };
+    let texture = match (look.texture, &image) {
+        (false, _) => bdh_render::TextureMode::None,
+        (true, None) => bdh_render::TextureMode::Checkerboard,
+        (true, Some(_)) => bdh_render::TextureMode::Image,
+    };
+    let disc = &run.setup.discretization;
+    let cage: Vec<DVec2> = match scene.reference.cage_targets() {
+        Some(t) => t.iter().map(|&p| DVec2::from(p)).collect(),
+        None => disc
+            .cage
+            .vertices()
+            .iter()
+            .map(|z| DVec2::new(z.re, z.im))
+            .collect(),
+    };
+    let handles: Vec<bdh_render::Handle> = scene
+        .handles
+        .iter()
+        .zip(&run.setup.handle_vertices)
+        .map(|(h, &v)| {
+            let r: Complex64 = e.deformed[v as usize];
+            bdh_render::Handle {
+                target: DVec2::from(h.target),
+                reached: DVec2::new(r.re, r.im),
+            }
+        })
+        .collect();
+    let caption = format!(
+        "{} · {} · σ {} Σ {} k {} · {}",
+        run.name,
+        run.space.name(),
+        bounds.sigma,
+        bounds.big_sigma,
+        bounds.k,
+        verdict(run, out)
+    );
+    let figure = Figure {
+        size: look.size,
+        mesh: &mesh,
+        triangles: &e.triangles,
+        colormap: quantity.map(|_| colormap),
+        texture,
+        image: image.as_ref(),
+        legend: quantity.map(|q| Legend {
+            label: q.label().to_owned(),
+            range: q.range(bounds),
+            bound: Some(q.bound(bounds)),
+        }),
+        caption,
+        edges: look.edges,
+        cage: look.cage.then_some(&cage[..]),
+        handles: if look.handles { &handles } else { &[] },
+    };
+    let (pixels, _) = figure.render(gpu).map_err(render_failure)?;
+    Ok(pixels)
+}
+
+/// Exit 5: nothing could be drawn (no adapter, no device, a picture too large or too small).
+pub(crate) fn render_failure(e: bdh_render::RenderError) -> Failure {
+    Failure {
+        code: 5,
+        message: e.to_string(),
+    }
+}
+
+/// The offscreen renderer, or exit 5 naming why there is none.
+pub(crate) fn offscreen() -> Result<Offscreen, Failure> {
+    Offscreen::new().map_err(render_failure)
+}
+
+/// Writes RGBA8 `pixels` of `size` as PNG.
+pub(crate) fn save_png(path: &Path, pixels: &[u8], (w, h): (u32, u32)) -> Result<(), Failure> {
+    image::save_buffer(path, pixels, w, h, image::ColorType::Rgba8)
+        .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))
+}

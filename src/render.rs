@@ -1,0 +1,51 @@
+//! `bdh render`: a scene projected through one space, drawn offscreen (wgpu, on a GPU or
+//! llvmpipe) to a PNG with its legend and caption. Exit 0 when the picture is written (the
+//! caption and stdout carry the certificate's verdict), 2 bad input, 3 no solution, 5 nothing
+//! could be drawn.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::picture::{self, LookArgs};
+use crate::project::{self, Outcome, Run};
+use crate::{Failure, SceneArgs, SpaceArg};
+
+#[derive(clap::Args)]
+pub(crate) struct RenderArgs {
+    #[command(flatten)]
+    input: SceneArgs,
+    /// Space to project through (overrides the scene).
+    #[arg(long, value_enum)]
+    space: Option<SpaceArg>,
+    /// The PNG to write.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    look: LookArgs,
+}
+
+/// `bdh render`.
+pub(crate) fn render(args: &RenderArgs) -> Result<(), Failure> {
+    let scene = project::load_scene(&args.input, args.space)?;
+    let base = args.input.scene.parent().unwrap_or(Path::new("."));
+    let texture = project::texture_size(&scene, base)?;
+    // The adapter first: no projection is wasted on a machine that cannot draw.
+    let mut gpu = picture::offscreen()?;
+    let run = Run::compute(&args.input, &scene)?;
+    let out = Outcome::of(&args.input, &scene, &run, texture)?;
+    let t = Instant::now();
+    let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
+    let render_ms = t.elapsed().as_secs_f64() * 1e3;
+    picture::save_png(&args.out, &pixels, args.look.size)?;
+    println!(
+        "{}: {} × {} pixels, {} triangles, space {}, drawn in {render_ms:.0} ms on {}; {}",
+        args.out.display(),
+        args.look.size.0,
+        args.look.size.1,
+        out.exported.triangles.len(),
+        run.space.name(),
+        gpu.adapter,
+        picture::verdict(&run, &out)
+    );
+    Ok(())
+}
