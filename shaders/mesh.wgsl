@@ -95,3 +95,9 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     }
     return vec4<f32>(color, 1.0);
 }
+
+// The mesh's edges, drawn as lines over it.
+@fragment
+fn fs_edge(in: VertexOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0, 0.0, 0.0, 0.3);
+}

@@ -149,6 +149,7 @@ pub(crate) fn render(
             })
             .collect(),
         indices: e.triangles.iter().flatten().copied().collect(),
+        edges: vec![],
         version: 1,
     };
     let image = match (&scene.texture, look.texture) {

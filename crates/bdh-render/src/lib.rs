@@ -22,6 +22,6 @@ pub use colormap::{Colormap, colormap, colormap_rgb8};
 pub use figure::{Figure, Handle, Legend, Placement};
 pub use glam;
 pub use offscreen::{Offscreen, RenderError};
-pub use pipeline::{MeshBuffers, MeshData, MeshPipeline, SHADER, TextureImage, Vertex};
+pub use pipeline::{MeshBuffers, MeshData, MeshPipeline, SHADER, TextureImage, Vertex, edge_list};
 pub use quantity::{Distortions, Quantity};
 pub use view::{TextureMode, View, ViewTransform};

@@ -31,6 +31,8 @@ pub struct TextureImage {
 /// The pipeline, its uniform buffer and the texture bind group, created once per target format.
 pub struct MeshPipeline {
     pub pipeline: wgpu::RenderPipeline,
+    /// The mesh's edges as a line list over the same vertices, blended dark over the mesh.
+    pub edges: wgpu::RenderPipeline,
     pub bind_group: wgpu::BindGroup,
     pub uniform: wgpu::Buffer,
     texture_layout: wgpu::BindGroupLayout,
@@ -87,31 +89,52 @@ impl MeshPipeline {
             bind_group_layouts: &[Some(&layout), Some(&texture_layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("bdh mesh"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2, 2 => Float32],
-                })],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let make = |label, topology, fragment, blend| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2, 2 => Float32],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    ..Default::default()
+                },
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fragment),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let pipeline = make(
+            "bdh mesh",
+            wgpu::PrimitiveTopology::TriangleList,
+            "fs_main",
+            None,
+        );
+        let edges = make(
+            "bdh mesh edges",
+            wgpu::PrimitiveTopology::LineList,
+            "fs_edge",
+            Some(wgpu::BlendState::ALPHA_BLENDING),
+        );
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("bdh mesh view"),
             size: std::mem::size_of::<View>() as u64,
@@ -142,6 +165,7 @@ impl MeshPipeline {
             Self::texture_group(device, &texture_layout, &sampler, None, &placeholder);
         Self {
             pipeline,
+            edges,
             bind_group,
             uniform,
             texture_layout,
@@ -237,6 +261,9 @@ pub struct MeshBuffers {
     pub vertices: wgpu::Buffer,
     pub indices: wgpu::Buffer,
     pub index_count: u32,
+    /// The edges' line list.
+    pub edge_indices: wgpu::Buffer,
+    pub edge_count: u32,
     pub version: u64,
 }
 
@@ -263,8 +290,11 @@ impl MeshBuffers {
     ) {
         let vbytes: &[u8] = bytemuck::cast_slice(&mesh.vertices);
         let ibytes: &[u8] = bytemuck::cast_slice(&mesh.indices);
+        let ebytes: &[u8] = bytemuck::cast_slice(&mesh.edges);
         let fits = this.as_ref().is_some_and(|b| {
-            b.vertices.size() >= vbytes.len() as u64 && b.indices.size() >= ibytes.len() as u64
+            b.vertices.size() >= vbytes.len() as u64
+                && b.indices.size() >= ibytes.len() as u64
+                && b.edge_indices.size() >= ebytes.len() as u64
         });
         if !fits {
             let make = |label, size: usize, usage| {
@@ -283,13 +313,17 @@ impl MeshBuffers {
                 ),
                 indices: make("bdh mesh indices", ibytes.len(), wgpu::BufferUsages::INDEX),
                 index_count: 0,
+                edge_indices: make("bdh mesh edges", ebytes.len(), wgpu::BufferUsages::INDEX),
+                edge_count: 0,
                 version: u64::MAX,
             });
         }
         let b = this.as_mut().expect("allocated");
         queue.write_buffer(&b.vertices, 0, &pad4(vbytes));
         queue.write_buffer(&b.indices, 0, &pad4(ibytes));
+        queue.write_buffer(&b.edge_indices, 0, &pad4(ebytes));
         b.index_count = mesh.indices.len() as u32;
+        b.edge_count = mesh.edges.len() as u32;
         b.version = mesh.version;
     }
 }
@@ -304,6 +338,31 @@ fn pad4(bytes: &[u8]) -> Vec<u8> {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MeshData {
     pub vertices: Vec<Vertex>,
+    /// Triangle list.
     pub indices: Vec<u32>,
+    /// Line list of the edges to outline (empty for none).
+    pub edges: Vec<u32>,
     pub version: u64,
+}
+
+/// The line list of `triangles`' edges, each shared edge once.
+pub fn edge_list(triangles: &[[u32; 3]]) -> Vec<u32> {
+    let mut edges: Vec<(u32, u32)> = triangles
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges.into_iter().flat_map(|(a, b)| [a, b]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    /// Two triangles sharing an edge have five edges.
+    #[test]
+    fn shared_edges_are_listed_once() {
+        let e = super::edge_list(&[[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(e, vec![0, 1, 0, 2, 0, 3, 1, 2, 2, 3]);
+    }
 }

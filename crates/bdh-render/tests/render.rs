@@ -39,6 +39,7 @@ fn quad() -> MeshData {
     MeshData {
         vertices: vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)],
         indices: vec![0, 1, 2, 0, 2, 3],
+        edges: vec![],
         version: 1,
     }
 }

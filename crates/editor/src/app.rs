@@ -10,8 +10,11 @@ use bdh_core::Complex64;
 use crate::command::{Command, History};
 use crate::document::Document;
 use crate::render::{self, MeshData, Vertex};
-use crate::state::{Action, EditorState, FrameMetrics, UiState};
+use crate::state::{Action, EditorState, FrameMetrics, Latency, UiState};
 use crate::worker::{Outcome, Request, Solution, Worker};
+
+/// The longest a frame waits for a drag's result before painting without it, in ms.
+pub const IN_FRAME_WAIT_MS: f64 = 16.0;
 
 /// The editor.
 pub struct EditorApp {
@@ -23,6 +26,10 @@ pub struct EditorApp {
     actions: Vec<Action>,
     /// Request time of the newest generation, to measure drag-to-screen latency.
     requested_at: Option<(u64, std::time::Instant)>,
+    /// The request time of the result drained this frame, until the next frame starts.
+    showing: Option<std::time::Instant>,
+    /// When the last frame started.
+    frame_started: Option<std::time::Instant>,
     /// The image file and uv convention of the texture on screen, to load the document's when it
     /// changes.
     texture_source: Option<(std::path::PathBuf, bdh_core::scene::UvSpec)>,
@@ -66,6 +73,8 @@ impl EditorApp {
             pending: vec![],
             actions: vec![],
             requested_at: None,
+            showing: None,
+            frame_started: None,
             texture_source: None,
             async_errors: Default::default(),
         };
@@ -238,15 +247,73 @@ impl EditorApp {
         self.rebuild_mesh();
     }
 
+    /// Appends the newest result's latency to the file `BDH_LATENCY_LOG` names, one line per
+    /// result on screen, for measuring the editor in a real window (`scripts/window_latency.sh`).
+    fn log_latency(&self) {
+        let (Some(path), Some(l)) = (
+            std::env::var_os("BDH_LATENCY_LOG"),
+            self.state.metrics.latency,
+        ) else {
+            return;
+        };
+        let line = format!(
+            "worker {:.2} waited {:.2} sent {:.2} drained {:.2} shown {:.2} frame {:.2} drag {}\n",
+            l.worker(),
+            l.received,
+            l.sent,
+            l.drained,
+            l.shown.unwrap_or(f64::NAN),
+            self.state.metrics.frame_interval_ms,
+            self.ui.dragging.is_some(),
+        );
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+        {
+            let _ = f.write_all(line.as_bytes());
+        }
+    }
+
+    /// A drag's update that the worker finishes within a quarter of a frame (at most
+    /// [`IN_FRAME_WAIT_MS`]) is shown in this frame: egui runs the UI again with the result
+    /// instead of painting the old mesh and the new one a frame later.
+    fn wait_for_result(&mut self, ctx: &egui::Context) {
+        let budget = (self.state.metrics.frame_interval_ms / 4.0).min(IN_FRAME_WAIT_MS);
+        let outcomes = self
+            .worker
+            .wait(std::time::Duration::from_secs_f64(budget.max(0.0) / 1e3));
+        if !outcomes.is_empty() {
+            self.take(outcomes);
+            ctx.request_discard("a drag's result arrived within the frame");
+        }
+    }
+
     /// Takes finished results from the worker.
     fn drain(&mut self) {
-        for outcome in self.worker.poll() {
+        let outcomes = self.worker.poll();
+        self.take(outcomes);
+    }
+
+    /// Takes in the worker's results.
+    fn take(&mut self, outcomes: Vec<Outcome>) {
+        for outcome in outcomes {
             match outcome {
                 Outcome::Done(s) => {
                     if let Some((g, t)) = self.requested_at
                         && g == s.generation
                     {
-                        self.state.metrics.last_latency_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+                        let ms = |i: std::time::Instant| {
+                            i.saturating_duration_since(t).as_secs_f64() * 1e3
+                        };
+                        self.state.metrics.latency = Some(Latency {
+                            received: ms(s.received_at),
+                            sent: ms(s.sent_at),
+                            drained: ms(std::time::Instant::now()),
+                            shown: None,
+                        });
+                        self.showing = Some(t);
                     }
                     if s.generation == self.state.generation {
                         self.state.error = None;
@@ -353,26 +420,30 @@ impl EditorApp {
             value: if v.is_finite() { v } else { 1e3 },
         };
         // Per triangle, each triangle gets its own three vertices (flat colours).
-        let (vertices, indices) = if per_triangle {
+        let (vertices, indices, edges) = if per_triangle {
             let vertices = s
                 .triangles
                 .iter()
                 .zip(&values)
                 .flat_map(|(t, &v)| t.map(|i| vertex(i as usize, v)))
                 .collect();
-            (vertices, (0..3 * s.triangles.len() as u32).collect())
+            let n = 3 * s.triangles.len() as u32;
+            let edges = (0..n).flat_map(|i| [i, i - i % 3 + (i + 1) % 3]).collect();
+            (vertices, (0..n).collect(), edges)
         } else {
             let vertices = values
                 .iter()
                 .enumerate()
                 .map(|(i, &v)| vertex(i, v))
                 .collect();
-            (vertices, s.triangles.iter().flatten().copied().collect())
+            let indices = s.triangles.iter().flatten().copied().collect();
+            (vertices, indices, render::edge_list(&s.triangles))
         };
         let version = self.state.mesh.version.wrapping_add(1);
         self.state.mesh = Arc::new(MeshData {
             vertices,
             indices,
+            edges,
             version,
         });
     }
@@ -502,7 +573,24 @@ impl EditorApp {
     pub fn frame(&mut self, ui: &mut egui::Ui) {
         let start = std::time::Instant::now();
         let ctx = ui.ctx().clone();
+        // A frame's first pass: the last frame has been painted and presented by now.
+        if ctx.current_pass_index() == 0 {
+            if let Some(t) = self.showing.take()
+                && let Some(l) = self.state.metrics.latency.as_mut()
+            {
+                l.shown = Some(start.saturating_duration_since(t).as_secs_f64() * 1e3);
+                self.log_latency();
+            }
+            if let Some(last) = self.frame_started {
+                self.state.metrics.frame_interval_ms = (start - last).as_secs_f64() * 1e3;
+            }
+            self.frame_started = Some(start);
+        }
         self.drain();
+        if self.showing.is_some() {
+            // One more frame, to learn when this one reached the screen.
+            ctx.request_repaint();
+        }
         self.handle_input(&ctx);
         let shown = (self.ui.quantity, self.ui.per_triangle);
         crate::ui::show(&self.state, &mut self.ui, &mut self.actions, ui);
@@ -513,6 +601,9 @@ impl EditorApp {
         let dragging = self.ui.dragging.is_some();
         if self.apply_pending() && (self.ui.continuous || !dragging) {
             self.request();
+            if dragging {
+                self.wait_for_result(&ctx);
+            }
         }
         let m = &mut self.state.metrics;
         m.last_frame_ms = start.elapsed().as_secs_f64() * 1e3;

@@ -67,11 +67,33 @@ pub enum Action {
 /// The frame and latency figures of the status bar.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FrameMetrics {
-    /// Longest frame seen, and the last frame's duration, in ms.
+    /// Longest time spent in the app's frame function, and the last one's, in ms (the UI's own
+    /// work: painting and presenting come after it).
     pub worst_frame_ms: f64,
     pub last_frame_ms: f64,
-    /// Drag-to-screen latency of the newest result shown.
-    pub last_latency_ms: Option<f64>,
+    /// Time between the starts of the last two frames, in ms: the frame's whole cost, painting
+    /// and presenting included.
+    pub frame_interval_ms: f64,
+    /// Where the newest result's time went, from its request to the screen.
+    pub latency: Option<Latency>,
+}
+
+/// A result's way from the request to the screen, in ms from the request: the worker took it
+/// (`received`), sent its result (`sent`), the frame that took it in began (`drained`), and the
+/// next frame began (`shown`: the frame with the result had been painted and presented).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Latency {
+    pub received: f64,
+    pub sent: f64,
+    pub drained: f64,
+    pub shown: Option<f64>,
+}
+
+impl Latency {
+    /// The worker's own time: from taking the request to sending its result.
+    pub fn worker(&self) -> f64 {
+        self.sent - self.received
+    }
 }
 
 /// The editor's state as the UI reads it; only the app changes it.

@@ -57,6 +57,9 @@ pub struct Solution {
     pub bounds_hold: bool,
     /// Milliseconds from receiving the request to sending this.
     pub latency_ms: f64,
+    /// When the worker took the request, and when it finished this.
+    pub received_at: Instant,
+    pub sent_at: Instant,
 }
 
 /// The outcome of a request.
@@ -146,6 +149,15 @@ impl Worker {
     /// Results that arrived since the last call.
     pub fn poll(&self) -> Vec<Outcome> {
         self.rx.try_iter().collect()
+    }
+
+    /// Waits up to `budget` for a result, then takes whatever else arrived; empty if none came
+    /// in time.
+    pub fn wait(&self, budget: std::time::Duration) -> Vec<Outcome> {
+        match self.rx.recv_timeout(budget) {
+            Ok(first) => std::iter::once(first).chain(self.rx.try_iter()).collect(),
+            Err(_) => Vec::new(),
+        }
     }
 }
 
@@ -363,6 +375,8 @@ fn solve(
                 .is_none_or(|p| p.status == bdh_core::proof::ProofStatus::Proved),
         certificate: describe(&certificate, req),
         latency_ms: start.elapsed().as_secs_f64() * 1e3,
+        received_at: start,
+        sent_at: Instant::now(),
     };
     // The samples added by resampling and the warm start stay for the next drag.
     if let Some((k, b, cached)) = cache.as_mut()

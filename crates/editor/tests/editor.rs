@@ -539,3 +539,67 @@ fn a_scene_texture_loads_and_a_missing_one_keeps_the_scene() {
     );
     assert!(h.state().state().texture_image().is_none());
 }
+
+/// A shared cage opens with its own image as the texture (the cages' pixel convention): the
+/// image is loaded at its size, nothing is reported wrong, and the canvas shows it (turning the
+/// texture off changes most of the mesh's pixels). No snapshot is kept: the picture is the
+/// shared data's, which stays out of the repository; it is written to the temporary folder to
+/// look at.
+#[test]
+fn a_shared_cage_opens_with_its_image() {
+    let folder =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/cages/elephant");
+    let Ok(text) = std::fs::read_to_string(folder.join("scene.json")) else {
+        eprintln!("../shared/cages not present; skipping");
+        return;
+    };
+    let dir = scratch("shared-texture");
+    let mut scene: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let image = folder.join("image.png").canonicalize().unwrap();
+    scene["texture"] = serde_json::json!({"image": image, "uv": {"kind": "pixels"}});
+    scene["space"] = serde_json::json!("h");
+    scene["samples"] = serde_json::json!({"boundary": 400});
+    std::fs::write(dir.join("elephant.json"), scene.to_string()).unwrap();
+    let mut h = harness();
+    h.state_mut().open(&dir.join("elephant.json"));
+    settle(&mut h);
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    let (w, hgt) = image::image_dimensions(&image).unwrap();
+    let loaded = h
+        .state()
+        .state()
+        .texture_image()
+        .expect("the image is loaded");
+    assert_eq!((loaded.width, loaded.height), (w, hgt));
+    let textured = h.render().unwrap();
+    textured.save(dir.join("elephant.png")).unwrap();
+    h.state_mut().ui_state_mut().texture = false;
+    h.run_steps(2);
+    let plain = h.render().unwrap();
+    let rect = h.state().ui_state().canvas_rect;
+    let ppp = textured.width() as f32 / 1280.0;
+    let (mut differ, mut total) = (0usize, 0usize);
+    for y in (rect.top() * ppp) as u32..(rect.bottom() * ppp) as u32 {
+        for x in (rect.left() * ppp) as u32..(rect.right() * ppp) as u32 {
+            let (a, b) = (textured.get_pixel(x, y).0, plain.get_pixel(x, y).0);
+            if a != b {
+                total += 1;
+                if (0..3).any(|k| a[k].abs_diff(b[k]) > 24) {
+                    differ += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        total > 10_000,
+        "the mesh covers the canvas: {total} pixels change"
+    );
+    assert!(
+        differ * 2 > total,
+        "the image shows: {differ} of {total} pixels differ"
+    );
+    eprintln!(
+        "the elephant with its image: {}",
+        dir.join("elephant.png").display()
+    );
+}

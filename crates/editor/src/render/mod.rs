@@ -8,7 +8,7 @@ use egui_wgpu::wgpu;
 
 pub use bdh_render::{
     Colormap, MeshBuffers, MeshData, MeshPipeline, SHADER, TextureImage, TextureMode, Vertex, View,
-    colormap,
+    colormap, edge_list,
 };
 
 /// What egui's callback resources hold for us.
@@ -23,6 +23,8 @@ pub struct MeshCallback {
     pub view: View,
     /// The texture image to bind, if one is loaded.
     pub image: Option<Arc<TextureImage>>,
+    /// Outline the mesh's edges.
+    pub edges: bool,
 }
 
 impl egui_wgpu::CallbackTrait for MeshCallback {
@@ -63,5 +65,10 @@ impl egui_wgpu::CallbackTrait for MeshCallback {
         pass.set_vertex_buffer(0, b.vertices.slice(..));
         pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..b.index_count, 0, 0..1);
+        if self.edges && b.edge_count > 0 {
+            pass.set_pipeline(&r.pipeline.edges);
+            pass.set_index_buffer(b.edge_indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..b.edge_count, 0, 0..1);
+        }
     }
 }

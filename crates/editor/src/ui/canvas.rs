@@ -125,25 +125,16 @@ fn draw_mesh(state: &EditorState, local: &UiState, painter: &egui::Painter, rect
             mesh: state.mesh.clone(),
             view,
             image: state.image.clone(),
+            edges: local.show_edges,
         },
     ));
 }
 
-/// Mesh edges, boundary samples, the images of the zeros of `g_z`, and the cage.
+/// Boundary samples, the images of the zeros of `g_z`, and the cage (the mesh's edges are
+/// drawn by the renderer).
 fn draw_overlays(state: &EditorState, local: &UiState, painter: &egui::Painter, rect: egui::Rect) {
     let screen = |p: [f64; 2]| to_screen(&local.view, rect, p);
     if let Some(s) = &state.solution {
-        if local.show_edges {
-            let stroke = egui::Stroke::new(0.5, egui::Color32::from_black_alpha(90));
-            for t in &s.triangles {
-                let p = t.map(|i| {
-                    let d = s.deformed[i as usize];
-                    screen([d[0] as f64, d[1] as f64])
-                });
-                painter.line_segment([p[0], p[1]], stroke);
-                painter.line_segment([p[1], p[2]], stroke);
-            }
-        }
         if local.show_samples {
             for p in &s.samples {
                 painter.circle_filled(screen(*p), 1.5, egui::Color32::WHITE);
@@ -240,7 +231,9 @@ fn interact(
             hovered.or(Some(Drag::Pan))
         };
     }
+    // A pass without pointer motion (egui's second pass of a frame) moves nothing.
     if response.dragged()
+        && response.drag_delta() != egui::Vec2::ZERO
         && let (Some(drag), Some(p)) = (local.dragging, response.interact_pointer_pos())
     {
         let w = to_world(&local.view, rect, p);

@@ -430,12 +430,7 @@ pub fn status_bar(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
                 if local.show_timings {
                     ui.label(&s.timings);
                     ui.separator();
-                    ui.label(format!(
-                        "latency {:.0} ms · frame {:.1} ms (worst {:.1})",
-                        state.metrics.last_latency_ms.unwrap_or(s.latency_ms),
-                        state.metrics.last_frame_ms,
-                        state.metrics.worst_frame_ms
-                    ));
+                    ui.label(latency_text(&state.metrics, s.latency_ms));
                 }
                 if s.generation != state.generation {
                     ui.separator();
@@ -456,6 +451,25 @@ pub fn status_bar(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
             ui.colored_label(color, format!("exported mesh: {}", s.mesh_certificate));
         }
     }
+}
+
+/// The status bar's latency: the worker's time, then the request's way to the screen.
+fn latency_text(m: &crate::state::FrameMetrics, worker_ms: f64) -> String {
+    let way = match m.latency {
+        Some(l) => format!(
+            "worker {:.0} ms · to screen {} (waited {:.0}, drained +{:.0})",
+            l.worker(),
+            l.shown
+                .map_or("…".to_owned(), |shown| format!("{shown:.0} ms")),
+            l.received,
+            l.drained - l.sent,
+        ),
+        None => format!("worker {worker_ms:.0} ms"),
+    };
+    format!(
+        "{way} · frames every {:.0} ms, UI {:.1} ms (worst {:.1})",
+        m.frame_interval_ms, m.last_frame_ms, m.worst_frame_ms
+    )
 }
 
 /// A slider whose own edits stay in its range while a document's value outside it (a scene
