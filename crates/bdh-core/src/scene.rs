@@ -370,6 +370,30 @@ impl Scene {
         crate::obj::write_atomically(path, |w| write(w, text.as_bytes()))
     }
 
+    /// This scene with its relative paths (the shape's file, the texture's image) rewritten so
+    /// that, read from the folder `to`, they name the files they named from the folder `from`
+    /// (a scene saved into another folder keeps its files). Absolute paths stay as they are.
+    pub fn rebased(&self, from: &Path, to: &Path) -> Scene {
+        let rebase = |file: &str| -> String {
+            let file = Path::new(file);
+            if file.is_absolute() {
+                return file.display().to_string();
+            }
+            let target = lexical_absolute(&from.join(file));
+            relative_path(&target, &lexical_absolute(to))
+                .display()
+                .to_string()
+        };
+        let mut scene = self.clone();
+        if let Some(file) = &mut scene.shape.file {
+            *file = rebase(file);
+        }
+        if let Some(texture) = &mut scene.texture {
+            texture.image = rebase(&texture.image);
+        }
+        scene
+    }
+
     /// The polygon, reading `shape.file` relative to `base` (the scene's folder).
     pub fn polygon(&self, base: &Path) -> Result<Polygon, SceneError> {
         match (&self.shape.points, &self.shape.file) {
@@ -805,6 +829,36 @@ fn deepest_vertex(mesh: &Mesh, polygon: &Polygon) -> u32 {
     best.0
 }
 
+/// `path` made absolute against the working directory, with `.` and `..` resolved lexically.
+fn lexical_absolute(path: &Path) -> PathBuf {
+    let path = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// The relative path from the folder `base` to `target`, both absolute and lexically normal.
+fn relative_path(target: &Path, base: &Path) -> PathBuf {
+    let (t, b): (Vec<_>, Vec<_>) = (target.components().collect(), base.components().collect());
+    let common = t.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut out = PathBuf::new();
+    for _ in common..b.len() {
+        out.push("..");
+    }
+    for c in &t[common..] {
+        out.push(c);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -864,6 +918,41 @@ mod tests {
 
     /// A save that fails halfway (a writer that takes half the bytes, then errors) leaves the
     /// old file as it was and no temporary file beside it.
+    /// A scene saved into another folder names the same shape file and image from there;
+    /// absolute paths stay.
+    #[test]
+    fn rebased_paths_name_the_same_files() {
+        let mut scene = Scene::from_json_str(
+            &std::fs::read_to_string(
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/bar_bend.json"),
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        scene.shape = ShapeSpec {
+            points: None,
+            file: Some("shapes/bar.json".into()),
+        };
+        scene.texture = Some(TextureSpec {
+            image: "tex.png".into(),
+            uv: UvSpec::BoundingBox,
+        });
+        let image = |s: &Scene| s.texture.as_ref().unwrap().image.clone();
+        let a = Path::new("/data/scenes");
+        let down = scene.rebased(a, Path::new("/data/scenes/saved"));
+        assert_eq!(down.shape.file.as_deref(), Some("../shapes/bar.json"));
+        assert_eq!(image(&down), "../tex.png");
+        let across = scene.rebased(a, Path::new("/elsewhere/x/../y"));
+        assert_eq!(image(&across), "../../data/scenes/tex.png");
+        assert_eq!(scene.rebased(a, a), scene);
+        let mut absolute = scene.clone();
+        absolute.texture.as_mut().unwrap().image = "/pictures/tex.png".into();
+        assert_eq!(
+            image(&absolute.rebased(a, Path::new("/tmp"))),
+            "/pictures/tex.png"
+        );
+    }
+
     #[test]
     fn an_interrupted_save_keeps_the_old_file() {
         let dir = tempfile::tempdir().unwrap();

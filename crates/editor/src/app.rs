@@ -361,9 +361,8 @@ impl EditorApp {
 
     /// Saves the scene to `path`, which becomes the document's path.
     fn save(&mut self, path: std::path::PathBuf) {
-        match self.state.doc.save(&path) {
-            Ok(()) => self.state.doc.path = Some(path),
-            Err(e) => self.state.error = Some(e),
+        if let Err(e) = self.state.doc.save(&path) {
+            self.state.error = Some(e);
         }
     }
 

@@ -81,11 +81,22 @@ impl Document {
         self.scene.reference.cage_targets().map(Vec::as_slice)
     }
 
-    /// Saves atomically (temporary file, then rename).
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        self.scene
+    /// Saves atomically (temporary file, then rename) and makes `path` the document's: the
+    /// scene's relative paths (shape file, texture image) are rewritten for its folder, so they
+    /// still name the same files.
+    pub fn save(&mut self, path: &Path) -> Result<(), String> {
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let scene = self.scene.rebased(&self.base, folder);
+        scene
             .save(path)
-            .map_err(|e| format!("cannot save {}: {e}", path.display()))
+            .map_err(|e| format!("cannot save {}: {e}", path.display()))?;
+        self.scene = scene;
+        self.base = folder.to_path_buf();
+        self.path = Some(path.to_path_buf());
+        Ok(())
     }
 }
 

@@ -603,3 +603,57 @@ fn a_shared_cage_opens_with_its_image() {
         dir.join("elephant.png").display()
     );
 }
+
+/// The texture's round trip: a scene with an image and the pixel convention opens in the
+/// editor, is saved under a new name with its texture (the image's path relative to the new
+/// folder), opens again with the image, and its exported OBJ carries `vt = (0.5 + 100 x / W,
+/// 0.5 + 100 y / H)` of each source vertex, read back by tobj.
+#[test]
+fn a_texture_goes_from_scene_to_editor_to_saved_scene_to_obj() {
+    let mut h = harness();
+    let dir = scratch("texture-round-trip");
+    let (w, hgt) = (64u32, 32u32);
+    image::RgbaImage::from_pixel(w, hgt, image::Rgba([200, 120, 40, 255]))
+        .save(dir.join("tex.png"))
+        .unwrap();
+    let mut scene: serde_json::Value = serde_json::from_str(editor::document::BUILT_IN).unwrap();
+    scene["texture"] = serde_json::json!({"image": "tex.png", "uv": {"kind": "pixels"}});
+    std::fs::write(dir.join("textured.json"), scene.to_string()).unwrap();
+    h.state_mut().open(&dir.join("textured.json"));
+    settle(&mut h);
+    std::fs::create_dir_all(dir.join("saved")).unwrap();
+    let saved = dir.join("saved/again.json");
+    h.state_mut().act(Action::Save(saved.clone()));
+    h.run_steps(2);
+    let text: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    assert_eq!(
+        text["texture"]["image"], "../tex.png",
+        "{}",
+        text["texture"]
+    );
+    assert_eq!(text["texture"]["uv"]["kind"], "pixels");
+
+    h.state_mut().open(&saved);
+    settle(&mut h);
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    let image = h.state().state().texture_image().expect("the image again");
+    assert_eq!((image.width, image.height), (w, hgt));
+    let obj = dir.join("mesh.obj");
+    h.state().export_obj(&obj).unwrap();
+    let (models, _) = tobj::load_obj(&obj, &tobj::LoadOptions::default()).unwrap();
+    let mesh = &models[0].mesh;
+    let s = h.state().solution().unwrap();
+    assert_eq!(mesh.texcoords.len(), 2 * s.source.len());
+    assert_eq!(mesh.texcoord_indices, mesh.indices, "vt i goes with v i");
+    for (i, p) in s.source.iter().enumerate() {
+        let want = [
+            0.5 + 100.0 * p[0] as f64 / w as f64,
+            0.5 + 100.0 * p[1] as f64 / hgt as f64,
+        ];
+        for (k, want) in want.into_iter().enumerate() {
+            let got = mesh.texcoords[2 * i + k] as f64;
+            assert!((got - want).abs() < 1e-4, "vertex {i}: {got} vs {want}");
+        }
+    }
+}
