@@ -261,6 +261,59 @@ fn exported_mesh(
     }
 }
 
+/// What a request's result shows before the mesh is exported: the map at the mesh vertices
+/// with its derivatives and certificate, and the status bar's words.
+struct Shown {
+    deformed: Vec<Complex64>,
+    derivatives: Vec<bdh_core::harmonic_map::Wirtinger>,
+    certificate: bdh_core::certificate::Certificate,
+    status: String,
+    iterations: u32,
+    timings: String,
+    zeros: Vec<[f64; 2]>,
+}
+
+/// The projection's result (the reference, certified, without one); `None` when the solver
+/// gave no map.
+fn shown(
+    disc: &Discretization,
+    g: &dyn bdh_core::reference::ReferenceMap,
+    bounds: &bdh_core::distortion::Bounds,
+    projection: Option<&bdh_core::spaces::Projection>,
+    setup_ms: f64,
+) -> Option<Shown> {
+    Some(match projection {
+        None => {
+            let r = disc.certify_reference(g, bounds);
+            Shown {
+                deformed: r.vertices,
+                derivatives: r.derivatives,
+                certificate: r.certificate,
+                status: "reference only".to_owned(),
+                iterations: 0,
+                timings: String::new(),
+                zeros: vec![],
+            }
+        }
+        Some(p) => {
+            let r = p.result.as_ref()?;
+            let t = &p.timings;
+            Shown {
+                deformed: r.vertices.clone(),
+                derivatives: disc.vertex_derivatives(&r.map),
+                certificate: r.certificate.clone(),
+                status: format!("{} ({} rounds)", p.status.name(), p.resampling_rounds),
+                iterations: p.iterations(),
+                timings: format!(
+                    "setup {setup_ms:.0} ms · reference {:.0} · solve {:.0} · integrate {:.0} · certificate {:.0} ms",
+                    t.reference, t.solve, t.integrate, t.certificate
+                ),
+                zeros: p.diagnostics.zeros.iter().map(|z| [z.re, z.im]).collect(),
+            }
+        }
+    })
+}
+
 fn solve(
     req: &Request,
     cache: &mut Option<(String, PathBuf, Discretization)>,
@@ -298,42 +351,22 @@ fn solve(
     let g = reference.as_ref();
     let projection = spaces::project(req.scene.space, &mut disc, g, &handles, &bounds, &solver);
     let mesh = &disc.mesh;
-    let (deformed, derivatives, certificate, status, iterations, timings, zeros) = match &projection
-    {
-        None => {
-            let r = disc.certify_reference(g, &bounds);
-            (
-                r.vertices,
-                r.derivatives,
-                r.certificate,
-                "reference only".to_owned(),
-                0,
-                String::new(),
-                vec![],
-            )
-        }
-        Some(p) => {
-            let Some(r) = &p.result else {
-                return fail(format!(
-                    "the {} solve ended with status {}",
-                    p.space.name(),
-                    p.status.name()
-                ));
-            };
-            let t = &p.timings;
-            (
-                r.vertices.clone(),
-                disc.vertex_derivatives(&r.map),
-                r.certificate.clone(),
-                format!("{} ({} rounds)", p.status.name(), p.resampling_rounds),
-                p.iterations(),
-                format!(
-                    "setup {setup_ms:.0} ms · reference {:.0} · solve {:.0} · integrate {:.0} · certificate {:.0} ms",
-                    t.reference, t.solve, t.integrate, t.certificate
-                ),
-                p.diagnostics.zeros.iter().map(|z| [z.re, z.im]).collect(),
-            )
-        }
+    let Some(Shown {
+        deformed,
+        derivatives,
+        certificate,
+        status,
+        iterations,
+        timings,
+        zeros,
+    }) = shown(&disc, g, &bounds, projection.as_ref(), setup_ms)
+    else {
+        let p = projection.as_ref().expect("a projection without a map");
+        return fail(format!(
+            "the {} solve ended with status {}",
+            p.space.name(),
+            p.status.name()
+        ));
     };
     let result = projection.as_ref().and_then(|p| p.result.as_ref());
     let (source, deformed, triangles, derivatives, mesh_certificate, mesh_added) =
