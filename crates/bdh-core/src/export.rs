@@ -81,7 +81,7 @@ impl MeshCertificate {
         Self::of(&pl, bounds, tolerance)
     }
 
-    fn of(pl: &PlDistortion, bounds: &Bounds, tolerance: f64) -> Self {
+    pub(crate) fn of(pl: &PlDistortion, bounds: &Bounds, tolerance: f64) -> Self {
         let summary = DistortionSummary::of(&pl.triangles);
         let failing = failing_triangles(pl, bounds, tolerance).len();
         let mut worst: Option<(f64, Violation)> = None;

@@ -36,6 +36,7 @@
 //! Points of the plane are complex numbers `z = x + iy` ([`num_complex::Complex64`]) throughout.
 
 pub mod argument;
+pub mod baselines;
 pub mod cage;
 pub mod cauchy;
 pub mod certificate;

@@ -1,0 +1,137 @@
+//! The paper's baselines against their defining properties: the projection methods
+//! (Aigerman & Lipman 2013, Kovalsky et al. 2015) end without flipped triangles when they
+//! converge, but keep the singular vertex of `(z − 0.05)²` on the disk, which all three spaces
+//! remove; Lipman 2012 from the identity's frames obeys the bounds on every triangle and loses
+//! the rotation of a bar bent 270°, which Lν keeps.
+
+mod common;
+
+use bdh_core::baselines::{self, BaselineInput, BaselineResult, BaselineStatus, Method};
+use bdh_core::conic::Clarabel;
+use bdh_core::reference::ReferenceMap;
+use bdh_core::reference::arap::PlMap;
+use bdh_core::spaces::{self, Discretization, Space};
+use bdh_core::{Complex64, c};
+use common::{PAPER_BOUNDS, bar, bent_bar, discretize, disk, square_with_a_zero};
+
+fn unconstrained<'a>(disc: &'a Discretization, reference: &'a [Complex64]) -> BaselineInput<'a> {
+    BaselineInput {
+        mesh: &disc.mesh,
+        reference,
+        handles: &[],
+        bounds: &PAPER_BOUNDS,
+        anchor: disc.tree.root as usize,
+    }
+}
+
+fn run(method: Method, input: &BaselineInput<'_>) -> BaselineResult {
+    match method {
+        Method::Kovalsky15 => baselines::kovalsky15::project(input, 0.02).unwrap(),
+        _ => baselines::frames::project(method, input, &Clarabel::default(), 0.02),
+    }
+}
+
+/// `(z − 0.05)²` on the disk: its derivative vanishes at 0.05, and the projection methods keep
+/// the branch point there (an interior vertex whose image angles sum to 4π, the boundary's
+/// image turning twice) while their triangles are not flipped; H, Lν and Lψ return maps whose
+/// boundary image turns once.
+#[test]
+fn projection_methods_keep_the_singular_vertex_and_the_spaces_remove_it() {
+    let poly = disk(64);
+    let disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
+    let g = square_with_a_zero(disc.cage.vertices());
+    let reference = g.eval_many(disc.mesh.vertices());
+    let input = unconstrained(&disc, &reference);
+    for method in [Method::Kovalsky15, Method::Aigerman13] {
+        let r = run(method, &input);
+        eprintln!(
+            "{}: {} after {} iterations, {} flipped, {} branch vertices, turning number {}",
+            method.name(),
+            r.status.name(),
+            r.iterations,
+            r.report.flipped,
+            r.report.bad_angle_vertices,
+            r.report.turning_number
+        );
+        assert_eq!(r.status, BaselineStatus::Converged, "{}", method.name());
+        assert_eq!(
+            r.report.flipped,
+            0,
+            "{}: converged without flips",
+            method.name()
+        );
+        assert!(
+            r.report.bad_angle_vertices >= 1,
+            "{}: the branch point stays",
+            method.name()
+        );
+        assert_eq!(r.report.turning_number, 2, "{}", method.name());
+        assert!(!r.report.locally_injective());
+    }
+    for space in [Space::H, Space::Lnu, Space::Lpsi] {
+        let mut d = disc.clone();
+        let p = spaces::project(space, &mut d, &g, &[], &PAPER_BOUNDS, &Clarabel::default())
+            .expect("a projection");
+        let r = p.result.as_ref().expect("a map");
+        assert!(r.certificate.bounds_hold, "{space:?}");
+        let report = baselines::InjectivityReport::new(&d.mesh, &r.vertices, &PAPER_BOUNDS, 0.02);
+        assert_eq!(report.turning_number, 1, "{space:?}");
+        assert_eq!(
+            (report.flipped, report.bad_angle_vertices),
+            (0, 0),
+            "{space:?}"
+        );
+    }
+}
+
+/// The total turn of the image of the bar's axis `y = 0.5` from `x = 0.3` to `x = 5.7`, in
+/// degrees (the tangent's argument, unwrapped).
+fn axis_turn(map: &dyn ReferenceMap) -> f64 {
+    let points: Vec<Complex64> = (0..=108).map(|i| c(0.3 + 0.05 * i as f64, 0.5)).collect();
+    let image = map.eval_many(&points);
+    let mut total = 0.0;
+    for w in image.windows(3) {
+        total += ((w[2] - w[1]) / (w[1] - w[0])).arg();
+    }
+    total.to_degrees()
+}
+
+/// A bar bent 270°: Lipman 2012 from the identity's frames keeps every triangle within the
+/// bounds and turns the bar by far less than the reference; Lν keeps the turn.
+#[test]
+fn frames_from_the_identity_lose_the_rotation_that_l_nu_keeps() {
+    let disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
+    let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
+    let reference = g.eval_many(disc.mesh.vertices());
+    let input = unconstrained(&disc, &reference);
+    let r = run(Method::Lipman12, &input);
+    let pl = |u: &[Complex64]| PlMap::new(disc.mesh.vertices(), u, disc.mesh.triangles());
+    let (want, got) = (axis_turn(&g), axis_turn(&pl(&r.vertices)));
+    eprintln!(
+        "lipman12: {} after {} iterations; reference turns {want:.0}°, result {got:.0}°",
+        r.status.name(),
+        r.iterations
+    );
+    assert_ne!(r.status, BaselineStatus::Infeasible);
+    assert!(r.report.mesh.holds, "{}", r.report.mesh.describe());
+    assert_eq!(r.report.flipped, 0);
+    // The axis from x = 0.3 to 5.7 is 0.9 of the bar: 243° of the 270°.
+    assert!((want - 243.0).abs() < 3.0, "{want}");
+    assert!(got < 200.0, "the identity's frames lose the turn: {got}");
+    let mut d = disc.clone();
+    let p = spaces::project(
+        Space::Lnu,
+        &mut d,
+        &g,
+        &[],
+        &PAPER_BOUNDS,
+        &Clarabel::default(),
+    )
+    .expect("a projection");
+    let lnu = p.result.as_ref().expect("a map");
+    let kept = axis_turn(&pl(&lnu.vertices));
+    assert!(
+        (kept - want).abs() < 20.0,
+        "Lν keeps the turn: {kept} against {want}"
+    );
+}
