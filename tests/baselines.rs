@@ -97,7 +97,8 @@ fn axis_turn(map: &dyn ReferenceMap) -> f64 {
 }
 
 /// A bar bent 270°: Lipman 2012 from the identity's frames keeps every triangle within the
-/// bounds and turns the bar by far less than the reference; Lν keeps the turn.
+/// bounds, Chen & Weber 2015 every boundary sample, and both turn the bar by far less than the
+/// reference; Lν keeps the turn.
 #[test]
 fn frames_from_the_identity_lose_the_rotation_that_l_nu_keeps() {
     let disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
@@ -118,6 +119,28 @@ fn frames_from_the_identity_lose_the_rotation_that_l_nu_keeps() {
     // The axis from x = 0.3 to 5.7 is 0.9 of the bar: 243° of the 270°.
     assert!((want - 243.0).abs() < 3.0, "{want}");
     assert!(got < 200.0, "the identity's frames lose the turn: {got}");
+    // Chen & Weber 2015: the same frames on harmonic maps, the bounds at the samples A.
+    let ipm = bdh_core::ipm::Ipm::default();
+    let chen = baselines::chen15::project(&disc, &g, &input, &ipm, 0.02);
+    let map = chen.map.as_ref().expect("a harmonic map");
+    let turned = axis_turn(map);
+    eprintln!(
+        "chen15: {} after {} iterations; result turns {turned:.0}°",
+        chen.status.name(),
+        chen.iterations
+    );
+    assert_ne!(chen.status, BaselineStatus::Infeasible);
+    for w in map.derivatives_many(&disc.a) {
+        let d = bdh_core::distortion::PointDistortion::new(w);
+        let b = PAPER_BOUNDS;
+        assert!(d.orientation_preserving);
+        assert!(d.sigma >= b.sigma * (1.0 - 1e-6) && d.big_sigma <= b.big_sigma * (1.0 + 1e-6));
+        assert!(d.k <= b.k + 1e-6, "k {} at a sample", d.k);
+    }
+    assert!(
+        turned < 200.0,
+        "the identity's frames lose the turn: {turned}"
+    );
     let mut d = disc.clone();
     let p = spaces::project(
         Space::Lnu,

@@ -81,6 +81,7 @@ pub fn project(
         status,
         report: InjectivityReport::new(mesh, &u, input.bounds, mesh_tolerance),
         vertices: u,
+        map: None,
         iterations,
         ms: start.elapsed().as_secs_f64() * 1e3,
     }

@@ -86,6 +86,7 @@ pub fn project(input: &BaselineInput<'_>, mesh_tolerance: f64) -> Result<Baselin
         status,
         report: InjectivityReport::new(mesh, &u, input.bounds, mesh_tolerance),
         vertices: u,
+        map: None,
         iterations,
         ms: start.elapsed().as_secs_f64() * 1e3,
     })

@@ -3,6 +3,8 @@
 //! reports: flipped triangles, vertex angle sums, the turning number of the boundary's image,
 //! the bounds on the triangles, and iterations.
 //!
+//! - [`chen15`]: Chen & Weber 2015, the same constraints on harmonic maps of the spaces'
+//!   Cauchy basis, imposed at the boundary samples, frames from the identity.
 //! - [`kovalsky15`]: Kovalsky, Galun & Lipman 2015, alternating projection between the
 //!   piecewise-linear maps (a prefactored linear solve) and the bounded-distortion set
 //!   (per-triangle, in closed form), with the isometric bounds added as in Section 7.
@@ -14,6 +16,7 @@
 //!
 //! None of them guarantees the bounds or local injectivity: that is what the report measures.
 
+pub mod chen15;
 pub mod frames;
 pub mod kovalsky15;
 
@@ -29,6 +32,7 @@ use crate::spaces::l_psi::PositionalConstraint;
 /// A baseline method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
+    Chen15,
     Lipman12,
     Aigerman13,
     Kovalsky15,
@@ -37,17 +41,18 @@ pub enum Method {
 impl Method {
     pub fn name(&self) -> &'static str {
         match self {
+            Method::Chen15 => "chen15",
             Method::Lipman12 => "lipman12",
             Method::Aigerman13 => "aigerman13",
             Method::Kovalsky15 => "kovalsky15",
         }
     }
 
-    /// The paper's iteration cap: 25 for the frame method started at the identity, 300 for
+    /// The paper's iteration cap: 25 for the frame methods started at the identity, 300 for
     /// the projection methods.
     pub fn max_iterations(&self) -> usize {
         match self {
-            Method::Lipman12 => 25,
+            Method::Chen15 | Method::Lipman12 => 25,
             Method::Aigerman13 | Method::Kovalsky15 => 300,
         }
     }
@@ -106,6 +111,8 @@ pub struct BaselineResult {
     pub method: Method,
     pub status: BaselineStatus,
     pub vertices: Vec<Complex64>,
+    /// The harmonic map itself, for the methods in the Cauchy basis (Chen15).
+    pub map: Option<crate::harmonic_map::HarmonicMap>,
     pub iterations: usize,
     pub ms: f64,
     pub report: InjectivityReport,
