@@ -13,6 +13,7 @@ use bdh_core::obj;
 use bdh_core::polygon::Polygon;
 use clap::{Args, Parser, Subcommand};
 
+mod baseline;
 mod compare;
 mod corpus;
 mod picture;
@@ -148,6 +149,11 @@ struct ProjectArgs {
     /// Space to project through (overrides the scene).
     #[arg(long, value_enum)]
     space: Option<SpaceArg>,
+    /// Instead of a space, one of the methods the paper compares against (iterative; none
+    /// guarantees the bounds or local injectivity, which the report measures): Chen & Weber
+    /// 2015, Lipman 2012, Aigerman & Lipman 2013, Kovalsky et al. 2015.
+    #[arg(long, value_enum, conflicts_with = "space")]
+    method: Option<MethodArg>,
     /// Write the deformed mesh here (OBJ with `vt` by the scene's texture convention, else the
     /// source positions normalised to the bounding box).
     #[arg(long)]
@@ -164,6 +170,14 @@ struct ProjectArgs {
     /// Write a JSON report here.
     #[arg(long)]
     report: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum MethodArg {
+    Chen15,
+    Lipman12,
+    Aigerman13,
+    Kovalsky15,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -205,6 +219,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Mesh(args) => mesh(&args),
+        Command::Project(args) if args.method.is_some() => baseline::project(&args),
         Command::Project(args) => project::project(&args),
         Command::Render(args) => render::render(&args),
         Command::Compare(args) => compare::compare(&args),

@@ -158,3 +158,39 @@ fn frames_from_the_identity_lose_the_rotation_that_l_nu_keeps() {
         "Lν keeps the turn: {kept} against {want}"
     );
 }
+
+/// `bdh project --method` runs a baseline on a scene: its report has the status, iterations
+/// and the injectivity checks, and the exit code follows them; `--method` and `--space`
+/// together are refused.
+#[test]
+fn project_runs_a_baseline_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("k.json");
+    let o = common::bdh(&[
+        "project",
+        "assets/scenes/disk_zero.json",
+        "--method",
+        "kovalsky15",
+        "--triangles",
+        "1500",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["method"], "kovalsky15");
+    assert_eq!(r["turning_number"], 2, "{r}");
+    assert_eq!(r["flipped_triangles"], 0, "{r}");
+    assert_eq!(r["locally_injective"], false);
+    assert_eq!(o.status.code(), Some(1), "not locally injective");
+    let o = common::bdh(&[
+        "project",
+        "assets/scenes/disk_zero.json",
+        "--method",
+        "lipman12",
+        "--space",
+        "h",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot be used with"));
+}

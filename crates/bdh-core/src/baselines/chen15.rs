@@ -56,7 +56,7 @@ pub fn project(
     let n = disc.cage_len();
     let energy = Energy::new(disc, g, input);
     let mut frames = vec![0.0; disc.a.len()];
-    let mut u = disc.mesh.vertices().to_vec();
+    let mut u = input.reference.to_vec();
     let diameter = disc.polygon.diameter();
     let mut status = BaselineStatus::IterationLimit;
     let mut iterations = 0;
@@ -202,8 +202,8 @@ fn socp(
     };
     let one = Complex64::new(1.0, 0.0);
     let minus_i = Complex64::new(0.0, -1.0);
-    for i in 0..na {
-        let frame = Complex64::from_polar(1.0, -frames[i]);
+    for (i, &theta) in frames.iter().enumerate() {
+        let frame = Complex64::from_polar(1.0, -theta);
         let r0 = 12 * i;
         // |Ψ'| ≤ k Re(Φ' e^{−iθ}).
         form(&mut g, r0, i, 0, b.k, frame);

@@ -47,7 +47,9 @@ pub fn project(
     };
     let diameter = crate::polygon::bounding_box(mesh.vertices());
     let diameter = (diameter.1 - diameter.0).norm();
-    let mut u = mesh.vertices().to_vec();
+    // Until a program is solved, the result is the reference (a first program without a
+    // solution leaves the input as it was).
+    let mut u = input.reference.to_vec();
     let mut status = BaselineStatus::IterationLimit;
     let mut iterations = 0;
     for _ in 0..method.max_iterations() {
