@@ -12,7 +12,109 @@ use bdh_core::conic::Clarabel;
 use bdh_core::spaces::ProjectionSettings;
 
 use crate::project::{load_scene, texture_size};
-use crate::{Failure, MethodArg, ProjectArgs, SolverArg, bad_input};
+use bdh_core::scene::Scene;
+
+use crate::{Failure, MethodArg, ProjectArgs, SceneArgs, SolverArg, bad_input};
+
+/// A baseline run on a scene: the set-up, the reference at the mesh vertices, the handles and
+/// the result.
+pub(crate) struct BaselineRun {
+    pub(crate) setup: bdh_core::scene::SceneSetup,
+    pub(crate) setup_ms: f64,
+    pub(crate) reference: Vec<bdh_core::Complex64>,
+    pub(crate) handles: Vec<bdh_core::spaces::l_psi::PositionalConstraint>,
+    pub(crate) result: BaselineResult,
+}
+
+impl BaselineRun {
+    /// Sets `scene` up and runs `method` on it.
+    pub(crate) fn compute(
+        args: &SceneArgs,
+        scene: &Scene,
+        method: Method,
+    ) -> Result<Self, Failure> {
+        let base = args.scene.parent().unwrap_or(Path::new("."));
+        let t = Instant::now();
+        let setup = scene
+            .setup(base, ProjectionSettings::one_shot())
+            .map_err(|e| bad_input(format!("{}: {e}", args.scene.display())))?;
+        let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+        let disc = &setup.discretization;
+        let g = setup.reference.as_ref();
+        let reference = g.eval_many(disc.mesh.vertices());
+        let handles = scene.positional_constraints(&setup.handle_vertices);
+        let input = BaselineInput {
+            mesh: &disc.mesh,
+            reference: &reference,
+            handles: &handles,
+            bounds: &setup.bounds,
+            anchor: disc.tree.root as usize,
+        };
+        let tolerance = args.mesh_tolerance;
+        let (ipm, clarabel) = (bdh_core::ipm::Ipm::default(), Clarabel::default());
+        let result = match method {
+            // Few dense columns and a cone per sample: the structure the interior-point method
+            // is made for.
+            Method::Chen15 => {
+                let solver: &dyn bdh_core::conic::ConicSolver = match args.solver {
+                    SolverArg::Ipm => &ipm,
+                    SolverArg::Clarabel => &clarabel,
+                };
+                baselines::chen15::project(disc, g, &input, solver, tolerance)
+            }
+            // A sparse SOCP as large as the mesh: clarabel.
+            Method::Lipman12 | Method::Aigerman13 => {
+                baselines::frames::project(method, &input, &clarabel, tolerance)
+            }
+            Method::Kovalsky15 => baselines::kovalsky15::project(&input, tolerance)
+                .map_err(|e| bad_input(format!("kovalsky15: {e}")))?,
+        };
+        Ok(Self {
+            setup_ms,
+            reference,
+            handles,
+            result,
+            setup,
+        })
+    }
+
+    /// `|f(c_i) − f_i|` for each positional constraint.
+    pub(crate) fn handle_errors(&self) -> Vec<f64> {
+        self.handles
+            .iter()
+            .map(|h| (self.result.vertices[h.vertex as usize] - h.target).norm())
+            .collect()
+    }
+
+    /// The verdict of the report in a few words.
+    pub(crate) fn verdict(&self) -> String {
+        let r = &self.result.report;
+        format!(
+            "{}, {}, {}",
+            self.result.status.name().replace('_', " "),
+            if r.locally_injective() {
+                "locally injective"
+            } else {
+                "not locally injective"
+            },
+            if r.mesh.holds {
+                "bounds held"
+            } else {
+                "bounds missed"
+            }
+        )
+    }
+}
+
+/// The method `--method` names.
+pub(crate) fn method(arg: MethodArg) -> Method {
+    match arg {
+        MethodArg::Chen15 => Method::Chen15,
+        MethodArg::Lipman12 => Method::Lipman12,
+        MethodArg::Aigerman13 => Method::Aigerman13,
+        MethodArg::Kovalsky15 => Method::Kovalsky15,
+    }
+}
 
 /// `bdh project --method`.
 pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
@@ -21,47 +123,14 @@ pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let scene = load_scene(input_args, None)?;
     let base = input_args.scene.parent().unwrap_or(Path::new("."));
     let texture = texture_size(&scene, base)?;
-    let t = Instant::now();
-    let setup = scene
-        .setup(base, ProjectionSettings::one_shot())
-        .map_err(|e| bad_input(format!("{}: {e}", input_args.scene.display())))?;
-    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
-    let disc = &setup.discretization;
-    let g = setup.reference.as_ref();
-    let reference = g.eval_many(disc.mesh.vertices());
-    let handles = scene.positional_constraints(&setup.handle_vertices);
-    let input = BaselineInput {
-        mesh: &disc.mesh,
-        reference: &reference,
-        handles: &handles,
-        bounds: &setup.bounds,
-        anchor: disc.tree.root as usize,
-    };
-    let method = match args.method.expect("a method") {
-        MethodArg::Chen15 => Method::Chen15,
-        MethodArg::Lipman12 => Method::Lipman12,
-        MethodArg::Aigerman13 => Method::Aigerman13,
-        MethodArg::Kovalsky15 => Method::Kovalsky15,
-    };
-    let tolerance = input_args.mesh_tolerance;
-    let (ipm, clarabel) = (bdh_core::ipm::Ipm::default(), Clarabel::default());
-    let result = match method {
-        // Few dense columns and a cone per sample: the structure the interior-point method is
-        // made for.
-        Method::Chen15 => {
-            let solver: &dyn bdh_core::conic::ConicSolver = match input_args.solver {
-                SolverArg::Ipm => &ipm,
-                SolverArg::Clarabel => &clarabel,
-            };
-            baselines::chen15::project(disc, g, &input, solver, tolerance)
-        }
-        // A sparse SOCP as large as the mesh: clarabel.
-        Method::Lipman12 | Method::Aigerman13 => {
-            baselines::frames::project(method, &input, &clarabel, tolerance)
-        }
-        Method::Kovalsky15 => baselines::kovalsky15::project(&input, tolerance)
-            .map_err(|e| bad_input(format!("kovalsky15: {e}")))?,
-    };
+    let method = method(args.method.expect("a method"));
+    let run = BaselineRun::compute(input_args, &scene, method)?;
+    let (disc, reference, result, setup_ms) = (
+        &run.setup.discretization,
+        &run.reference,
+        &run.result,
+        run.setup_ms,
+    );
     let bbox = disc.polygon.bounding_box();
     let uv = scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
     let tc = uv.coordinates(disc.mesh.vertices(), bbox, texture.unwrap_or((1, 1)));
@@ -77,17 +146,14 @@ pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
         )?;
     }
     if let Some(path) = &args.reference_out {
-        write(path, "bdh project: reference", &reference)?;
+        write(path, "bdh project: reference", reference)?;
     }
     if let Some(path) = &args.source_out {
         write(path, "bdh project: source", disc.mesh.vertices())?;
     }
-    let handle_errors: Vec<f64> = handles
-        .iter()
-        .map(|h| (result.vertices[h.vertex as usize] - h.target).norm())
-        .collect();
+    let handle_errors = run.handle_errors();
     if let Some(path) = &args.report {
-        let report = report_json(&scene.name, &result, &handle_errors, setup_ms, total);
+        let report = report_json(&scene.name, result, &handle_errors, setup_ms, total);
         std::fs::write(
             path,
             serde_json::to_string_pretty(&report).expect("serializes"),

@@ -12,6 +12,11 @@ use bdh_core::Complex64;
 use bdh_core::scene::Scene;
 use bdh_core::spaces::Space;
 
+use bdh_core::baselines::{self, Method};
+use bdh_core::distortion::PlDistortion;
+use bdh_render::Distortions;
+
+use crate::baseline::BaselineRun;
 use crate::picture::{self, LookArgs};
 use crate::project::{self, Outcome, Run};
 use crate::{Failure, SceneArgs, bad_input};
@@ -25,6 +30,10 @@ pub(crate) struct CompareArgs {
     out: PathBuf,
     #[command(flatten)]
     look: LookArgs,
+    /// Also run the methods the paper compares against (chen15, lipman12, aigerman13,
+    /// kovalsky15): a picture and a row each.
+    #[arg(long)]
+    baselines: bool,
 }
 
 /// The spaces compared, in their order in the table and the side-by-side picture.
@@ -39,9 +48,9 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
         .map_err(|e| bad_input(format!("cannot make {}: {e}", args.out.display())))?;
     let mut gpu = picture::offscreen()?;
     let (w, h) = args.look.size;
-    let mut side_by_side = vec![255u8; 4 * (w * h) as usize * SPACES.len()];
+    let mut panels = Vec::new();
     let mut rows = Vec::new();
-    for (panel, space) in SPACES.into_iter().enumerate() {
+    for space in SPACES {
         scene.space = space;
         let start = Instant::now();
         let run = Run::compute(&args.input, &scene)?;
@@ -50,18 +59,61 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
         let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
         let file = format!("{}.png", space_file(space));
         picture::save_png(&args.out.join(&file), &pixels, (w, h))?;
-        let stride = 4 * w as usize;
-        for y in 0..h as usize {
-            let row = &pixels[y * stride..(y + 1) * stride];
-            let at = (y * SPACES.len() + panel) * stride;
-            side_by_side[at..at + stride].copy_from_slice(row);
-        }
+        panels.push(pixels);
         rows.push(row_json(&scene, &run, &out, &file, total_ms));
+    }
+    if args.baselines {
+        for method in [
+            Method::Chen15,
+            Method::Lipman12,
+            Method::Aigerman13,
+            Method::Kovalsky15,
+        ] {
+            let start = Instant::now();
+            let run = BaselineRun::compute(&args.input, &scene, method)?;
+            let total_ms = start.elapsed().as_secs_f64() * 1e3;
+            let disc = &run.setup.discretization;
+            let bbox = disc.polygon.bounding_box();
+            let uv = scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
+            let tc = uv.coordinates(disc.mesh.vertices(), bbox, texture.unwrap_or((1, 1)));
+            let triangles = disc.mesh.triangles();
+            let pl = PlDistortion::new(disc.mesh.vertices(), &run.result.vertices, triangles);
+            let shot = picture::Shot {
+                name: &scene.name,
+                label: method.name(),
+                verdict: run.verdict(),
+                bounds: &run.setup.bounds,
+                cage: disc.cage.vertices(),
+                handle_vertices: &run.setup.handle_vertices,
+                deformed: &run.result.vertices,
+                tc: &tc,
+                triangles,
+                distortions: Distortions::of(&pl.triangles),
+                per_triangle: true,
+            };
+            let pixels = picture::draw(&mut gpu, &scene, base, &shot, &args.look)?;
+            let file = format!("{}.png", method.name());
+            picture::save_png(&args.out.join(&file), &pixels, (w, h))?;
+            panels.push(pixels);
+            rows.push(baseline_row(&run, &file, total_ms));
+        }
+    }
+    // Four panels a row.
+    let columns = panels.len().min(4);
+    let lines = panels.len().div_ceil(columns);
+    let stride = 4 * w as usize;
+    let mut grid = vec![255u8; stride * columns * h as usize * lines];
+    for (k, pixels) in panels.iter().enumerate() {
+        let (line, column) = (k / columns, k % columns);
+        for y in 0..h as usize {
+            let at = ((line * h as usize + y) * columns + column) * stride;
+            grid[at..at + stride].copy_from_slice(&pixels[y * stride..(y + 1) * stride]);
+        }
     }
     picture::save_png(
         &args.out.join("compare.png"),
-        &side_by_side,
-        (w * SPACES.len() as u32, h),
+        &grid,
+        (w * columns as u32, h * lines as u32),
     )?;
     let b = &scene.bounds;
     let json = serde_json::json!({
@@ -125,6 +177,11 @@ fn row_json(
     let proved = c.proof.as_ref().map(|p| p.status.name());
     serde_json::json!({
         "space": run.space.name(),
+        "method": serde_json::Value::Null,
+        "turning_number": baselines::turning_number(
+            run.setup.discretization.mesh.boundary(),
+            &out.exported.deformed,
+        ),
         "png": png,
         "status": out.status,
         "verdict": picture::verdict(run, out),
@@ -149,6 +206,33 @@ fn row_json(
             "projection": t.total,
             "total": total_ms,
         },
+    })
+}
+
+/// A baseline's row: its mesh map's figures where a space's row has the smooth map's too.
+fn baseline_row(run: &BaselineRun, png: &str, total_ms: f64) -> serde_json::Value {
+    let (r, m) = (&run.result, &run.result.report.mesh);
+    serde_json::json!({
+        "space": serde_json::Value::Null,
+        "method": r.method.name(),
+        "png": png,
+        "status": r.status.name(),
+        "verdict": run.verdict(),
+        "bounds_hold": m.holds,
+        "proof": serde_json::Value::Null,
+        "smooth": serde_json::Value::Null,
+        "mesh": {
+            "sigma_min": m.triangles.sigma_min, "sigma_max": m.triangles.sigma_max,
+            "k_max": m.triangles.k_max, "flipped": m.flipped, "holds": m.holds,
+            "triangles": m.triangles.count,
+        },
+        "locally_injective": r.report.locally_injective(),
+        "bad_angle_vertices": r.report.bad_angle_vertices,
+        "turning_number": r.report.turning_number,
+        "winding_fz_boundary": serde_json::Value::Null,
+        "handle_error_max": run.handle_errors().into_iter().reduce(f64::max),
+        "iterations": r.iterations,
+        "timings_ms": {"setup": run.setup_ms, "method": r.ms, "total": total_ms},
     })
 }
 
@@ -185,17 +269,17 @@ fn markdown(scene: &Path, json: &serde_json::Value) -> String {
         b["k"]
     );
     s.push_str(
-        "| space | verdict | σ_min | Σ_max | k_max | mesh σ_min | mesh Σ_max | mesh k_max | \
-         flipped | winding of f_z | handle error | iterations | setup ms | solve ms | certificate ms | total ms |\n",
+        "| space or method | verdict | σ_min | Σ_max | k_max | mesh σ_min | mesh Σ_max | mesh k_max | \
+         flipped | boundary turning | winding of f_z | handle error | iterations | setup ms | solve ms | certificate ms | total ms |\n",
     );
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let num = |v: &serde_json::Value| v.as_f64().map_or("–".to_owned(), |x| format!("{x:.4}"));
     let ms = |v: &serde_json::Value| v.as_f64().map_or("–".to_owned(), |x| format!("{x:.0}"));
     for r in json["rows"].as_array().into_iter().flatten() {
         let t = &r["timings_ms"];
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            r["space"].as_str().unwrap_or(""),
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r["space"].as_str().or(r["method"].as_str()).unwrap_or(""),
             r["verdict"].as_str().unwrap_or(""),
             num(&r["smooth"]["sigma_min"]),
             num(&r["smooth"]["sigma_max"]),
@@ -204,6 +288,7 @@ fn markdown(scene: &Path, json: &serde_json::Value) -> String {
             num(&r["mesh"]["sigma_max"]),
             num(&r["mesh"]["k_max"]),
             r["mesh"]["flipped"],
+            r["turning_number"],
             r["winding_fz_boundary"]
                 .as_i64()
                 .map_or("–".to_owned(), |w| w.to_string()),
@@ -212,7 +297,7 @@ fn markdown(scene: &Path, json: &serde_json::Value) -> String {
                 .map_or("–".to_owned(), |x| format!("{x:.2e}")),
             r["iterations"],
             ms(&t["setup"]),
-            ms(&t["solve"]),
+            ms(t.get("solve").unwrap_or(&t["method"])),
             ms(&t["certificate"]),
             ms(&t["total"]),
         ));

@@ -113,6 +113,24 @@ pub(crate) fn verdict(run: &Run, out: &Outcome) -> String {
     }
 }
 
+/// A map to draw: the deformed mesh with the values it is coloured by, and the words of its
+/// caption.
+pub(crate) struct Shot<'a> {
+    pub(crate) name: &'a str,
+    /// The space or method.
+    pub(crate) label: &'a str,
+    pub(crate) verdict: String,
+    pub(crate) bounds: &'a bdh_core::distortion::Bounds,
+    pub(crate) cage: &'a [Complex64],
+    pub(crate) handle_vertices: &'a [u32],
+    pub(crate) deformed: &'a [Complex64],
+    pub(crate) tc: &'a [[f64; 2]],
+    pub(crate) triangles: &'a [[u32; 3]],
+    /// τ, k, σ, Σ per vertex (a smooth map), or per triangle (flat colours of a mesh map).
+    pub(crate) distortions: Distortions,
+    pub(crate) per_triangle: bool,
+}
+
 /// Renders the picture of `run` with `look`; RGBA8 rows top to bottom.
 pub(crate) fn render(
     gpu: &mut Offscreen,
@@ -122,7 +140,62 @@ pub(crate) fn render(
     out: &Outcome,
     look: &LookArgs,
 ) -> Result<Vec<u8>, Failure> {
-    let bounds = &run.setup.bounds;
+    let e = &out.exported;
+    let shot = Shot {
+        name: &run.name,
+        label: run.space.name(),
+        verdict: verdict(run, out),
+        bounds: &run.setup.bounds,
+        cage: run.setup.discretization.cage.vertices(),
+        handle_vertices: &run.setup.handle_vertices,
+        deformed: &e.deformed,
+        tc: &out.tc,
+        triangles: &e.triangles,
+        distortions: Distortions::of(&vertex_derivatives(run, out)),
+        per_triangle: false,
+    };
+    draw(gpu, scene, base, &shot, look)
+}
+
+/// The mesh of `shot` as the pipeline draws it: shared vertices, or three of its own per
+/// triangle for flat colours.
+fn mesh_data(shot: &Shot<'_>, values: &[f32]) -> MeshData {
+    let vertex = |i: usize, v: Option<&f32>| Vertex {
+        position: [shot.deformed[i].re as f32, shot.deformed[i].im as f32],
+        uv: [shot.tc[i][0] as f32, shot.tc[i][1] as f32],
+        value: v.map_or(0.0, |&v| if v.is_finite() { v } else { 1e3 }),
+    };
+    let (vertices, indices) = if shot.per_triangle {
+        let vertices = shot
+            .triangles
+            .iter()
+            .enumerate()
+            .flat_map(|(j, t)| t.map(|i| vertex(i as usize, values.get(j))))
+            .collect();
+        (vertices, (0..3 * shot.triangles.len() as u32).collect())
+    } else {
+        let vertices = (0..shot.deformed.len())
+            .map(|i| vertex(i, values.get(i)))
+            .collect();
+        (vertices, shot.triangles.iter().flatten().copied().collect())
+    };
+    MeshData {
+        vertices,
+        indices,
+        edges: vec![],
+        version: 1,
+    }
+}
+
+/// Renders `shot` with `look`; RGBA8 rows top to bottom.
+pub(crate) fn draw(
+    gpu: &mut Offscreen,
+    scene: &Scene,
+    base: &Path,
+    shot: &Shot<'_>,
+    look: &LookArgs,
+) -> Result<Vec<u8>, Failure> {
+    let bounds = shot.bounds;
     let quantity = match look.quantity {
         QuantityArg::Tau => Some(Quantity::Tau),
         QuantityArg::K => Some(Quantity::K),
@@ -135,23 +208,8 @@ pub(crate) fn render(
         ColormapArg::Viridis => Colormap::Viridis,
         ColormapArg::Jet => Colormap::Jet,
     };
-    let distortions = Distortions::of(&vertex_derivatives(run, out));
-    let values = quantity.map_or(&[][..], |q| q.values(&distortions));
-    let e = &out.exported;
-    let mesh = MeshData {
-        vertices: (0..e.deformed.len())
-            .map(|i| Vertex {
-                position: [e.deformed[i].re as f32, e.deformed[i].im as f32],
-                uv: [out.tc[i][0] as f32, out.tc[i][1] as f32],
-                value: values
-                    .get(i)
-                    .map_or(0.0, |&v| if v.is_finite() { v } else { 1e3 }),
-            })
-            .collect(),
-        indices: e.triangles.iter().flatten().copied().collect(),
-        edges: vec![],
-        version: 1,
-    };
+    let values = quantity.map_or(&[][..], |q| q.values(&shot.distortions));
+    let mesh = mesh_data(shot, values);
     let image = match (&scene.texture, look.texture) {
         (Some(t), true) => {
             let path = t.path(base);
@@ -172,22 +230,16 @@ pub(crate) fn render(
         (true, None) => bdh_render::TextureMode::Checkerboard,
         (true, Some(_)) => bdh_render::TextureMode::Image,
     };
-    let disc = &run.setup.discretization;
     let cage: Vec<DVec2> = match scene.reference.cage_targets() {
         Some(t) => t.iter().map(|&p| DVec2::from(p)).collect(),
-        None => disc
-            .cage
-            .vertices()
-            .iter()
-            .map(|z| DVec2::new(z.re, z.im))
-            .collect(),
+        None => shot.cage.iter().map(|z| DVec2::new(z.re, z.im)).collect(),
     };
     let handles: Vec<bdh_render::Handle> = scene
         .handles
         .iter()
-        .zip(&run.setup.handle_vertices)
+        .zip(shot.handle_vertices)
         .map(|(h, &v)| {
-            let r: Complex64 = e.deformed[v as usize];
+            let r: Complex64 = shot.deformed[v as usize];
             bdh_render::Handle {
                 target: DVec2::from(h.target),
                 reached: DVec2::new(r.re, r.im),
@@ -196,17 +248,12 @@ pub(crate) fn render(
         .collect();
     let caption = format!(
         "{} · {} · σ {} Σ {} k {} · {}",
-        run.name,
-        run.space.name(),
-        bounds.sigma,
-        bounds.big_sigma,
-        bounds.k,
-        verdict(run, out)
+        shot.name, shot.label, bounds.sigma, bounds.big_sigma, bounds.k, shot.verdict
     );
     let figure = Figure {
         size: look.size,
         mesh: &mesh,
-        triangles: &e.triangles,
+        triangles: shot.triangles,
         colormap: quantity.map(|_| colormap),
         texture,
         image: image.as_ref(),

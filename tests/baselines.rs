@@ -194,3 +194,54 @@ fn project_runs_a_baseline_from_the_command_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot be used with"));
 }
+
+/// `bdh compare --baselines` adds a picture and a row per method, and a row's figures are those
+/// of `bdh project --method` for that method.
+#[test]
+fn compare_adds_the_baselines() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let scene = "assets/scenes/disk_zero.json";
+    let o = common::bdh(&[
+        "compare",
+        scene,
+        "--baselines",
+        "--triangles",
+        "800",
+        "--size",
+        "160x160",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
+    let rows = table["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    let image = image::open(out.join("compare.png")).unwrap();
+    assert_eq!(
+        (image.width(), image.height()),
+        (640, 320),
+        "two rows of four"
+    );
+    let report = dir.path().join("k.json");
+    common::bdh(&[
+        "project",
+        scene,
+        "--method",
+        "kovalsky15",
+        "--triangles",
+        "800",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let row = rows.iter().find(|r| r["method"] == "kovalsky15").unwrap();
+    for q in ["sigma_min", "sigma_max", "k_max"] {
+        assert_eq!(row["mesh"][q], r["mesh"][q], "{q}");
+    }
+    assert_eq!(row["turning_number"], r["turning_number"]);
+    assert_eq!(row["iterations"], r["iterations"]);
+    assert!(out.join("kovalsky15.png").exists() && out.join("chen15.png").exists());
+}
