@@ -159,6 +159,7 @@ impl EditorApp {
             scene: self.state.doc.scene.clone(),
             base: self.state.doc.base.clone(),
             fresh: self.ui.dragging.is_none(),
+            method: self.ui.method,
         });
     }
 
@@ -391,6 +392,10 @@ impl EditorApp {
                         self.request();
                     }
                 }
+                Action::SetMethod(method) => {
+                    self.ui.method = method;
+                    self.request();
+                }
                 Action::Error(e) => self.state.error = Some(e),
             }
         }
@@ -598,7 +603,9 @@ impl EditorApp {
         }
         self.apply_actions(&ctx);
         let dragging = self.ui.dragging.is_some();
-        if self.apply_pending() && (self.ui.continuous || !dragging) {
+        // A baseline is iterative and slow: it runs when the drag ends.
+        let solve_now = !dragging || (self.ui.continuous && self.ui.method.is_none());
+        if self.apply_pending() && solve_now {
             self.request();
             if dragging {
                 self.wait_for_result(&ctx);

@@ -61,6 +61,8 @@ pub enum Action {
     EndDrag {
         moved: bool,
     },
+    /// Run a baseline instead of the document's space (`None`: back to the space).
+    SetMethod(Option<bdh_core::baselines::Method>),
     Error(String),
 }
 
@@ -177,6 +179,8 @@ pub struct UiState {
     /// Show timings in the status bar (off for reproducible snapshots).
     pub show_timings: bool,
     pub view: ViewState,
+    /// The baseline shown instead of the document's space (not part of the document).
+    pub method: Option<bdh_core::baselines::Method>,
     pub dragging: Option<Drag>,
     /// Text of the bound fields.
     pub bound_text: [String; 3],
@@ -202,6 +206,7 @@ impl Default for UiState {
                 transform: ViewTransform::default(),
                 fit_pending: true,
             },
+            method: None,
             dragging: None,
             bound_text: Default::default(),
             canvas_rect: egui::Rect::NOTHING,

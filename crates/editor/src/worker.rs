@@ -15,6 +15,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 use bdh_core::Complex64;
+use bdh_core::baselines::{self, BaselineInput, Method};
 use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
 use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
 pub use bdh_render::Distortions;
@@ -28,6 +29,8 @@ pub struct Request {
     /// Project as from nothing ([`Discretization::start_fresh`]): every request but a drag's
     /// updates, so that what stays on screen does not depend on the drag's path.
     pub fresh: bool,
+    /// Run this baseline instead of the scene's space.
+    pub method: Option<Method>,
 }
 
 /// A finished projection, in plain buffers for the renderer and the panels.
@@ -35,6 +38,8 @@ pub struct Request {
 pub struct Solution {
     pub generation: u64,
     pub space: Space,
+    /// The baseline that made this result, when not a space.
+    pub method: Option<Method>,
     pub source: Vec<[f32; 2]>,
     pub deformed: Vec<[f32; 2]>,
     pub triangles: Vec<[u32; 3]>,
@@ -314,6 +319,124 @@ fn shown(
     })
 }
 
+/// A baseline's result for the canvas: its mesh map, coloured per triangle (and at each vertex
+/// by the mean of its triangles), and its report in words. Nothing is proved: the status bar
+/// says what the report measured.
+#[allow(clippy::too_many_arguments)]
+fn baseline(
+    req: &Request,
+    method: Method,
+    disc: &Discretization,
+    g: &dyn bdh_core::reference::ReferenceMap,
+    handles: &[bdh_core::spaces::l_psi::PositionalConstraint],
+    bounds: &bdh_core::distortion::Bounds,
+    handle_vertices: &[u32],
+    start: Instant,
+) -> Outcome {
+    let reference = g.eval_many(disc.mesh.vertices());
+    let input = BaselineInput {
+        mesh: &disc.mesh,
+        reference: &reference,
+        handles,
+        bounds,
+        anchor: disc.tree.root as usize,
+    };
+    let tolerance = bdh_core::export::ExportSettings::default().tolerance;
+    let clarabel = bdh_core::conic::Clarabel::default();
+    let result = match method {
+        Method::Chen15 => {
+            baselines::chen15::project(disc, g, &input, &bdh_core::ipm::Ipm::default(), tolerance)
+        }
+        Method::Lipman12 | Method::Aigerman13 => {
+            baselines::frames::project(method, &input, &clarabel, tolerance)
+        }
+        Method::Kovalsky15 => match baselines::kovalsky15::project(&input, tolerance) {
+            Ok(r) => r,
+            Err(message) => {
+                return Outcome::Failed {
+                    generation: req.generation,
+                    message,
+                };
+            }
+        },
+    };
+    let (source, triangles) = (disc.mesh.vertices(), disc.mesh.triangles());
+    let pl = bdh_core::distortion::PlDistortion::new(source, &result.vertices, triangles);
+    let per_triangle = Distortions::of(&pl.triangles);
+    let per_vertex = vertex_means(&per_triangle, triangles, source.len());
+    let r = &result.report;
+    let holds = r.mesh.holds && r.locally_injective();
+    let solution = Solution {
+        generation: req.generation,
+        space: req.scene.space,
+        method: Some(method),
+        source: source.iter().map(|&z| c32(z)).collect(),
+        deformed: result.vertices.iter().map(|&z| c32(z)).collect(),
+        triangles: triangles.to_vec(),
+        per_vertex,
+        per_triangle,
+        mesh_certificate: r.mesh.describe(),
+        mesh_holds: r.mesh.holds,
+        handles_reached: handle_vertices
+            .iter()
+            .map(|&v| {
+                [
+                    result.vertices[v as usize].re,
+                    result.vertices[v as usize].im,
+                ]
+            })
+            .collect(),
+        zeros: vec![],
+        samples: vec![],
+        status: format!(
+            "{} ({})",
+            method.name(),
+            result.status.name().replace('_', " ")
+        ),
+        iterations: result.iterations as u32,
+        timings: format!("{} {:.0} ms", method.name(), result.ms),
+        certificate: format!(
+            "baseline, iterative, no guarantee: {}; {} flipped triangles, {} vertices whose angles do not sum to 2π, boundary turning number {}",
+            if r.locally_injective() {
+                "locally injective"
+            } else {
+                "not locally injective"
+            },
+            r.flipped,
+            r.bad_angle_vertices,
+            r.turning_number
+        ),
+        bounds_hold: holds,
+        latency_ms: start.elapsed().as_secs_f64() * 1e3,
+        received_at: start,
+        sent_at: Instant::now(),
+    };
+    Outcome::Done(Box::new(solution))
+}
+
+/// Each vertex's mean of its triangles' values.
+fn vertex_means(per_triangle: &Distortions, triangles: &[[u32; 3]], n: usize) -> Distortions {
+    let mean = |values: &[f32]| {
+        let (mut sum, mut count) = (vec![0.0f32; n], vec![0u32; n]);
+        for (t, &v) in triangles.iter().zip(values) {
+            for &i in t {
+                sum[i as usize] += v.min(1e3);
+                count[i as usize] += 1;
+            }
+        }
+        sum.iter()
+            .zip(&count)
+            .map(|(s, &c)| s / c.max(1) as f32)
+            .collect()
+    };
+    Distortions {
+        tau: mean(&per_triangle.tau),
+        k: mean(&per_triangle.k),
+        sigma: mean(&per_triangle.sigma),
+        big_sigma: mean(&per_triangle.big_sigma),
+    }
+}
+
 fn solve(
     req: &Request,
     cache: &mut Option<(String, PathBuf, Discretization)>,
@@ -349,6 +472,18 @@ fn solve(
     let solver = bdh_core::ipm::Ipm::with_cancel(cancel.clone()).interactive();
     let handles = req.scene.positional_constraints(&handle_vertices);
     let g = reference.as_ref();
+    if let Some(method) = req.method {
+        return baseline(
+            req,
+            method,
+            &disc,
+            g,
+            &handles,
+            &bounds,
+            &handle_vertices,
+            start,
+        );
+    }
     let projection = spaces::project(req.scene.space, &mut disc, g, &handles, &bounds, &solver);
     let mesh = &disc.mesh;
     let Some(Shown {
@@ -378,6 +513,7 @@ fn solve(
     let solution = Solution {
         generation: req.generation,
         space: req.scene.space,
+        method: None,
         source: source.iter().map(|&z| c32(z)).collect(),
         deformed: deformed.iter().map(|&z| c32(z)).collect(),
         triangles,
@@ -438,6 +574,7 @@ mod tests {
                 scene,
                 base: doc.base.clone(),
                 fresh: true,
+                method: None,
             });
         }
         let mut last = None;
@@ -507,6 +644,7 @@ mod tests {
                     scene: doc.scene.clone(),
                     base: doc.base.clone(),
                     fresh,
+                    method: None,
                 };
                 match solve(&req, &mut cache, &mut references, &cancel, &stats) {
                     Outcome::Done(s) => assert!(

@@ -657,3 +657,31 @@ fn a_texture_goes_from_scene_to_editor_to_saved_scene_to_obj() {
         }
     }
 }
+
+/// A baseline chosen in the space selector replaces the space's result, says that it
+/// guarantees nothing and what its report measured, and choosing a space brings the projection
+/// back.
+#[test]
+fn a_baseline_replaces_the_projection_until_a_space_is_chosen() {
+    let mut h = harness();
+    h.state_mut().act(Action::SetMethod(Some(
+        bdh_core::baselines::Method::Kovalsky15,
+    )));
+    settle(&mut h);
+    let s = h.state().solution().unwrap();
+    assert_eq!(s.method, Some(bdh_core::baselines::Method::Kovalsky15));
+    assert!(s.status.starts_with("kovalsky15"), "{}", s.status);
+    assert!(s.certificate.contains("no guarantee"), "{}", s.certificate);
+    assert!(
+        s.certificate.contains("turning number"),
+        "{}",
+        s.certificate
+    );
+    assert_eq!(s.per_vertex.tau.len(), s.source.len());
+    h.get_by_label("kovalsky15");
+    h.state_mut().act(Action::SetMethod(None));
+    settle(&mut h);
+    let s = h.state().solution().unwrap();
+    assert_eq!(s.method, None);
+    assert!(s.bounds_hold, "{}", s.certificate);
+}

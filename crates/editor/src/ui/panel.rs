@@ -1,5 +1,6 @@
 //! Menu bar, side panel (reference and space, bounds, samples, display), status bar, histogram.
 
+use bdh_core::baselines::Method;
 use bdh_core::scene::{TextureSpec, UvSpec};
 use bdh_core::spaces::Space;
 
@@ -107,7 +108,7 @@ pub fn side_panel(
 ) {
     handles_section(state, local, actions, ui);
     ui.separator();
-    space_section(state, actions, ui);
+    space_section(state, local, actions, ui);
     ui.separator();
     bounds_section(state, local, actions, ui);
     ui.separator();
@@ -156,16 +157,70 @@ fn handles_section(
 }
 
 /// The projection space.
-fn space_section(state: &EditorState, actions: &mut Vec<Action>, ui: &mut egui::Ui) {
+fn space_section(
+    state: &EditorState,
+    local: &UiState,
+    actions: &mut Vec<Action>,
+    ui: &mut egui::Ui,
+) {
     ui.heading("Space");
     let current = state.doc.scene.space;
+    let shown = local.method.is_none().then_some(current);
     ui.horizontal_wrapped(|ui| {
         for s in [Space::None, Space::H, Space::Lnu, Space::Lpsi] {
-            if ui.selectable_label(current == s, space_name(s)).clicked() && current != s {
-                actions.push(Action::Edit(Command::SetSpace(s)));
+            if ui
+                .selectable_label(shown == Some(s), space_name(s))
+                .clicked()
+            {
+                if local.method.is_some() {
+                    actions.push(Action::SetMethod(None));
+                }
+                if current != s {
+                    actions.push(Action::Edit(Command::SetSpace(s)));
+                }
             }
         }
     });
+    ui.label(
+        egui::RichText::new("baselines: iterative, no guarantee of the bounds or injectivity")
+            .small()
+            .weak(),
+    );
+    ui.horizontal_wrapped(|ui| {
+        for m in [
+            Method::Chen15,
+            Method::Lipman12,
+            Method::Aigerman13,
+            Method::Kovalsky15,
+        ] {
+            let chosen = local.method == Some(m);
+            if ui
+                .selectable_label(chosen, m.name())
+                .on_hover_text(method_help(m))
+                .clicked()
+                && !chosen
+            {
+                actions.push(Action::SetMethod(Some(m)));
+            }
+        }
+    });
+}
+
+fn method_help(m: Method) -> &'static str {
+    match m {
+        Method::Chen15 => {
+            "Chen & Weber 2015: harmonic, convexified constraints at the boundary samples around frames from the identity, 25 iterations; solved when a drag ends"
+        }
+        Method::Lipman12 => {
+            "Lipman 2012: convexified constraints per triangle around frames from the identity, 25 iterations; solved when a drag ends"
+        }
+        Method::Aigerman13 => {
+            "Aigerman & Lipman 2013: convex programs around the current Jacobians from the reference's, until they settle (300 at most); solved when a drag ends"
+        }
+        Method::Kovalsky15 => {
+            "Kovalsky et al. 2015: alternating projection onto the bounded-distortion Jacobians, 300 iterations at most; solved when a drag ends"
+        }
+    }
 }
 
 /// The bounds, by sliders and by text fields (submitted with Enter).
@@ -423,7 +478,10 @@ pub fn status_bar(state: &EditorState, local: &UiState, ui: &mut egui::Ui) {
         }
         Some(s) => {
             ui.horizontal_wrapped(|ui| {
-                ui.label(format!("space {}", s.space.name()));
+                match s.method {
+                    Some(m) => ui.label(format!("baseline {} (no guarantee)", m.name())),
+                    None => ui.label(format!("space {}", s.space.name())),
+                };
                 ui.separator();
                 ui.label(format!("solver {} · {} iterations", s.status, s.iterations));
                 ui.separator();
