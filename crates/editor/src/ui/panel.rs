@@ -183,7 +183,6 @@ fn space_section(
     });
     ui.label(
         egui::RichText::new("baselines: iterative, no guarantee of the bounds or injectivity")
-            .small()
             .weak(),
     );
     ui.horizontal_wrapped(|ui| {
