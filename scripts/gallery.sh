@@ -39,4 +39,14 @@ $bdh render assets/scenes/bar_bend.json --space lnu --sigma-min 0.5 --sigma-max 
 # A textured shape: the checkerboard carried by Lψ's map of the star pulled by its cage.
 $bdh render assets/scenes/star_cage_pull.json --space lpsi --quantity none --texture --cage \
   --size 480x360 --out "$out/star_texture.png" >/dev/null
+# The comparisons of the paper's Section 7 on the same two setups: the four baselines beside
+# the spaces (meshes of 3000 triangles so that the frame methods' 25 SOCPs stay short).
+$bdh compare assets/scenes/disk_zero.json --baselines --triangles 3000 --quantity sigma \
+  --colormap jet --size 300x260 --out "$scratch/zero_b" >/dev/null
+cp "$scratch/zero_b/compare.png" "$out/disk_zero_baselines.png"
+cp "$scratch/zero_b/compare.md" "$out/disk_zero_baselines.md"
+$bdh compare assets/scenes/bar_bend.json --baselines --triangles 3000 --size 300x260 \
+  --out "$scratch/bend_b" >/dev/null
+cp "$scratch/bend_b/compare.png" "$out/bend_baselines.png"
+cp "$scratch/bend_b/compare.md" "$out/bend_baselines.md"
 echo "wrote $(ls "$out" | wc -l) files into $out"

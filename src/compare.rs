@@ -13,8 +13,6 @@ use bdh_core::scene::Scene;
 use bdh_core::spaces::Space;
 
 use bdh_core::baselines::{self, Method};
-use bdh_core::distortion::PlDistortion;
-use bdh_render::Distortions;
 
 use crate::baseline::BaselineRun;
 use crate::picture::{self, LookArgs};
@@ -72,26 +70,8 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
             let start = Instant::now();
             let run = BaselineRun::compute(&args.input, &scene, method)?;
             let total_ms = start.elapsed().as_secs_f64() * 1e3;
-            let disc = &run.setup.discretization;
-            let bbox = disc.polygon.bounding_box();
-            let uv = scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
-            let tc = uv.coordinates(disc.mesh.vertices(), bbox, texture.unwrap_or((1, 1)));
-            let triangles = disc.mesh.triangles();
-            let pl = PlDistortion::new(disc.mesh.vertices(), &run.result.vertices, triangles);
-            let shot = picture::Shot {
-                name: &scene.name,
-                label: method.name(),
-                verdict: run.verdict(),
-                bounds: &run.setup.bounds,
-                cage: disc.cage.vertices(),
-                handle_vertices: &run.setup.handle_vertices,
-                deformed: &run.result.vertices,
-                tc: &tc,
-                triangles,
-                distortions: Distortions::of(&pl.triangles),
-                per_triangle: true,
-            };
-            let pixels = picture::draw(&mut gpu, &scene, base, &shot, &args.look)?;
+            let pixels =
+                picture::render_baseline(&mut gpu, &scene, base, &run, texture, &args.look)?;
             let file = format!("{}.png", method.name());
             picture::save_png(&args.out.join(&file), &pixels, (w, h))?;
             panels.push(pixels);

@@ -9,6 +9,9 @@ use bdh_core::scene::Scene;
 use bdh_render::glam::DVec2;
 use bdh_render::{Colormap, Distortions, Figure, Legend, MeshData, Offscreen, Quantity, Vertex};
 
+use bdh_core::distortion::PlDistortion;
+
+use crate::baseline::BaselineRun;
 use crate::project::{Outcome, Run};
 use crate::{Failure, bad_input};
 
@@ -153,6 +156,37 @@ pub(crate) fn render(
         triangles: &e.triangles,
         distortions: Distortions::of(&vertex_derivatives(run, out)),
         per_triangle: false,
+    };
+    draw(gpu, scene, base, &shot, look)
+}
+
+/// Renders a baseline's mesh map, flat-coloured per triangle, with `look`.
+pub(crate) fn render_baseline(
+    gpu: &mut Offscreen,
+    scene: &Scene,
+    base: &Path,
+    run: &BaselineRun,
+    texture: Option<(u32, u32)>,
+    look: &LookArgs,
+) -> Result<Vec<u8>, Failure> {
+    let disc = &run.setup.discretization;
+    let bbox = disc.polygon.bounding_box();
+    let uv = scene.texture.as_ref().map(|t| t.uv).unwrap_or_default();
+    let tc = uv.coordinates(disc.mesh.vertices(), bbox, texture.unwrap_or((1, 1)));
+    let triangles = disc.mesh.triangles();
+    let pl = PlDistortion::new(disc.mesh.vertices(), &run.result.vertices, triangles);
+    let shot = Shot {
+        name: &scene.name,
+        label: run.result.method.name(),
+        verdict: run.verdict(),
+        bounds: &run.setup.bounds,
+        cage: disc.cage.vertices(),
+        handle_vertices: &run.setup.handle_vertices,
+        deformed: &run.result.vertices,
+        tc: &tc,
+        triangles,
+        distortions: Distortions::of(&pl.triangles),
+        per_triangle: true,
     };
     draw(gpu, scene, base, &shot, look)
 }

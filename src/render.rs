@@ -6,9 +6,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::baseline::BaselineRun;
 use crate::picture::{self, LookArgs};
 use crate::project::{self, Outcome, Run};
-use crate::{Failure, SceneArgs, SpaceArg};
+use crate::{Failure, MethodArg, SceneArgs, SpaceArg};
 
 #[derive(clap::Args)]
 pub(crate) struct RenderArgs {
@@ -17,6 +18,10 @@ pub(crate) struct RenderArgs {
     /// Space to project through (overrides the scene).
     #[arg(long, value_enum)]
     space: Option<SpaceArg>,
+    /// Instead of a space, one of the methods the paper compares against (as `bdh project
+    /// --method`), drawn flat-coloured per triangle.
+    #[arg(long, value_enum, conflicts_with = "space")]
+    method: Option<MethodArg>,
     /// The PNG to write.
     #[arg(long)]
     out: PathBuf,
@@ -31,21 +36,41 @@ pub(crate) fn render(args: &RenderArgs) -> Result<(), Failure> {
     let texture = project::texture_size(&scene, base)?;
     // The adapter first: no projection is wasted on a machine that cannot draw.
     let mut gpu = picture::offscreen()?;
-    let run = Run::compute(&args.input, &scene)?;
-    let out = Outcome::of(&args.input, &scene, &run, texture)?;
-    let t = Instant::now();
-    let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
+    let t;
+    let (pixels, what, verdict) = match args.method {
+        Some(method) => {
+            let run = BaselineRun::compute(&args.input, &scene, crate::baseline::method(method))?;
+            t = Instant::now();
+            let pixels =
+                picture::render_baseline(&mut gpu, &scene, base, &run, texture, &args.look)?;
+            let what = format!(
+                "{} triangles, method {}",
+                run.result.report.mesh.triangles.count,
+                run.result.method.name()
+            );
+            (pixels, what, run.verdict())
+        }
+        None => {
+            let run = Run::compute(&args.input, &scene)?;
+            let out = Outcome::of(&args.input, &scene, &run, texture)?;
+            t = Instant::now();
+            let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
+            let what = format!(
+                "{} triangles, space {}",
+                out.exported.triangles.len(),
+                run.space.name()
+            );
+            (pixels, what, picture::verdict(&run, &out))
+        }
+    };
     let render_ms = t.elapsed().as_secs_f64() * 1e3;
     picture::save_png(&args.out, &pixels, args.look.size)?;
     println!(
-        "{}: {} × {} pixels, {} triangles, space {}, drawn in {render_ms:.0} ms on {}; {}",
+        "{}: {} × {} pixels, {what}, drawn in {render_ms:.0} ms on {}; {verdict}",
         args.out.display(),
         args.look.size.0,
         args.look.size.1,
-        out.exported.triangles.len(),
-        run.space.name(),
         gpu.adapter,
-        picture::verdict(&run, &out)
     );
     Ok(())
 }

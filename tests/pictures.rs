@@ -91,6 +91,28 @@ fn render_shows_where_the_reference_violates_a_bound_and_has_a_legend() {
     assert_eq!(below[1], 0, "H's result keeps σ_f ≥ 0.2: {below:?}");
 }
 
+/// `bdh render --method` draws a baseline's mesh map at the size asked for, with its verdict.
+#[test]
+fn render_draws_a_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("k.png");
+    let o = bdh(&[
+        "render",
+        "assets/scenes/disk_zero.json",
+        "--method",
+        "kovalsky15",
+        "--triangles",
+        "800",
+        "--size",
+        "200x180",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read_png(&png).dimensions(), (200, 180));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("not locally injective"));
+}
+
 #[test]
 fn render_refuses_a_bad_size_naming_it() {
     let o = bdh(&[
