@@ -63,9 +63,8 @@ impl BaselineRun {
                 baselines::chen15::project(disc, g, &input, solver, tolerance)
             }
             // A sparse SOCP as large as the mesh: clarabel.
-            Method::Lipman12 | Method::Aigerman13 => {
-                baselines::frames::project(method, &input, &clarabel, tolerance)
-            }
+            Method::Lipman12 => baselines::lipman12::project(&input, &clarabel, tolerance),
+            Method::Aigerman13 => baselines::aigerman13::project(&input, &clarabel, tolerance),
             Method::Kovalsky15 => baselines::kovalsky15::project(&input, tolerance)
                 .map_err(|e| bad_input(format!("kovalsky15: {e}")))?,
         };

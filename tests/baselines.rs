@@ -27,7 +27,9 @@ fn unconstrained<'a>(disc: &'a Discretization, reference: &'a [Complex64]) -> Ba
 fn run(method: Method, input: &BaselineInput<'_>) -> BaselineResult {
     match method {
         Method::Kovalsky15 => baselines::kovalsky15::project(input, 0.02).unwrap(),
-        _ => baselines::frames::project(method, input, &Clarabel::default(), 0.02),
+        Method::Lipman12 => baselines::lipman12::project(input, &Clarabel::default(), 0.02),
+        Method::Aigerman13 => baselines::aigerman13::project(input, &Clarabel::default(), 0.02),
+        Method::Chen15 => unreachable!("chen15 needs the discretization"),
     }
 }
 

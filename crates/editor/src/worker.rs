@@ -347,9 +347,8 @@ fn baseline(
         Method::Chen15 => {
             baselines::chen15::project(disc, g, &input, &bdh_core::ipm::Ipm::default(), tolerance)
         }
-        Method::Lipman12 | Method::Aigerman13 => {
-            baselines::frames::project(method, &input, &clarabel, tolerance)
-        }
+        Method::Lipman12 => baselines::lipman12::project(&input, &clarabel, tolerance),
+        Method::Aigerman13 => baselines::aigerman13::project(&input, &clarabel, tolerance),
         Method::Kovalsky15 => match baselines::kovalsky15::project(&input, tolerance) {
             Ok(r) => r,
             Err(message) => {

@@ -8,17 +8,18 @@
 //! - [`kovalsky15`]: Kovalsky, Galun & Lipman 2015, alternating projection between the
 //!   piecewise-linear maps (a prefactored linear solve) and the bounded-distortion set
 //!   (per-triangle, in closed form), with the isometric bounds added as in Section 7.
-//! - [`frames`]: the convexified bounded-distortion constraints of Lipman 2012 on each
-//!   triangle, around local frames, with the energy (32); [`Method::Lipman12`] starts its
-//!   frames from the identity and updates them from each result (25 iterations),
-//!   [`Method::Aigerman13`] (Aigerman & Lipman 2013, successive convex programs around the
-//!   current Jacobians) starts from the reference's and iterates until they stop changing.
+//! - [`lipman12`]: the convexified bounded-distortion constraints of Lipman 2012 on each
+//!   triangle, around local frames, with the energy (32); the frames start from the identity
+//!   and follow each result (25 iterations).
+//! - [`aigerman13`]: Aigerman & Lipman 2013, the same convex programs around the current
+//!   Jacobians, from the reference's, until the map stops changing.
 //!
 //! None of them guarantees the bounds or local injectivity: that is what the report measures.
 
+pub mod aigerman13;
 pub mod chen15;
-pub mod frames;
 pub mod kovalsky15;
+pub mod lipman12;
 
 use std::f64::consts::TAU;
 

@@ -1,15 +1,13 @@
-//! The frame methods on the mesh: Lipman 2012's convexification of the bounded-distortion
-//! constraints of each triangle around a local frame `e^{iθ}`,
+//! Lipman 2012, "Bounded distortion mapping spaces for triangular meshes": the convexification
+//! of the bounded-distortion constraints of each triangle around a local frame `e^{iθ}`,
 //!
 //! `|f_z̄| ≤ k Re(f_z e^{−iθ})`, `Re(f_z e^{−iθ}) − |f_z̄| ≥ σ`, `|f_z| + |f_z̄| ≤ Σ`
 //!
 //! (the last is convex as it is), with the energy (32) of Levi & Weber's Section 7,
 //! `Σ_j a_j (|f_z − g_z|² + |f_z̄ − g_z̄|²) + λ Σ_i |f(c_i) − f_i|²` over piecewise-linear maps.
 //! Each iteration is one SOCP; the frames of the next are the arguments of the result's `f_z`.
-//! [`Method::Lipman12`] starts from the identity's frames (θ = 0: always feasible when
-//! σ ≤ 1 ≤ Σ); [`Method::Aigerman13`] from the reference's, the successive convex
-//! approximations around the current Jacobians of Aigerman & Lipman 2013, whose first program
-//! may be empty where the reference flips triangles.
+//! Lipman's frames start from the identity (θ = 0: always feasible when σ ≤ 1 ≤ Σ), for 25
+//! iterations; [`super::aigerman13`] runs the same iteration from the reference's frames.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -28,8 +26,18 @@ const CONSTRAINT_WEIGHT: f64 = 1e3;
 /// diameter in an iteration.
 pub const TOLERANCE: f64 = 1e-5;
 
-/// Runs `method` (Lipman12 or Aigerman13) on `input` with `solver` for each SOCP.
+/// Runs the method on `input` with `solver` for each SOCP.
 pub fn project(
+    input: &BaselineInput<'_>,
+    solver: &dyn ConicSolver,
+    mesh_tolerance: f64,
+) -> BaselineResult {
+    iterate(Method::Lipman12, input, solver, mesh_tolerance)
+}
+
+/// The frame iteration of `method`: from the identity's frames for Lipman12, from the
+/// reference's for Aigerman13, at most [`Method::max_iterations`] SOCPs.
+pub(crate) fn iterate(
     method: Method,
     input: &BaselineInput<'_>,
     solver: &dyn ConicSolver,
