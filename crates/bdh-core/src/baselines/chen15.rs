@@ -15,7 +15,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use super::{BaselineInput, BaselineResult, BaselineStatus, InjectivityReport, Method};
+use super::{BaselineInput, BaselineResult, BaselineStatus, Method};
 use crate::conic::{Cone, ConicProblem, ConicSolver, Triplets};
 use crate::reference::ReferenceMap;
 use crate::spaces::Discretization;
@@ -80,11 +80,7 @@ pub fn project(
             .zip((c * &psi).iter())
             .map(|(a, b)| a + b.conj())
             .collect();
-        let moved = next
-            .iter()
-            .zip(&u)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
+        let moved = super::largest_move(&next, &u);
         u = next;
         frames = (&disc.d_a * &phi).iter().map(|z| z.arg()).collect();
         map = Some(crate::harmonic_map::HarmonicMap {
@@ -97,15 +93,17 @@ pub fn project(
             break;
         }
     }
-    BaselineResult {
-        method: Method::Chen15,
+    BaselineResult::measured(
+        Method::Chen15,
         status,
-        report: InjectivityReport::new(&disc.mesh, &u, input.bounds, mesh_tolerance),
-        vertices: u,
+        &disc.mesh,
+        u,
         map,
         iterations,
-        ms: start.elapsed().as_secs_f64() * 1e3,
-    }
+        start,
+        input.bounds,
+        mesh_tolerance,
+    )
 }
 
 /// The quadratic part of the SOCP in the real variables `[Re φ, Im φ, Re ψ, Im ψ]`:

@@ -13,8 +13,7 @@ use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 use super::{
-    BaselineInput, BaselineResult, BaselineStatus, InjectivityReport, Method, PlWirtinger,
-    project_bounded_distortion,
+    BaselineInput, BaselineResult, BaselineStatus, Method, PlWirtinger, project_bounded_distortion,
 };
 use crate::reference::laplacian::SparseCholesky;
 
@@ -81,13 +80,15 @@ pub fn project(input: &BaselineInput<'_>, mesh_tolerance: f64) -> Result<Baselin
         }
         iterations += 1;
     }
-    Ok(BaselineResult {
-        method: Method::Kovalsky15,
+    Ok(BaselineResult::measured(
+        Method::Kovalsky15,
         status,
-        report: InjectivityReport::new(mesh, &u, input.bounds, mesh_tolerance),
-        vertices: u,
-        map: None,
+        mesh,
+        u,
+        None,
         iterations,
-        ms: start.elapsed().as_secs_f64() * 1e3,
-    })
+        start,
+        input.bounds,
+        mesh_tolerance,
+    ))
 }

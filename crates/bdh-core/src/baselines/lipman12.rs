@@ -14,9 +14,7 @@ use std::time::Instant;
 
 use num_complex::Complex64;
 
-use super::{
-    BaselineInput, BaselineResult, BaselineStatus, InjectivityReport, Method, PlWirtinger,
-};
+use super::{BaselineInput, BaselineResult, BaselineStatus, Method, PlWirtinger};
 use crate::conic::{Cone, ConicProblem, ConicSolver, Triplets};
 
 /// Weight of the positional constraints (and of the anchor) per unit of the shape's area.
@@ -72,11 +70,7 @@ pub(crate) fn iterate(
         let next: Vec<Complex64> = (0..n)
             .map(|i| Complex64::new(solution.x[i], solution.x[n + i]))
             .collect();
-        let moved = next
-            .iter()
-            .zip(&u)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
+        let moved = super::largest_move(&next, &u);
         u = next;
         frames = (0..frames.len())
             .map(|j| w.at(mesh, j, &u).0.arg())
@@ -86,15 +80,17 @@ pub(crate) fn iterate(
             break;
         }
     }
-    BaselineResult {
+    BaselineResult::measured(
         method,
         status,
-        report: InjectivityReport::new(mesh, &u, input.bounds, mesh_tolerance),
-        vertices: u,
-        map: None,
+        mesh,
+        u,
+        None,
         iterations,
-        ms: start.elapsed().as_secs_f64() * 1e3,
-    }
+        start,
+        input.bounds,
+        mesh_tolerance,
+    )
 }
 
 /// The SOCP of one iteration. Variables `[X (n), Y (n), t (T)]`: the vertex positions

@@ -119,6 +119,40 @@ pub struct BaselineResult {
     pub report: InjectivityReport,
 }
 
+impl BaselineResult {
+    /// The result of `method` ending at `vertices`, measured against `bounds`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn measured(
+        method: Method,
+        status: BaselineStatus,
+        mesh: &Mesh,
+        vertices: Vec<Complex64>,
+        map: Option<crate::harmonic_map::HarmonicMap>,
+        iterations: usize,
+        start: std::time::Instant,
+        bounds: &Bounds,
+        mesh_tolerance: f64,
+    ) -> Self {
+        Self {
+            method,
+            status,
+            report: InjectivityReport::new(mesh, &vertices, bounds, mesh_tolerance),
+            vertices,
+            map,
+            iterations,
+            ms: start.elapsed().as_secs_f64() * 1e3,
+        }
+    }
+}
+
+/// The largest distance between corresponding points of `a` and `b`.
+pub(crate) fn largest_move(a: &[Complex64], b: &[Complex64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max)
+}
+
 /// Local injectivity and the bounds of a piecewise-linear map.
 #[derive(Debug, Clone)]
 pub struct InjectivityReport {
