@@ -206,7 +206,24 @@ fn newton(gamma: &CauchyFunction, start: Complex64, scale: f64) -> Complex64 {
     z
 }
 
-/// Zeros of `Γ` in triangle `tri`, splitting it where it holds more than one.
+/// How often a triangle holding several zeros is split before they are taken as one cluster
+/// at its centroid (a multiple zero stays one point however small the triangle).
+const SPLIT_DEPTH: u32 = 6;
+
+/// How often a triangle holding one zero is split when Newton leaves it: each split halves its
+/// size, so the zero is then placed to within 2⁻⁴⁰ of the mesh triangle's size.
+const LOCATE_DEPTH: u32 = 40;
+
+/// Whether `z` lies in triangle `tri` (either orientation), up to rounding.
+fn contains(tri: &[Complex64; 3], z: Complex64) -> bool {
+    let cross = |a: Complex64, b: Complex64| (a.conj() * b).im;
+    let area = cross(tri[1] - tri[0], tri[2] - tri[0]);
+    let slack = -1e-12 * area.abs();
+    (0..3).all(|k| cross(tri[(k + 1) % 3] - tri[k], z - tri[k]) * area.signum() >= slack)
+}
+
+/// Zeros of `Γ` in triangle `tri`, splitting it where it holds more than one, or where Newton
+/// from its centroid leaves it.
 fn zeros_in_triangle(
     gamma: &CauchyFunction,
     tri: [Complex64; 3],
@@ -229,9 +246,23 @@ fn zeros_in_triangle(
     }
     let c = (tri[0] + tri[1] + tri[2]) / 3.0;
     let size = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
-    if count == 1 || depth >= 6 {
+    if count == 1 {
+        // Newton from the centroid may run to another zero outside: then the triangle is
+        // split until Newton stays inside or the triangle is as small as the zero's position
+        // needs to be.
+        let z = newton(gamma, c, size);
+        if contains(&tri, z) {
+            out.push(z);
+            return;
+        }
+        if depth >= LOCATE_DEPTH {
+            out.push(c);
+            return;
+        }
+    } else if depth >= SPLIT_DEPTH {
         for _ in 0..count {
-            out.push(newton(gamma, c, size));
+            let z = newton(gamma, c, size);
+            out.push(if contains(&tri, z) { z } else { c });
         }
         return;
     }
@@ -643,6 +674,32 @@ mod tests {
             .filter(|&i| (ex.theta[i] - ex.theta[i - 1]).abs() > 1.0)
             .count();
         assert_eq!(jumps, 1);
+    }
+
+    /// Newton from the triangle's centroid runs to the zero outside (nearer the centroid): the
+    /// zero inside is found by splitting, and lies in the triangle.
+    #[test]
+    fn a_zero_is_located_in_its_triangle_when_newton_runs_out() {
+        let (_, cage, _) = disk();
+        let (z0, z1) = (c(0.45, 0.02), c(0.3, 0.28));
+        let s = z0 + z1;
+        let gamma = derivative_of(&cage, |z| z * z * z / 3.0 - s * z * z / 2.0 + z0 * z1 * z);
+        let tri = [c(0.0, 0.0), c(0.5, 0.0), c(0.0, 0.5)];
+        assert_eq!(count_zeros(&gamma, &tri), Some(1));
+        let centroid = (tri[0] + tri[1] + tri[2]) / 3.0;
+        let wandered = newton(&gamma, centroid, 0.3);
+        assert!(
+            !contains(&tri, wandered),
+            "the setup: Newton leaves ({wandered})"
+        );
+        let mut out = Vec::new();
+        zeros_in_triangle(&gamma, tri, 0, &mut out);
+        assert_eq!(out.len(), 1);
+        // Γ is the Cauchy coordinates' approximation of g' on the disk's cage: its zero is near z0.
+        assert!(
+            contains(&tri, out[0]) && (out[0] - z0).norm() < 5e-3,
+            "{out:?}"
+        );
     }
 
     #[test]
