@@ -247,3 +247,28 @@ fn compare_adds_the_baselines() {
     assert_eq!(row["iterations"], r["iterations"]);
     assert!(out.join("kovalsky15.png").exists() && out.join("chen15.png").exists());
 }
+
+/// Kovalsky's iteration tests convergence on fitted iterates only: a reference already within
+/// the bounds whose constraint is elsewhere (the identity, its one handle moved) is carried to
+/// the constraint, not returned as it was.
+#[test]
+fn kovalsky_meets_the_constraints_of_a_reference_within_the_bounds() {
+    let disc = discretize(&disk(32), 32, 100, vec![c(0.2, 0.1)]);
+    let reference = disc.mesh.vertices().to_vec();
+    let v = disc.mesh.extra_vertices()[0];
+    let target = reference[v as usize] + c(0.1, -0.05);
+    let handles = [bdh_core::spaces::l_psi::PositionalConstraint { vertex: v, target }];
+    let input = BaselineInput {
+        handles: &handles,
+        ..unconstrained(&disc, &reference)
+    };
+    let r = run(Method::Kovalsky15, &input);
+    assert_eq!(r.status, BaselineStatus::Converged);
+    assert!(r.iterations >= 1);
+    assert!(
+        (r.vertices[v as usize] - target).norm() < 1e-3,
+        "{}",
+        r.vertices[v as usize]
+    );
+    assert!(r.report.locally_injective() && r.report.mesh.holds);
+}

@@ -4,8 +4,9 @@
 //! Levi & Weber's Section 7 adds them), and the piecewise-linear maps, by the least-squares
 //! fit `min_u Σ_j a_j (|f_z(u) − P_j|² + |f_z̄(u) − Q_j|²) + λ Σ_i |u(c_i) − f_i|²` whose normal
 //! matrix (half the cotangent stiffness matrix, plus the constraints) is factored once. It starts
-//! at the reference, over-relaxes each step ([`RELAXATION`]), and stops when every triangle lies
-//! in the set within the tolerance, or at the iteration cap.
+//! at the reference, over-relaxes each step after the first ([`RELAXATION`]), and stops when a
+//! fitted iterate has every triangle in the set and the constraints met within the tolerance,
+//! or at the iteration cap.
 
 use std::time::Instant;
 
@@ -44,6 +45,8 @@ pub fn project(input: &BaselineInput<'_>, mesh_tolerance: f64) -> Result<Baselin
     }
     let factor = SparseCholesky::factor(n, &entries)?;
     let mut u = input.reference.to_vec();
+    let (lo, hi) = crate::polygon::bounding_box(mesh.vertices());
+    let diameter = (hi - lo).norm();
     let mut status = BaselineStatus::IterationLimit;
     let mut iterations = 0;
     let mut last = f64::INFINITY;
@@ -59,20 +62,31 @@ pub fn project(input: &BaselineInput<'_>, mesh_tolerance: f64) -> Result<Baselin
                 (pa, pb)
             })
             .collect();
-        let r = w.fit_vector(mesh, &targets);
-        let mut rhs = DMatrix::from_fn(n, 2, |i, c| if c == 0 { r[i].re } else { r[i].im });
-        if worst <= TOLERANCE {
+        // Only a fitted iterate is a piecewise-linear map that meets the constraints: the
+        // reference itself is not one.
+        let pinned_error = pinned
+            .iter()
+            .map(|&(v, t)| (u[v] - t).norm())
+            .fold(0.0, f64::max);
+        if iterations > 0 && worst <= TOLERANCE && pinned_error <= TOLERANCE * diameter {
             status = BaselineStatus::Converged;
             break;
         }
+        let r = w.fit_vector(mesh, &targets);
+        let mut rhs = DMatrix::from_fn(n, 2, |i, c| if c == 0 { r[i].re } else { r[i].im });
         for &(v, target) in &pinned {
             rhs[(v, 0)] += weight * target.re;
             rhs[(v, 1)] += weight * target.im;
         }
         let x = factor.solve(&rhs);
         // Over-relaxed: the step from u to the fit is stretched by ω while the distance to the
-        // set falls, and taken plainly for one step after it rose.
-        let omega = if worst < last { RELAXATION } else { 1.0 };
+        // set falls, and taken plainly for one step after it rose, and for the first (from the
+        // reference, which need not meet the constraints, to the first fit).
+        let omega = if iterations > 0 && worst < last {
+            RELAXATION
+        } else {
+            1.0
+        };
         last = worst;
         for (i, ui) in u.iter_mut().enumerate() {
             let fit = Complex64::new(x[(i, 0)], x[(i, 1)]);

@@ -192,9 +192,24 @@ impl InjectivityReport {
 
 /// The turning number of the closed polyline through `deformed[loop_[i]]`: the sum of its
 /// exterior angles over `2π`.
+/// Image points that coincide with the previous one are skipped (their edge has no
+/// direction); a polyline of fewer than three distinct points turns 0 times.
 pub fn turning_number(loop_: &[u32], deformed: &[Complex64]) -> i64 {
-    let n = loop_.len();
-    let p = |i: usize| deformed[loop_[i % n] as usize];
+    let mut points: Vec<Complex64> = Vec::with_capacity(loop_.len());
+    for &v in loop_ {
+        let p = deformed[v as usize];
+        if points.last() != Some(&p) {
+            points.push(p);
+        }
+    }
+    while points.len() > 1 && points.first() == points.last() {
+        points.pop();
+    }
+    let n = points.len();
+    if n < 3 {
+        return 0;
+    }
+    let p = |i: usize| points[i % n];
     let turn: f64 = (0..n)
         .map(|i| {
             let (a, b) = (p(i + 1) - p(i), p(i + 2) - p(i + 1));
@@ -438,5 +453,7 @@ mod tests {
             .collect();
         let order: Vec<u32> = (0..16).collect();
         assert_eq!(turning_number(&order, &twice), 2);
+        // A repeated image point is skipped, not a NaN.
+        assert_eq!(turning_number(&[0, 1, 1, 2, 3], &square), 1);
     }
 }
