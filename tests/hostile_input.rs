@@ -55,10 +55,12 @@ fn ring(n: usize, radius: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn cases() -> Vec<(&'static str, Input, &'static str)> {
+/// A case: its name, what it feeds `bdh`, and a fragment of the message it must give.
+type Case = (&'static str, Input, &'static str);
+
+/// Malformed shape files and shapes beyond the limits.
+fn shape_cases() -> Vec<Case> {
     use Input::*;
-    let s = |v: Value| Scene(v.to_string());
-    let base = scene();
     let huge_polygon: Vec<[f64; 2]> = ring(25_000, 1.0);
     let mut big_file = b"[[0,0],[1,0],[0,1]]".to_vec();
     big_file.resize(33 << 20, b' ');
@@ -163,6 +165,15 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
             Shape("big.json", big_file),
             "the file's size in bytes is 34603008, above the limit of 33554432",
         ),
+    ]
+}
+
+/// Malformed scenes.
+fn scene_cases() -> Vec<Case> {
+    use Input::*;
+    let s = |v: Value| Scene(v.to_string());
+    let base = scene();
+    vec![
         // Scenes.
         (
             "wrong format",
@@ -209,6 +220,15 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
             s(with(base.clone(), &["mesh", "triangles"], json!(0))),
             "at least 1",
         ),
+    ]
+}
+
+/// Scenes beyond the limits.
+fn limit_cases() -> Vec<Case> {
+    use Input::*;
+    let s = |v: Value| Scene(v.to_string());
+    let base = scene();
+    vec![
         (
             "a billion triangles",
             s(with(
@@ -254,6 +274,15 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
             )),
             "the estimated memory of the Cauchy matrices",
         ),
+    ]
+}
+
+/// Scenes with invalid values: handles, anchors and bounds.
+fn value_cases() -> Vec<Case> {
+    use Input::*;
+    let s = |v: Value| Scene(v.to_string());
+    let base = scene();
+    vec![
         (
             "too many handles",
             s(with(
@@ -331,6 +360,13 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
             )),
             "cannot read",
         ),
+    ]
+}
+
+/// Command-line values out of range.
+fn argument_cases() -> Vec<Case> {
+    use Input::*;
+    vec![
         // Arguments.
         (
             "k above 1 on the command line",
@@ -360,11 +396,24 @@ fn cases() -> Vec<(&'static str, Input, &'static str)> {
     ]
 }
 
+fn cases() -> Vec<Case> {
+    [
+        shape_cases(),
+        scene_cases(),
+        limit_cases(),
+        value_cases(),
+        argument_cases(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
 #[test]
 fn every_malformed_input_and_limit_is_refused_with_a_message() {
     let dir = tempfile::tempdir().unwrap();
     let cases = cases();
-    assert!(cases.len() >= 30);
+    assert_eq!(cases.len(), 45, "every group of cases runs");
     let mut failures = Vec::new();
     for (i, (kind, input, needle)) in cases.into_iter().enumerate() {
         let out = match input {
