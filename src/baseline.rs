@@ -50,24 +50,13 @@ impl BaselineRun {
             bounds: &setup.bounds,
             anchor: disc.tree.root as usize,
         };
-        let tolerance = args.mesh_tolerance;
         let (ipm, clarabel) = (bdh_core::ipm::Ipm::default(), Clarabel::default());
-        let result = match method {
-            // Few dense columns and a cone per sample: the structure the interior-point method
-            // is made for.
-            Method::Chen15 => {
-                let solver: &dyn bdh_core::conic::ConicSolver = match args.solver {
-                    SolverArg::Ipm => &ipm,
-                    SolverArg::Clarabel => &clarabel,
-                };
-                baselines::chen15::project(disc, g, &input, solver, tolerance)
-            }
-            // A sparse SOCP as large as the mesh: clarabel.
-            Method::Lipman12 => baselines::lipman12::project(&input, &clarabel, tolerance),
-            Method::Aigerman13 => baselines::aigerman13::project(&input, &clarabel, tolerance),
-            Method::Kovalsky15 => baselines::kovalsky15::project(&input, tolerance)
-                .map_err(|e| bad_input(format!("kovalsky15: {e}")))?,
+        let solver: &dyn bdh_core::conic::ConicSolver = match args.solver {
+            SolverArg::Ipm => &ipm,
+            SolverArg::Clarabel => &clarabel,
         };
+        let result = baselines::run(method, disc, g, &input, solver, args.mesh_tolerance)
+            .map_err(bad_input)?;
         Ok(Self {
             setup_ms,
             reference,
@@ -122,7 +111,7 @@ pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let scene = load_scene(input_args, None)?;
     let base = input_args.scene.parent().unwrap_or(Path::new("."));
     let texture = texture_size(&scene, base)?;
-    let method = method(args.method.expect("a method"));
+    let method = method(args.choice.method.expect("a method"));
     let run = BaselineRun::compute(input_args, &scene, method)?;
     let (disc, reference, result, setup_ms) = (
         &run.setup.discretization,

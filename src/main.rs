@@ -142,10 +142,9 @@ struct SceneArgs {
     mesh_tolerance: f64,
 }
 
+/// The space to project through, or a baseline instead (`project` and `render`).
 #[derive(Args)]
-struct ProjectArgs {
-    #[command(flatten)]
-    input: SceneArgs,
+struct Choice {
     /// Space to project through (overrides the scene).
     #[arg(long, value_enum)]
     space: Option<SpaceArg>,
@@ -154,6 +153,14 @@ struct ProjectArgs {
     /// 2015, Lipman 2012, Aigerman & Lipman 2013, Kovalsky et al. 2015.
     #[arg(long, value_enum, conflicts_with = "space")]
     method: Option<MethodArg>,
+}
+
+#[derive(Args)]
+struct ProjectArgs {
+    #[command(flatten)]
+    input: SceneArgs,
+    #[command(flatten)]
+    choice: Choice,
     /// Write the deformed mesh here (OBJ with `vt` by the scene's texture convention, else the
     /// source positions normalised to the bounding box).
     #[arg(long)]
@@ -219,7 +226,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Mesh(args) => mesh(&args),
-        Command::Project(args) if args.method.is_some() => baseline::project(&args),
+        Command::Project(args) if args.choice.method.is_some() => baseline::project(&args),
         Command::Project(args) => project::project(&args),
         Command::Render(args) => render::render(&args),
         Command::Compare(args) => compare::compare(&args),

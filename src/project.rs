@@ -19,7 +19,7 @@ use crate::{Failure, ProjectArgs, SceneArgs, SolverArg, SpaceArg, bad_input};
 /// `bdh project`.
 pub(crate) fn project(args: &ProjectArgs) -> Result<(), Failure> {
     let total = Instant::now();
-    let scene = load_scene(&args.input, args.space)?;
+    let scene = load_scene(&args.input, args.choice.space)?;
     let base = args.input.scene.parent().unwrap_or(Path::new("."));
     let texture = texture_size(&scene, base)?;
     let run = Run::compute(&args.input, &scene)?;

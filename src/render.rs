@@ -9,19 +9,15 @@ use std::time::Instant;
 use crate::baseline::BaselineRun;
 use crate::picture::{self, LookArgs};
 use crate::project::{self, Outcome, Run};
-use crate::{Failure, MethodArg, SceneArgs, SpaceArg};
+use crate::{Choice, Failure, SceneArgs};
 
 #[derive(clap::Args)]
 pub(crate) struct RenderArgs {
     #[command(flatten)]
     input: SceneArgs,
-    /// Space to project through (overrides the scene).
-    #[arg(long, value_enum)]
-    space: Option<SpaceArg>,
-    /// Instead of a space, one of the methods the paper compares against (as `bdh project
-    /// --method`), drawn flat-coloured per triangle.
-    #[arg(long, value_enum, conflicts_with = "space")]
-    method: Option<MethodArg>,
+    /// A baseline is drawn flat-coloured per triangle.
+    #[command(flatten)]
+    choice: Choice,
     /// The PNG to write.
     #[arg(long)]
     out: PathBuf,
@@ -31,13 +27,13 @@ pub(crate) struct RenderArgs {
 
 /// `bdh render`.
 pub(crate) fn render(args: &RenderArgs) -> Result<(), Failure> {
-    let scene = project::load_scene(&args.input, args.space)?;
+    let scene = project::load_scene(&args.input, args.choice.space)?;
     let base = args.input.scene.parent().unwrap_or(Path::new("."));
     let texture = project::texture_size(&scene, base)?;
     // The adapter first: no projection is wasted on a machine that cannot draw.
     let mut gpu = picture::offscreen()?;
     let t;
-    let (pixels, what, verdict) = match args.method {
+    let (pixels, what, verdict) = match args.choice.method {
         Some(method) => {
             let run = BaselineRun::compute(&args.input, &scene, crate::baseline::method(method))?;
             t = Instant::now();

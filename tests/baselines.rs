@@ -24,13 +24,13 @@ fn unconstrained<'a>(disc: &'a Discretization, reference: &'a [Complex64]) -> Ba
     }
 }
 
-fn run(method: Method, input: &BaselineInput<'_>) -> BaselineResult {
-    match method {
-        Method::Kovalsky15 => baselines::kovalsky15::project(input, 0.02).unwrap(),
-        Method::Lipman12 => baselines::lipman12::project(input, &Clarabel::default(), 0.02),
-        Method::Aigerman13 => baselines::aigerman13::project(input, &Clarabel::default(), 0.02),
-        Method::Chen15 => unreachable!("chen15 needs the discretization"),
-    }
+fn run(
+    method: Method,
+    disc: &Discretization,
+    g: &dyn ReferenceMap,
+    input: &BaselineInput<'_>,
+) -> BaselineResult {
+    baselines::run(method, disc, g, input, &Clarabel::default(), 0.02).unwrap()
 }
 
 /// `(z − 0.05)²` on the disk: its derivative vanishes at 0.05, and the projection methods keep
@@ -45,7 +45,7 @@ fn projection_methods_keep_the_singular_vertex_and_the_spaces_remove_it() {
     let reference = g.eval_many(disc.mesh.vertices());
     let input = unconstrained(&disc, &reference);
     for method in [Method::Kovalsky15, Method::Aigerman13] {
-        let r = run(method, &input);
+        let r = run(method, &disc, &g, &input);
         eprintln!(
             "{}: {} after {} iterations, {} flipped, {} branch vertices, turning number {}",
             method.name(),
@@ -107,7 +107,7 @@ fn frames_from_the_identity_lose_the_rotation_that_l_nu_keeps() {
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
     let reference = g.eval_many(disc.mesh.vertices());
     let input = unconstrained(&disc, &reference);
-    let r = run(Method::Lipman12, &input);
+    let r = run(Method::Lipman12, &disc, &g, &input);
     let pl = |u: &[Complex64]| PlMap::new(disc.mesh.vertices(), u, disc.mesh.triangles());
     let (want, got) = (axis_turn(&g), axis_turn(&pl(&r.vertices)));
     eprintln!(
@@ -262,7 +262,8 @@ fn kovalsky_meets_the_constraints_of_a_reference_within_the_bounds() {
         handles: &handles,
         ..unconstrained(&disc, &reference)
     };
-    let r = run(Method::Kovalsky15, &input);
+    let g = bdh_core::harmonic_map::HarmonicMap::identity(disc.cage.vertices());
+    let r = run(Method::Kovalsky15, &disc, &g, &input);
     assert_eq!(r.status, BaselineStatus::Converged);
     assert!(r.iterations >= 1);
     assert!(

@@ -342,22 +342,15 @@ fn baseline(
         anchor: disc.tree.root as usize,
     };
     let tolerance = bdh_core::export::ExportSettings::default().tolerance;
-    let clarabel = bdh_core::conic::Clarabel::default();
-    let result = match method {
-        Method::Chen15 => {
-            baselines::chen15::project(disc, g, &input, &bdh_core::ipm::Ipm::default(), tolerance)
+    let ipm = bdh_core::ipm::Ipm::default();
+    let result = match baselines::run(method, disc, g, &input, &ipm, tolerance) {
+        Ok(r) => r,
+        Err(message) => {
+            return Outcome::Failed {
+                generation: req.generation,
+                message,
+            };
         }
-        Method::Lipman12 => baselines::lipman12::project(&input, &clarabel, tolerance),
-        Method::Aigerman13 => baselines::aigerman13::project(&input, &clarabel, tolerance),
-        Method::Kovalsky15 => match baselines::kovalsky15::project(&input, tolerance) {
-            Ok(r) => r,
-            Err(message) => {
-                return Outcome::Failed {
-                    generation: req.generation,
-                    message,
-                };
-            }
-        },
     };
     let (source, triangles) = (disc.mesh.vertices(), disc.mesh.triangles());
     let pl = bdh_core::distortion::PlDistortion::new(source, &result.vertices, triangles);

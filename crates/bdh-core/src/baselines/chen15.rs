@@ -7,8 +7,8 @@
 //!
 //! minimising the energy (32) of Levi & Weber's Section 7 over the interior samples B (each
 //! weighted by its triangle's area) plus the positional constraints. The frames start at the
-//! identity (θ = 0) and follow the arguments of the result's `Φ'`, for 25 iterations or until
-//! the map stops changing.
+//! identity (θ = 0) and follow the arguments of the result's `Φ'`, for the paper's iteration
+//! count ([`Method::max_iterations`]) or until the map stops changing.
 
 use std::time::Instant;
 

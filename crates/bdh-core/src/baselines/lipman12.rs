@@ -6,8 +6,8 @@
 //! (the last is convex as it is), with the energy (32) of Levi & Weber's Section 7,
 //! `Σ_j a_j (|f_z − g_z|² + |f_z̄ − g_z̄|²) + λ Σ_i |f(c_i) − f_i|²` over piecewise-linear maps.
 //! Each iteration is one SOCP; the frames of the next are the arguments of the result's `f_z`.
-//! Lipman's frames start from the identity (θ = 0: always feasible when σ ≤ 1 ≤ Σ), for 25
-//! iterations; [`super::aigerman13`] runs the same iteration from the reference's frames.
+//! Lipman's frames start from the identity (θ = 0: always feasible when σ ≤ 1 ≤ Σ), for the
+//! paper's iteration count ([`Method::max_iterations`]); [`super::aigerman13`] runs the same iteration from the reference's frames.
 
 use std::collections::BTreeMap;
 use std::time::Instant;

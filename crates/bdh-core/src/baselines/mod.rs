@@ -10,7 +10,7 @@
 //!   (per-triangle, in closed form), with the isometric bounds added as in Section 7.
 //! - [`lipman12`]: the convexified bounded-distortion constraints of Lipman 2012 on each
 //!   triangle, around local frames, with the energy (32); the frames start from the identity
-//!   and follow each result (25 iterations).
+//!   and follow each result, for the paper's iteration count ([`Method::max_iterations`]).
 //! - [`aigerman13`]: Aigerman & Lipman 2013, the same convex programs around the current
 //!   Jacobians, from the reference's, until the map stops changing.
 //!
@@ -82,6 +82,29 @@ impl BaselineInput<'_> {
                 .collect()
         }
     }
+}
+
+/// Runs `method` on `input` (whose mesh, reference and bounds are those of `disc` and `g`).
+/// Chen15's programs have few dense columns and a cone per sample, the structure of the spaces'
+/// programs: they go through `solver`. The mesh methods' programs are sparse and as large as
+/// the mesh: clarabel's.
+pub fn run(
+    method: Method,
+    disc: &crate::spaces::Discretization,
+    g: &dyn crate::reference::ReferenceMap,
+    input: &BaselineInput<'_>,
+    solver: &dyn crate::conic::ConicSolver,
+    mesh_tolerance: f64,
+) -> Result<BaselineResult, String> {
+    let clarabel = crate::conic::Clarabel::default();
+    Ok(match method {
+        Method::Chen15 => chen15::project(disc, g, input, solver, mesh_tolerance),
+        Method::Lipman12 => lipman12::project(input, &clarabel, mesh_tolerance),
+        Method::Aigerman13 => aigerman13::project(input, &clarabel, mesh_tolerance),
+        Method::Kovalsky15 => {
+            kovalsky15::project(input, mesh_tolerance).map_err(|e| format!("kovalsky15: {e}"))?
+        }
+    })
 }
 
 /// How a baseline ended.

@@ -114,7 +114,12 @@ pub(super) fn grown_start(
     Some(crate::conic::StartPoint { x, s, z })
 }
 
-/// The initial working set of a solve: the samples where `|g_z|` comes within 10% of σ or Σ and
+/// A sample starts in the working set when `|g_z|` is within this factor of σ or Σ: wider
+/// starts more constraints at once, narrower leaves more for constraint generation to add.
+const INITIAL_BAND: f64 = 1.1;
+
+/// The initial working set of a solve: the samples where `|g_z|` comes within the factor
+/// [`INITIAL_BAND`] of σ or Σ and
 /// those where the bounds were active, replaced by the carried restart point's set where that
 /// covers them (the drag restarts), else by the samples with a centre where those cover them
 /// and are not too many more (the chords apply: [`crate::spaces::working_set::adopt_set`]).
@@ -127,7 +132,7 @@ pub(super) fn initial_set(
     let mut start = vec![false; na];
     for (i, gz) in refs.gz_a.iter().enumerate() {
         let r = gz.norm();
-        start[i] = r < 1.1 * bounds.sigma || r > bounds.big_sigma / 1.1;
+        start[i] = r < INITIAL_BAND * bounds.sigma || r > bounds.big_sigma / INITIAL_BAND;
     }
     for &i in hint.active.iter() {
         if i < na {
