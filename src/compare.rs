@@ -45,6 +45,7 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| bad_input(format!("cannot make {}: {e}", args.out.display())))?;
     let mut gpu = picture::offscreen()?;
+    let image = picture::texture_image(&scene, base, &args.look)?;
     let (w, h) = args.look.size;
     let mut panels = Vec::new();
     let mut rows = Vec::new();
@@ -54,7 +55,7 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
         let run = Run::compute(&args.input, &scene)?;
         let out = Outcome::of(&args.input, &scene, &run, texture)?;
         let total_ms = start.elapsed().as_secs_f64() * 1e3;
-        let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
+        let pixels = picture::render(&mut gpu, &scene, image.as_ref(), &run, &out, &args.look)?;
         let file = format!("{}.png", space_file(space));
         picture::save_png(&args.out.join(&file), &pixels, (w, h))?;
         panels.push(pixels);
@@ -70,8 +71,14 @@ pub(crate) fn compare(args: &CompareArgs) -> Result<(), Failure> {
             let start = Instant::now();
             let run = BaselineRun::compute(&args.input, &scene, method)?;
             let total_ms = start.elapsed().as_secs_f64() * 1e3;
-            let pixels =
-                picture::render_baseline(&mut gpu, &scene, base, &run, texture, &args.look)?;
+            let pixels = picture::render_baseline(
+                &mut gpu,
+                &scene,
+                image.as_ref(),
+                &run,
+                texture,
+                &args.look,
+            )?;
             let file = format!("{}.png", method.name());
             picture::save_png(&args.out.join(&file), &pixels, (w, h))?;
             panels.push(pixels);

@@ -7,7 +7,9 @@ use std::path::Path;
 use bdh_core::Complex64;
 use bdh_core::scene::Scene;
 use bdh_render::glam::DVec2;
-use bdh_render::{Colormap, Distortions, Figure, Legend, MeshData, Offscreen, Quantity, Vertex};
+use bdh_render::{
+    Colormap, Distortions, Figure, Legend, MeshData, Offscreen, Quantity, TextureImage, Vertex,
+};
 
 use bdh_core::distortion::PlDistortion;
 
@@ -138,7 +140,7 @@ pub(crate) struct Shot<'a> {
 pub(crate) fn render(
     gpu: &mut Offscreen,
     scene: &Scene,
-    base: &Path,
+    image: Option<&TextureImage>,
     run: &Run,
     out: &Outcome,
     look: &LookArgs,
@@ -157,14 +159,14 @@ pub(crate) fn render(
         distortions: Distortions::of(&vertex_derivatives(run, out)),
         per_triangle: false,
     };
-    draw(gpu, scene, base, &shot, look)
+    draw(gpu, scene, image, &shot, look)
 }
 
 /// Renders a baseline's mesh map, flat-coloured per triangle, with `look`.
 pub(crate) fn render_baseline(
     gpu: &mut Offscreen,
     scene: &Scene,
-    base: &Path,
+    image: Option<&TextureImage>,
     run: &BaselineRun,
     texture: Option<(u32, u32)>,
     look: &LookArgs,
@@ -188,7 +190,7 @@ pub(crate) fn render_baseline(
         distortions: Distortions::of(&pl.triangles),
         per_triangle: true,
     };
-    draw(gpu, scene, base, &shot, look)
+    draw(gpu, scene, image, &shot, look)
 }
 
 /// The mesh of `shot` as the pipeline draws it: shared vertices, or three of its own per
@@ -225,7 +227,7 @@ fn mesh_data(shot: &Shot<'_>, values: &[f32]) -> MeshData {
 pub(crate) fn draw(
     gpu: &mut Offscreen,
     scene: &Scene,
-    base: &Path,
+    image: Option<&TextureImage>,
     shot: &Shot<'_>,
     look: &LookArgs,
 ) -> Result<Vec<u8>, Failure> {
@@ -244,22 +246,7 @@ pub(crate) fn draw(
     };
     let values = quantity.map_or(&[][..], |q| q.values(&shot.distortions));
     let mesh = mesh_data(shot, values);
-    let image = match (&scene.texture, look.texture) {
-        (Some(t), true) => {
-            let path = t.path(base);
-            let rgba = image::open(&path)
-                .map_err(|e| bad_input(format!("texture: cannot read {}: {e}", path.display())))?
-                .to_rgba8();
-            Some(bdh_render::TextureImage {
-                width: rgba.width(),
-                height: rgba.height(),
-                rgba: rgba.into_raw(),
-                version: 1,
-            })
-        }
-        _ => None,
-    };
-    let texture = match (look.texture, &image) {
+    let texture = match (look.texture, image) {
         (false, _) => bdh_render::TextureMode::None,
         (true, None) => bdh_render::TextureMode::Checkerboard,
         (true, Some(_)) => bdh_render::TextureMode::Image,
@@ -290,7 +277,7 @@ pub(crate) fn draw(
         triangles: shot.triangles,
         colormap: quantity.map(|_| colormap),
         texture,
-        image: image.as_ref(),
+        image,
         legend: quantity.map(|q| Legend {
             label: q.label().to_owned(),
             range: q.range(bounds),
@@ -303,6 +290,28 @@ pub(crate) fn draw(
     };
     let (pixels, _) = figure.render(gpu).map_err(render_failure)?;
     Ok(pixels)
+}
+
+/// The scene's texture image when `look` asks for it (read once, for every picture of a run);
+/// `None` without one, when the checkerboard stands in.
+pub(crate) fn texture_image(
+    scene: &Scene,
+    base: &Path,
+    look: &LookArgs,
+) -> Result<Option<TextureImage>, Failure> {
+    let (Some(t), true) = (&scene.texture, look.texture) else {
+        return Ok(None);
+    };
+    let path = t.path(base);
+    let rgba = image::open(&path)
+        .map_err(|e| bad_input(format!("texture: cannot read {}: {e}", path.display())))?
+        .to_rgba8();
+    Ok(Some(TextureImage {
+        width: rgba.width(),
+        height: rgba.height(),
+        rgba: rgba.into_raw(),
+        version: 1,
+    }))
 }
 
 /// Exit 5: nothing could be drawn (no adapter, no device, a picture too large or too small).

@@ -32,13 +32,20 @@ pub(crate) fn render(args: &RenderArgs) -> Result<(), Failure> {
     let texture = project::texture_size(&scene, base)?;
     // The adapter first: no projection is wasted on a machine that cannot draw.
     let mut gpu = picture::offscreen()?;
+    let image = picture::texture_image(&scene, base, &args.look)?;
     let t;
     let (pixels, what, verdict) = match args.choice.method {
         Some(method) => {
             let run = BaselineRun::compute(&args.input, &scene, crate::baseline::method(method))?;
             t = Instant::now();
-            let pixels =
-                picture::render_baseline(&mut gpu, &scene, base, &run, texture, &args.look)?;
+            let pixels = picture::render_baseline(
+                &mut gpu,
+                &scene,
+                image.as_ref(),
+                &run,
+                texture,
+                &args.look,
+            )?;
             let what = format!(
                 "{} triangles, method {}",
                 run.result.report.mesh.triangles.count,
@@ -50,7 +57,7 @@ pub(crate) fn render(args: &RenderArgs) -> Result<(), Failure> {
             let run = Run::compute(&args.input, &scene)?;
             let out = Outcome::of(&args.input, &scene, &run, texture)?;
             t = Instant::now();
-            let pixels = picture::render(&mut gpu, &scene, base, &run, &out, &args.look)?;
+            let pixels = picture::render(&mut gpu, &scene, image.as_ref(), &run, &out, &args.look)?;
             let what = format!(
                 "{} triangles, space {}",
                 out.exported.triangles.len(),

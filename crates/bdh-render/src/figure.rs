@@ -153,8 +153,7 @@ impl Figure<'_> {
             height: h,
             font: &font,
         };
-        let size = fit_text(&font, &self.caption, 14.0, w as f32 - 16.0);
-        text.draw(&self.caption, 8.0, 19.0, size, [20, 20, 20]);
+        draw_caption(&mut text, &self.caption, w as f32 - 16.0);
         if let Some(legend) = &self.legend {
             draw_legend(
                 &mut text,
@@ -328,6 +327,30 @@ fn draw_legend(text: &mut Text<'_>, legend: &Legend, map: Colormap, top: u32) {
         [60, 60, 60],
     );
 }
+
+/// The caption on one line, or, where that would need letters smaller than [`MIN_CAPTION`]
+/// pixels, on two lines split at the ` · ` nearest its middle.
+fn draw_caption(text: &mut Text<'_>, caption: &str, width: f32) {
+    let ink = [20, 20, 20];
+    let size = fit_text(text.font, caption, 14.0, width);
+    let split = caption
+        .match_indices(" · ")
+        .map(|(i, _)| i)
+        .min_by_key(|&i| i.abs_diff(caption.len() / 2));
+    match split {
+        Some(i) if size < MIN_CAPTION => {
+            let (first, second) = (&caption[..i], &caption[i + " · ".len()..]);
+            let size = fit_text(text.font, first, 11.0, width)
+                .min(fit_text(text.font, second, 11.0, width));
+            text.draw(first, 8.0, 12.0, size, ink);
+            text.draw(second, 8.0, 25.0, size, ink);
+        }
+        _ => text.draw(caption, 8.0, 19.0, size, ink),
+    }
+}
+
+/// The smallest letters a one-line caption is set in, in pixels.
+const MIN_CAPTION: f32 = 9.0;
 
 /// The largest size up to `size` at which `s` fits in `width` pixels.
 fn fit_text(font: &FontRef<'_>, s: &str, size: f32, width: f32) -> f32 {

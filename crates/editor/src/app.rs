@@ -441,7 +441,7 @@ impl EditorApp {
                 .map(|(i, &v)| vertex(i, v))
                 .collect();
             let indices = s.triangles.iter().flatten().copied().collect();
-            (vertices, indices, render::edge_list(&s.triangles))
+            (vertices, indices, s.edges.clone())
         };
         let version = self.state.mesh.version.wrapping_add(1);
         self.state.mesh = Arc::new(MeshData {

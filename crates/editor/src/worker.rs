@@ -43,6 +43,9 @@ pub struct Solution {
     pub source: Vec<[f32; 2]>,
     pub deformed: Vec<[f32; 2]>,
     pub triangles: Vec<[u32; 3]>,
+    /// The line list of the triangles' edges, each shared edge once (made here, off the UI
+    /// thread).
+    pub edges: Vec<u32>,
     /// The smooth map's distortion at each vertex.
     pub per_vertex: Distortions,
     /// Each triangle's affine map's distortion (what an exported OBJ carries).
@@ -365,6 +368,7 @@ fn baseline(
         source: source.iter().map(|&z| c32(z)).collect(),
         deformed: result.vertices.iter().map(|&z| c32(z)).collect(),
         triangles: triangles.to_vec(),
+        edges: bdh_render::edge_list(triangles),
         per_vertex,
         per_triangle,
         mesh_certificate: r.mesh.describe(),
@@ -508,6 +512,7 @@ fn solve(
         method: None,
         source: source.iter().map(|&z| c32(z)).collect(),
         deformed: deformed.iter().map(|&z| c32(z)).collect(),
+        edges: bdh_render::edge_list(&triangles),
         triangles,
         per_vertex,
         per_triangle,

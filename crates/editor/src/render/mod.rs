@@ -8,7 +8,7 @@ use egui_wgpu::wgpu;
 
 pub use bdh_render::{
     Colormap, MeshBuffers, MeshData, MeshPipeline, SHADER, TextureImage, TextureMode, Vertex, View,
-    colormap, edge_list,
+    colormap,
 };
 
 /// What egui's callback resources hold for us.
