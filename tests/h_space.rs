@@ -5,7 +5,7 @@
 use bdh_core::conic::ConicSolver;
 use bdh_core::distortion::Bounds;
 use bdh_core::harmonic_map::HarmonicMap;
-use bdh_core::spaces::{ReferenceSamples, h};
+use bdh_core::spaces::{ReferenceSamples, WarmStart, h};
 use bdh_core::{Complex64, c};
 
 mod common;
@@ -38,7 +38,7 @@ fn bent_bar_far_outside_the_bounds_is_brought_inside() {
             "{}",
             reference.describe()
         );
-        let p = h::project(&mut disc, &g, &bounds, solver);
+        let p = h::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver);
         let r = assert_holds(&p);
         assert!(r.certificate.boundary.count >= 3000);
         assert_eq!(r.certificate.bad_angle_vertices, 0);
@@ -59,7 +59,7 @@ fn vanishing_derivative_is_repaired() {
         let g = square_with_a_zero(disc.cage.vertices());
         let bounds = PAPER_BOUNDS;
         assert!(!disc.certify_reference(&g, &bounds).certificate.bounds_hold);
-        let p = h::project(&mut disc, &g, &bounds, solver);
+        let p = h::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver);
         assert_holds(&p);
     }
 }
@@ -75,7 +75,7 @@ fn k_zero_gives_a_conformal_map() {
             big_sigma: 5.0,
             k: 0.0,
         };
-        let p = h::project(&mut disc, &g, &bounds, solver);
+        let p = h::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver);
         let r = assert_holds(&p);
         assert!(
             r.certificate.boundary.k_max < 1e-6,
@@ -104,7 +104,7 @@ fn reference_inside_the_bounds_comes_back_unchanged() {
             big_sigma: 5.0,
             k: 0.7,
         };
-        let p = h::project(&mut disc, &g, &bounds, solver);
+        let p = h::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver);
         let r = assert_holds(&p);
         assert_eq!(p.resampling_rounds, 0);
         let expect = g.eval_many(disc.mesh.vertices());
@@ -120,7 +120,7 @@ fn reference_inside_the_bounds_comes_back_unchanged() {
         let mut disc = discretize(&bar(), 50, 300, vec![c(3.0, 0.5)]);
         let g = bent_bar(disc.cage.vertices(), 270.0, 0.0);
         assert!(disc.certify_reference(&g, &bounds).certificate.bounds_hold);
-        let p = h::project(&mut disc, &g, &bounds, solver);
+        let p = h::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver);
         let r = assert_holds(&p);
         let expect = g.eval_many(disc.mesh.vertices());
         let err = r
@@ -190,7 +190,13 @@ mod feasibility {
                 big_sigma: sigma * ratio,
                 k,
             };
-            let p = h::project(&mut disc, &g, &bounds, solver.as_ref());
+            let p = h::project(
+                &mut disc,
+                &mut WarmStart::default(),
+                &g,
+                &bounds,
+                solver.as_ref(),
+            );
             let r = p
                 .result
                 .as_ref()
@@ -389,7 +395,13 @@ fn a_spike_between_samples_is_resampled_until_proved() {
     // The reference: k 0.9 at its spike, within the bounds at every sample.
     let at_samples = disc.certify_reference(&g, &bounds).certificate;
     assert!(at_samples.bounds_hold, "{}", at_samples.describe());
-    let p = h::project(&mut disc, &g, &bounds, &bdh_core::ipm::Ipm::default());
+    let p = h::project(
+        &mut disc,
+        &mut WarmStart::default(),
+        &g,
+        &bounds,
+        &bdh_core::ipm::Ipm::default(),
+    );
     let r = assert_holds(&p);
     let first = p.rounds.first().unwrap();
     assert_eq!(

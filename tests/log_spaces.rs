@@ -4,7 +4,9 @@
 use bdh_core::conic::Clarabel;
 use bdh_core::distortion::Bounds;
 use bdh_core::spaces::l_psi::PositionalConstraint;
-use bdh_core::spaces::{self, Discretization, ProjectedMap, Projection, Space, l_nu, l_psi};
+use bdh_core::spaces::{
+    self, Discretization, ProjectedMap, Projection, Space, WarmStart, l_nu, l_psi,
+};
 use bdh_core::{Complex64, c};
 
 mod common;
@@ -51,8 +53,15 @@ fn square_with_a_zero_on_the_disk() {
         assert!((input_turns - 2.0).abs() < 1e-6, "{input_turns}");
         let mut disc2 = disc.clone();
         for p in [
-            l_nu::project(&mut disc, &g, &bounds, solver),
-            l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+            l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
+            l_psi::project(
+                &mut disc2,
+                &mut WarmStart::default(),
+                &g,
+                &[],
+                &bounds,
+                solver,
+            ),
         ] {
             assert_eq!(p.diagnostics.zeros.len(), 1, "{:?}", p.diagnostics);
             assert!(
@@ -93,8 +102,15 @@ fn bent_bar_keeps_its_rotation() {
         let gdir = (g.eval(far[1]) - g.eval(far[0])).arg();
         let mut disc2 = disc.clone();
         for p in [
-            l_nu::project(&mut disc, &g, &bounds, solver),
-            l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+            l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
+            l_psi::project(
+                &mut disc2,
+                &mut WarmStart::default(),
+                &g,
+                &[],
+                &bounds,
+                solver,
+            ),
         ] {
             let r = holds(&p);
             let fdir = (r.vertices[b] - r.vertices[a]).arg();
@@ -255,10 +271,11 @@ fn interactive_tolerances_keep_the_optimum_and_the_bounds() {
         }
     }
     for space in [Space::H, Space::Lnu, Space::Lpsi] {
-        let mut d = disc.clone();
+        let (mut d, mut warm) = (disc.clone(), WarmStart::default());
         for degrees in [300.0, 301.0, 302.0] {
             let g = bent_bar(d.cage.vertices(), degrees, 0.3);
-            let p = spaces::project(space, &mut d, &g, &[], &bounds, &interactive).unwrap();
+            let p = spaces::project_warm(space, &mut d, &mut warm, &g, &[], &bounds, &interactive)
+                .unwrap();
             holds(&p);
         }
     }
@@ -283,8 +300,15 @@ mod feasibility {
             let (mut disc, mut disc2) = (disc.clone(), disc.clone());
             let solver = solver.as_ref();
             for p in [
-                l_nu::project(&mut disc, &g, &bounds, solver),
-                l_psi::project(&mut disc2, &g, &[], &bounds, solver),
+                l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
+                l_psi::project(
+                    &mut disc2,
+                    &mut WarmStart::default(),
+                    &g,
+                    &[],
+                    &bounds,
+                    solver,
+                ),
             ] {
                 let r = p.result.as_ref().unwrap_or_else(|| {
                     panic!("{backend} {:?} {bounds:?}: {:?}", p.space, p.status)
@@ -351,6 +375,7 @@ fn lpsi_on_a_stretched_sheared_bar_needs_no_fallback() {
     };
     let p = l_psi::project(
         &mut disc,
+        &mut WarmStart::default(),
         &g,
         &[],
         &PAPER_BOUNDS,
@@ -377,7 +402,13 @@ fn lnu_with_sigma_equal_to_big_sigma_solves_on_chords() {
         big_sigma: 1.0,
         k: 0.3,
     };
-    let p = l_nu::project(&mut disc, &g, &bounds, &bdh_core::ipm::Ipm::default());
+    let p = l_nu::project(
+        &mut disc,
+        &mut WarmStart::default(),
+        &g,
+        &bounds,
+        &bdh_core::ipm::Ipm::default(),
+    );
     holds(&p);
     assert!(
         p.solves
@@ -415,11 +446,17 @@ fn a_tiny_k_is_kept_to_its_relative_tolerance() {
     ] {
         let mut disc = disc.clone();
         let p = match space {
-            bdh_core::spaces::Space::H => {
-                bdh_core::spaces::h::project(&mut disc, &g, &bounds, &ipm)
+            bdh_core::spaces::Space::H => bdh_core::spaces::h::project(
+                &mut disc,
+                &mut WarmStart::default(),
+                &g,
+                &bounds,
+                &ipm,
+            ),
+            bdh_core::spaces::Space::Lnu => {
+                l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, &ipm)
             }
-            bdh_core::spaces::Space::Lnu => l_nu::project(&mut disc, &g, &bounds, &ipm),
-            _ => l_psi::project(&mut disc, &g, &[], &bounds, &ipm),
+            _ => l_psi::project(&mut disc, &mut WarmStart::default(), &g, &[], &bounds, &ipm),
         };
         let r = holds(&p);
         let cert = &r.certificate;
@@ -432,8 +469,8 @@ fn a_tiny_k_is_kept_to_its_relative_tolerance() {
     }
 }
 
-/// A result need not depend on the drag's history: g1 projected fresh, and g1 projected after
-/// `start_fresh` on the discretization a hard g2 left (its projection needed resampling rounds:
+/// A result need not depend on the drag's history: g1 projected fresh, and g1 projected from
+/// nothing (uniform samples, a new `WarmStart`) on the discretization a hard g2 left (its projection needed resampling rounds:
 /// added samples and a tightening margin), give the same vertices within 1e-6 of the shape's
 /// diameter, in every space. (A drag's updates carry them instead, for speed, and do depend on
 /// the path.)
@@ -458,17 +495,20 @@ fn a_fresh_start_does_not_depend_on_the_drag_before_it() {
     let diameter = 6.0f64.hypot(1.0);
     let mut resampled = Vec::new();
     for space in [Space::H, Space::Lnu, Space::Lpsi] {
-        let project = |disc: &mut Discretization, g: &bdh_core::harmonic_map::HarmonicMap| {
-            bdh_core::spaces::project(space, disc, g, &[], &bounds, &ipm).unwrap()
+        let project = |(disc, warm): &mut (Discretization, WarmStart),
+                       g: &bdh_core::harmonic_map::HarmonicMap| {
+            bdh_core::spaces::project_warm(space, disc, warm, g, &[], &bounds, &ipm).unwrap()
         };
-        let fresh = project(&mut disc.clone(), &g1);
-        let mut dragged = disc.clone();
+        let fresh = project(&mut (disc.clone(), WarmStart::default()), &g1);
+        let mut dragged = (disc.clone(), WarmStart::default());
         project(&mut dragged, &g1);
         let hard = project(&mut dragged, &g2);
         if hard.resampling_rounds >= 1 && hard.margin > 0.0 {
             resampled.push(space);
         }
-        dragged.start_fresh();
+        // From nothing again: the uniform samples and nothing carried.
+        dragged.0.reset_samples();
+        dragged.1 = WarmStart::default();
         let back = project(&mut dragged, &g1);
         let (a, b) = (&holds(&fresh).vertices, &holds(&back).vertices);
         let gap = a

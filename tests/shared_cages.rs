@@ -73,6 +73,7 @@ fn every_shared_scene_projects_through_h() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let p = h::project(
             &mut setup.discretization,
+            &mut bdh_core::spaces::WarmStart::default(),
             setup.reference.as_ref(),
             &setup.bounds,
             &Clarabel::default(),

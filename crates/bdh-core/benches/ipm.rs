@@ -17,7 +17,9 @@ use std::hint::black_box;
 use bdh_core::conic::{Clarabel, ConicProblem, ConicSolver};
 use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::ipm::Ipm;
-use bdh_core::spaces::{self, Discretization, Projection, ReferenceSamples, Space, h, l_psi};
+use bdh_core::spaces::{
+    self, Discretization, Projection, ReferenceSamples, Space, WarmStart, h, l_psi,
+};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 #[path = "bend.rs"]
@@ -29,21 +31,31 @@ fn bent(g: &HarmonicMap, degrees: f64) -> HarmonicMap {
     bent_map(&g.cage, degrees)
 }
 
+/// A discretization with what the last projection on it left for the next (a drag's state, as
+/// the editor's worker keeps it).
+type Dragged = (Discretization, WarmStart);
+
+/// A discretization with nothing carried: the next projection is one from nothing.
+fn fresh(disc: &Discretization) -> Dragged {
+    (disc.clone(), WarmStart::default())
+}
+
 /// A projection with the default tolerances (1e-8).
-fn project(space: Space, d: &mut Discretization, g: &HarmonicMap) -> Projection {
+fn project(space: Space, d: &mut Dragged, g: &HarmonicMap) -> Projection {
     project_with(space, d, g, &Ipm::default())
 }
 
 /// A drag's update as the editor's worker makes it: the interactive tolerances
 /// ([`Ipm::interactive`]), and the certificate at the samples without the boundary proof (the
 /// projection a drag ends on proves).
-fn drag(space: Space, d: &mut Discretization, g: &HarmonicMap) -> Projection {
-    d.settings.prove = false;
+fn drag(space: Space, d: &mut Dragged, g: &HarmonicMap) -> Projection {
+    d.0.settings.prove = false;
     project_with(space, d, g, &Ipm::default().interactive())
 }
 
-fn project_with(space: Space, d: &mut Discretization, g: &HarmonicMap, ipm: &Ipm) -> Projection {
-    spaces::project(space, d, g, &[], &BOUNDS, ipm).expect("a space that projects")
+fn project_with(space: Space, d: &mut Dragged, g: &HarmonicMap, ipm: &Ipm) -> Projection {
+    spaces::project_warm(space, &mut d.0, &mut d.1, g, &[], &BOUNDS, ipm)
+        .expect("a space that projects")
 }
 
 fn describe(p: &Projection, ms: f64) -> String {
@@ -70,8 +82,8 @@ fn describe(p: &Projection, ms: f64) -> String {
 
 /// The discretization a projection of the bend leaves behind, warm for the next drag (as the
 /// editor leaves it: with the interactive tolerances).
-fn warmed(space: Space, disc: &Discretization, g: &HarmonicMap) -> Discretization {
-    let mut d = disc.clone();
+fn warmed(space: Space, disc: &Discretization, g: &HarmonicMap) -> Dragged {
+    let mut d = fresh(disc);
     drag(space, &mut d, g);
     d
 }
@@ -162,7 +174,7 @@ fn space_drags(
 ) {
     for space in [Space::H, Space::Lpsi] {
         let name = space.name();
-        let p = project(space, &mut disc.clone(), g);
+        let p = project(space, &mut fresh(disc), g);
         eprintln!(
             "{name} projection cage {cage} |A| {samples}: {:?}, {} rounds, {:?}, solves {:?}",
             p.status,
@@ -175,7 +187,7 @@ fn space_drags(
         );
         group.bench_function(format!("{name}_projection_cage{cage}_a{samples}"), |b| {
             b.iter_batched(
-                || disc.clone(),
+                || fresh(disc),
                 |mut d| project(space, &mut d, g),
                 BatchSize::LargeInput,
             )
@@ -187,7 +199,7 @@ fn space_drags(
         let p = drag(space, &mut warm.clone(), &moved);
         eprintln!(
             "{name} drag cage {cage} |A| {samples} (now {}): {}",
-            warm.a.len(),
+            warm.0.a.len(),
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );
         group.bench_function(format!("{name}_drag_cage{cage}_a{samples}"), |b| {
@@ -305,7 +317,7 @@ fn scaling() {
         let p = drag(Space::H, &mut warm.clone(), &bent(&g, 331.0));
         eprintln!(
             "scaling h drag cage 50 |A| {samples} (now {}) triangles {}: {}",
-            warm.a.len(),
+            warm.0.a.len(),
             disc.mesh.triangles().len(),
             describe(&p, start.elapsed().as_secs_f64() * 1e3)
         );

@@ -11,7 +11,7 @@ use bdh_core::argument;
 use bdh_core::conic::{Clarabel, ConicSolver};
 use bdh_core::harmonic_map::HarmonicMap;
 use bdh_core::reference::ReferenceMap;
-use bdh_core::spaces::{Discretization, ReferenceSamples, h, l_nu, l_psi};
+use bdh_core::spaces::{Discretization, ReferenceSamples, WarmStart, h, l_nu, l_psi};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 #[path = "bend.rs"]
@@ -27,7 +27,13 @@ fn h_projection(c: &mut Criterion) {
         let problem = h::socp_problem(&disc, &refs, &BOUNDS);
         let sol = Clarabel::default().solve(&problem);
         let mut d = disc.clone();
-        let p = h::project(&mut d, &g, &BOUNDS, &Clarabel::default());
+        let p = h::project(
+            &mut d,
+            &mut WarmStart::default(),
+            &g,
+            &BOUNDS,
+            &Clarabel::default(),
+        );
         eprintln!(
             "h cage {cage} |A| {samples}: socp {} iterations {:.1} ms; projection {:?}, {} rounds, {:?}, solves {:?}",
             sol.iterations,
@@ -46,7 +52,15 @@ fn h_projection(c: &mut Criterion) {
         group.bench_function(format!("projection_cage{cage}_a{samples}"), |b| {
             b.iter_batched(
                 || disc.clone(),
-                |mut d| h::project(&mut d, &g, &BOUNDS, &Clarabel::default()),
+                |mut d| {
+                    h::project(
+                        &mut d,
+                        &mut WarmStart::default(),
+                        &g,
+                        &BOUNDS,
+                        &Clarabel::default(),
+                    )
+                },
                 BatchSize::LargeInput,
             )
         });
@@ -76,11 +90,24 @@ fn log_spaces(c: &mut Criterion) {
             (
                 "lpsi",
                 (|d: &mut Discretization, g: &HarmonicMap| {
-                    l_psi::project(d, g, &[], &BOUNDS, &Clarabel::default())
+                    l_psi::project(
+                        d,
+                        &mut WarmStart::default(),
+                        g,
+                        &[],
+                        &BOUNDS,
+                        &Clarabel::default(),
+                    )
                 }) as fn(&mut Discretization, &HarmonicMap) -> _,
             ),
             ("lnu", |d: &mut Discretization, g: &HarmonicMap| {
-                l_nu::project(d, g, &BOUNDS, &Clarabel::default())
+                l_nu::project(
+                    d,
+                    &mut WarmStart::default(),
+                    g,
+                    &BOUNDS,
+                    &Clarabel::default(),
+                )
             }),
         ] {
             let mut d = disc.clone();

@@ -17,7 +17,7 @@ use std::time::Instant;
 use bdh_core::Complex64;
 use bdh_core::baselines::{self, BaselineInput, Method};
 use bdh_core::scene::{ReferenceCache, Scene, SceneSetup};
-use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space};
+use bdh_core::spaces::{self, Discretization, ProjectionSettings, Space, WarmStart};
 pub use bdh_render::Distortions;
 
 /// What the UI asks for.
@@ -26,8 +26,8 @@ pub struct Request {
     pub generation: u64,
     pub scene: Scene,
     pub base: PathBuf,
-    /// Project as from nothing ([`Discretization::start_fresh`]): every request but a drag's
-    /// updates, so that what stays on screen does not depend on the drag's path.
+    /// Project as from nothing (A back to its uniform samples, no [`WarmStart`]): every request
+    /// but a drag's updates, so that what stays on screen does not depend on the drag's path.
     pub fresh: bool,
     /// Run this baseline instead of the scene's space.
     pub method: Option<Method>,
@@ -121,7 +121,7 @@ impl Worker {
         std::thread::Builder::new()
             .name("bdh-worker".into())
             .spawn(move || {
-                let mut cache: Option<(String, PathBuf, Discretization)> = None;
+                let mut cache: Option<Kept> = None;
                 let mut references = ReferenceCache::default();
                 while let Ok(mut req) = requests.recv() {
                     counters.received.fetch_add(1, Ordering::Relaxed);
@@ -190,19 +190,29 @@ fn describe(certificate: &bdh_core::certificate::Certificate, req: &Request) -> 
     }
 }
 
+/// The discretization the worker keeps between requests on the same shape, with what a drag's
+/// last projection left for the next.
+struct Kept {
+    /// [`setup_key`] of the scenes it serves, and their folder.
+    key: String,
+    base: PathBuf,
+    disc: Discretization,
+    warm: WarmStart,
+}
+
 /// The scene's set-up: from scratch where the shape-dependent part of the scene changed (kept
 /// in `cache` for the next request), else on the kept discretization.
 fn scene_setup(
     req: &Request,
     key: &str,
-    cache: &mut Option<(String, PathBuf, Discretization)>,
+    cache: &mut Option<Kept>,
     references: &mut ReferenceCache,
     stats: &Stats,
 ) -> Result<SceneSetup, String> {
     match cache {
-        Some((k, b, disc)) if *k == key && *b == req.base => req
+        Some(kept) if kept.key == key && kept.base == req.base => req
             .scene
-            .setup_on(disc.clone(), references)
+            .setup_on(kept.disc.clone(), references)
             .map_err(|e| e.to_string()),
         _ => {
             let s = req
@@ -210,7 +220,12 @@ fn scene_setup(
                 .setup_cached(&req.base, ProjectionSettings::default(), references)
                 .map_err(|e| e.to_string())?;
             stats.setups.fetch_add(1, Ordering::Relaxed);
-            *cache = Some((key.to_owned(), req.base.clone(), s.discretization.clone()));
+            *cache = Some(Kept {
+                key: key.to_owned(),
+                base: req.base.clone(),
+                disc: s.discretization.clone(),
+                warm: WarmStart::default(),
+            });
             Ok(s)
         }
     }
@@ -435,7 +450,7 @@ fn vertex_means(per_triangle: &Distortions, triangles: &[[u32; 3]], n: usize) ->
 
 fn solve(
     req: &Request,
-    cache: &mut Option<(String, PathBuf, Discretization)>,
+    cache: &mut Option<Kept>,
     references: &mut ReferenceCache,
     cancel: &Arc<AtomicBool>,
     stats: &Stats,
@@ -459,8 +474,13 @@ fn solve(
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
+    // What the last projection of the drag left; a fresh request starts from nothing.
+    let mut warm = match cache.as_mut() {
+        Some(kept) if !req.fresh => std::mem::take(&mut kept.warm),
+        _ => WarmStart::default(),
+    };
     if req.fresh {
-        disc.start_fresh();
+        disc.reset_samples();
     }
     // A drag's updates are checked at the samples; the projection it ends on is proved.
     disc.settings.prove = req.fresh;
@@ -480,7 +500,15 @@ fn solve(
             start,
         );
     }
-    let projection = spaces::project(req.scene.space, &mut disc, g, &handles, &bounds, &solver);
+    let projection = spaces::project_warm(
+        req.scene.space,
+        &mut disc,
+        &mut warm,
+        g,
+        &handles,
+        &bounds,
+        &solver,
+    );
     let mesh = &disc.mesh;
     let Some(Shown {
         deformed,
@@ -545,11 +573,11 @@ fn solve(
         sent_at: Instant::now(),
     };
     // The samples added by resampling and the warm start stay for the next drag.
-    if let Some((k, b, cached)) = cache.as_mut()
-        && *k == key
-        && *b == req.base
+    if let Some(kept) = cache.as_mut()
+        && kept.key == key
+        && kept.base == req.base
     {
-        *cached = disc;
+        (kept.disc, kept.warm) = (disc, warm);
     }
     Outcome::Done(Box::new(solution))
 }
@@ -624,7 +652,7 @@ mod tests {
                 if !fresh {
                     let cage = cache
                         .as_ref()
-                        .map(|c: &(String, PathBuf, Discretization)| c.2.cage.vertices().to_vec());
+                        .map(|c: &Kept| c.disc.cage.vertices().to_vec());
                     let index = (random() * home.len() as f64) as usize % home.len();
                     let now = doc.cage_targets().unwrap()[index];
                     let target = [

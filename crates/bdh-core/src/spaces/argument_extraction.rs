@@ -107,6 +107,7 @@ pub(crate) fn gamma_at_samples(
 /// zeros are returned for what the space does after the loop.
 pub(crate) fn project_log_space(
     disc: &mut Discretization,
+    carried: &mut WarmStart,
     g: &dyn ReferenceMap,
     bounds: &Bounds,
     space: Space,
@@ -122,6 +123,7 @@ pub(crate) fn project_log_space(
     let zeros = ReferenceZeros::new(disc, g);
     let mut p = project_with_resampling(
         disc,
+        carried,
         g,
         bounds,
         space,

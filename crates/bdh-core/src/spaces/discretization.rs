@@ -20,7 +20,6 @@ use crate::mesh::{Mesh, SpanningTree};
 use crate::polygon::Polygon;
 use crate::reference::ReferenceMap;
 use crate::samples::BoundarySamples;
-use working_set::WarmStart;
 
 /// Interior samples of Lν's `E_ν` (24) per real degree of freedom of `ν` (`2n` for a cage of `n`
 /// vertices), at most [`INTERIOR_SUBSAMPLE_MAX`] in all: more moves the objective less from its
@@ -34,6 +33,12 @@ pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;
 /// few per vertex the bounds imposed at A leave the boundary between samples uncontrolled
 /// (rounds of adding samples then chase violations from one gap to the next).
 pub const MIN_SAMPLES_PER_CAGE_VERTEX: usize = 3;
+
+/// A [`Discretization::samples_id`] no discretization has had before in this process.
+fn next_samples_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
 
 /// Everything a projection needs that depends only on the shape, cage, mesh and samples.
 #[derive(Debug, Clone)]
@@ -81,8 +86,10 @@ pub struct Discretization {
     /// weights sum to |B|).
     pub interior_weights: Vec<f64>,
     pub(crate) log_bases: LogSpaceBases,
-    /// What the last projection left for the next (see [`working_set`]).
-    pub warm: WarmStart,
+    /// Names the current sample sets (A and the interior subsample S): a new value, unique in
+    /// the process, whenever either changes, so that a [`working_set::WarmStart`] left on
+    /// other samples is not taken for these.
+    pub samples_id: u64,
     /// The skip tests of the zero search for `Γ` of order `Value` and `First`, built on first
     /// use (they depend on mesh and cage only).
     pub(crate) skip_tests: [std::sync::OnceLock<Arc<crate::argument::SkipTest>>; 2],
@@ -160,7 +167,7 @@ impl Discretization {
             interior_subsample,
             interior_weights,
             log_bases: LogSpaceBases::default(),
-            warm: WarmStart::default(),
+            samples_id: next_samples_id(),
             skip_tests: Default::default(),
         }
     }
@@ -199,15 +206,6 @@ impl Discretization {
                 ))
             })
             .clone()
-    }
-
-    /// Forgets what earlier projections left: A back to the uniform samples and no warm start
-    /// (no margin, working sets or restart points), so that the next projection is a fresh
-    /// one's, whatever came before. A drag's projections carry these for speed, and their
-    /// results depend on the drag's path; the editor ends each drag with a fresh projection.
-    pub fn start_fresh(&mut self) {
-        self.reset_samples();
-        self.warm = WarmStart::default();
     }
 
     /// A back to the uniform samples of the settings (dropping those added by resampling).
@@ -298,7 +296,7 @@ impl Discretization {
         self.psi_basis = PsiBasis::new(&self.d_a, &self.gram_b, self.b.len());
         self.log_basis = std::sync::OnceLock::new();
         self.log_bases = LogSpaceBases::default();
-        self.warm.samples_changed();
+        self.samples_id = next_samples_id();
     }
 
     /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
@@ -311,7 +309,7 @@ impl Discretization {
         };
         self.log_bases = LogSpaceBases::default();
         // Lν's carried problem and restart point are of the old subsample.
-        self.warm.samples_changed();
+        self.samples_id = next_samples_id();
     }
 
     /// The basis of `l` in H's fit (15): `Re l(A) = u ξ` with orthonormal `u`.

@@ -212,15 +212,19 @@ fn solve_once(
     })
 }
 
-/// Algorithm 1 with the certificate and resampling rounds. `disc` keeps the samples added to A.
+/// Algorithm 1 with the certificate and resampling rounds, starting from what `warm` carries
+/// (a drag's last projection) and leaving there what the next may start from. `disc` keeps the
+/// samples added to A.
 pub fn project(
     disc: &mut Discretization,
+    warm: &mut WarmStart,
     g: &dyn ReferenceMap,
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
     super::project_with_resampling(
         disc,
+        warm,
         g,
         bounds,
         Space::H,

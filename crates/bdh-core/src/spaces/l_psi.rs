@@ -341,9 +341,10 @@ fn solve_once(
 }
 
 /// Algorithm 3 with the certificate and resampling rounds; `handles` are the positional
-/// constraints `c_i -> f_i` (mesh vertices).
+/// constraints `c_i -> f_i` (mesh vertices). `warm` as in [`super::h::project`].
 pub fn project(
     disc: &mut Discretization,
+    warm: &mut WarmStart,
     g: &dyn ReferenceMap,
     handles: &[PositionalConstraint],
     bounds: &Bounds,
@@ -351,6 +352,7 @@ pub fn project(
 ) -> Projection {
     project_log_space(
         disc,
+        warm,
         g,
         bounds,
         Space::Lpsi,

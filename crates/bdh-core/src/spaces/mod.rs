@@ -2,7 +2,8 @@
 //!
 //! [`Discretization`] holds everything that depends only on the shape, the cage, the mesh and
 //! the sample sets; a projection (one drag) only evaluates the reference, solves, and
-//! multiplies. Files: `discretization`, `bases` (real form, reduced bases), `bounds`,
+//! multiplies. What one projection of a drag leaves for the next (working sets, restart points,
+//! the margin) is a [`WarmStart`] that the caller keeps ([`project_warm`]). Files: `discretization`, `bases` (real form, reduced bases), `bounds`,
 //! `resampling` (the loop every space runs), `projection` (result types), `log_fit` (15),
 //! `psi_step` (29), `l1_energy` (23), `argument_extraction` (Algorithm 4's glue), and the
 //! spaces `h`, `l_nu`, `l_psi` with their shared `working_set`.
@@ -21,6 +22,8 @@ pub mod h;
 pub mod l_nu;
 pub mod l_psi;
 pub mod working_set;
+
+pub use working_set::WarmStart;
 
 pub(crate) use argument_extraction::*;
 pub(crate) use bases::*;
@@ -151,8 +154,9 @@ impl ProjectionSettings {
     }
 }
 
-/// Projects `g` through `space` (`None` for [`Space::None`]); `handles` are the positional
-/// constraints, which Lψ imposes and every space's diagnostics measure.
+/// Projects `g` through `space` from nothing (`None` for [`Space::None`]); `handles` are the
+/// positional constraints, which Lψ imposes and every space's diagnostics measure. `disc` keeps
+/// the samples added to A; what the solves leave for a next projection is dropped.
 pub fn project(
     space: Space,
     disc: &mut Discretization,
@@ -161,10 +165,32 @@ pub fn project(
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Option<Projection> {
+    project_warm(
+        space,
+        disc,
+        &mut WarmStart::default(),
+        g,
+        handles,
+        bounds,
+        solver,
+    )
+}
+
+/// [`project`] as one step of a drag: it starts from what `warm` carries (the drag's last
+/// projection on `disc`) and leaves there what the next step may start from.
+pub fn project_warm(
+    space: Space,
+    disc: &mut Discretization,
+    warm: &mut WarmStart,
+    g: &dyn ReferenceMap,
+    handles: &[l_psi::PositionalConstraint],
+    bounds: &Bounds,
+    solver: &dyn ConicSolver,
+) -> Option<Projection> {
     let mut p = match space {
-        Space::H => h::project(disc, g, bounds, solver),
-        Space::Lnu => l_nu::project(disc, g, bounds, solver),
-        Space::Lpsi => l_psi::project(disc, g, handles, bounds, solver),
+        Space::H => h::project(disc, warm, g, bounds, solver),
+        Space::Lnu => l_nu::project(disc, warm, g, bounds, solver),
+        Space::Lpsi => l_psi::project(disc, warm, g, handles, bounds, solver),
         Space::None => return None,
     };
     if let Some(r) = &p.result {
@@ -330,7 +356,13 @@ mod tests {
             big_sigma: 1.25,
             k: 0.2,
         };
-        let p = h::project(&mut disc, &g, &bounds, &crate::ipm::Ipm::default());
+        let p = h::project(
+            &mut disc,
+            &mut WarmStart::default(),
+            &g,
+            &bounds,
+            &crate::ipm::Ipm::default(),
+        );
         let cert = &p.result.as_ref().expect("a map").certificate;
         assert!(cert.bounds_hold, "{}", cert.describe());
         assert!(p.resampling_rounds > 0, "{:?}", p.rounds);

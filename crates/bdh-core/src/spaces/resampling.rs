@@ -68,6 +68,7 @@ pub(crate) fn ms(t: Instant) -> f64 {
 /// measures against the user's bounds.
 pub(crate) fn project_with_resampling(
     disc: &mut Discretization,
+    carried: &mut WarmStart,
     g: &dyn ReferenceMap,
     bounds: &Bounds,
     space: Space,
@@ -84,7 +85,7 @@ pub(crate) fn project_with_resampling(
     if disc.a.len() > 2 * disc.settings.boundary_samples.max(1) {
         disc.reset_samples();
     }
-    let mut warm = std::mem::take(&mut disc.warm).for_projection(space, bounds);
+    let mut warm = std::mem::take(carried).for_projection(space, bounds, disc.samples_id);
     let mut margin = warm.margin.max(disc.settings.initial_margin);
     let mut diagnostics = Diagnostics::default();
     let mut round_log = Vec::new();
@@ -154,7 +155,7 @@ pub(crate) fn project_with_resampling(
         let Some(from) = disc.insert_samples(&new) else {
             break Some(projected);
         };
-        warm.samples_inserted(&from);
+        warm.samples_inserted(&from, disc.samples_id);
         let excess = cert.worst.as_ref().map_or(0.0, relative_excess);
         margin = (1.5 * margin.max(excess)).min(0.05);
         let t = Instant::now();
@@ -164,7 +165,7 @@ pub(crate) fn project_with_resampling(
     };
     timings.total = ms(start);
     warm.margin = margin;
-    disc.warm = warm;
+    *carried = warm;
     Projection {
         margin,
         diagnostics,

@@ -28,14 +28,18 @@ const WHOLE: f64 = 0.6;
 /// Rounds of adding samples before A is used whole.
 const MAX_ROUNDS: usize = 4;
 
-/// What a projection leaves on its discretization for the next one (a drag): the margin the
-/// bounds imposed at A were tightened by at the end, and the samples where the ψ problems'
-/// constraints were active. Used only when the space and the bounds are the same; dropped when
-/// A changes, but for each problem's working set where a resampling round inserts samples
-/// (`samples_inserted`).
+/// What a projection leaves for the next one of a drag, owned by whoever drags (the editor's
+/// worker, a bench): the margin the bounds imposed at A were tightened by at the end, and the
+/// samples where the ψ problems' constraints were active. Used only when the space and the
+/// bounds are the same and on the discretization's samples it was left on
+/// ([`super::Discretization::samples_id`]); dropped when those change, but for each problem's
+/// working set where a resampling round inserts samples (`samples_inserted`). A new one
+/// (`WarmStart::default()`) makes a projection from nothing.
 #[derive(Debug, Clone, Default)]
 pub struct WarmStart {
     key: Option<(Space, [u64; 3])>,
+    /// The [`super::Discretization::samples_id`] of the samples this state describes.
+    samples: u64,
     /// The relative margin the last projection ended with.
     pub margin: f64,
     /// What (13) (H), the ψ step (29) and Lν's problem (22) carry to the next projection.
@@ -50,9 +54,10 @@ pub struct WarmStart {
 }
 
 impl WarmStart {
-    /// The state for a projection in `space` with `bounds`: this one if it was left by the
-    /// same, else a fresh one.
-    pub(crate) fn for_projection(self, space: Space, bounds: &Bounds) -> Self {
+    /// The state for a projection in `space` with `bounds` on the samples `samples` (a
+    /// [`super::Discretization::samples_id`]): this one if it was left by the same space and
+    /// bounds, without what depends on the samples if they changed since; else a fresh one.
+    pub(crate) fn for_projection(mut self, space: Space, bounds: &Bounds, samples: u64) -> Self {
         let key = Some((
             space,
             [
@@ -61,14 +66,18 @@ impl WarmStart {
                 bounds.k.to_bits(),
             ],
         ));
-        if self.key == key {
-            self
-        } else {
-            Self {
+        if self.key != key {
+            return Self {
                 key,
+                samples,
                 ..Default::default()
-            }
+            };
         }
+        if self.samples != samples {
+            self.samples_changed();
+            self.samples = samples;
+        }
+        self
     }
 
     /// A grew by samples inserted along the boundary (`from[j]`: the old index of the new
@@ -79,7 +88,9 @@ impl WarmStart {
     /// Restart points, analyses, Lν's chord centres and the LP's vertex are of the old A and
     /// go. Lν's projections then solve once per round instead of growing their set in each
     /// (docs/tuning.md).
-    pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>]) {
+    /// `samples` is the new A's [`super::Discretization::samples_id`].
+    pub(crate) fn samples_inserted(&mut self, from: &[Option<usize>], samples: u64) {
+        self.samples = samples;
         let mut to = vec![usize::MAX; from.len()];
         for (j, f) in from.iter().enumerate() {
             if let Some(i) = *f
@@ -327,7 +338,8 @@ mod tests {
             ..Carried::default()
         };
         // Old samples 0..4 at new places 0, 2, 3, 5; new samples at 1 and 4.
-        warm.samples_inserted(&[Some(0), None, Some(1), Some(2), None, Some(3)]);
+        warm.samples_inserted(&[Some(0), None, Some(1), Some(2), None, Some(3)], 7);
+        assert_eq!(warm.samples, 7);
         assert_eq!(warm.nu_active.active, vec![0, 3, 5]);
         assert_eq!(warm.h_active.active, vec![2]);
         // A kept working set, moved, with the added samples.
@@ -409,15 +421,19 @@ mod tests {
             big_sigma: 5.0,
             k: 0.7,
         };
-        let mut w = WarmStart::default().for_projection(Space::H, &b);
+        let mut w = WarmStart::default().for_projection(Space::H, &b, 1);
         w.margin = 0.01;
         w.h_active.active = vec![3];
-        let same = w.clone().for_projection(Space::H, &b);
+        let same = w.clone().for_projection(Space::H, &b, 1);
         assert_eq!(same.margin, 0.01);
         assert_eq!(same.h_active.active, vec![3]);
-        let other = w.clone().for_projection(Space::Lpsi, &b);
+        // Other samples keep the margin and drop what is of the samples.
+        let resampled = w.clone().for_projection(Space::H, &b, 2);
+        assert_eq!(resampled.margin, 0.01);
+        assert!(resampled.h_active.active.is_empty());
+        let other = w.clone().for_projection(Space::Lpsi, &b, 1);
         assert_eq!(other.margin, 0.0);
-        let tighter = w.for_projection(Space::H, &Bounds { k: 0.5, ..b });
+        let tighter = w.for_projection(Space::H, &Bounds { k: 0.5, ..b }, 1);
         assert!(tighter.h_active.active.is_empty());
     }
 }

@@ -254,15 +254,18 @@ fn solve_once(
     })
 }
 
-/// Algorithm 2 with the certificate and resampling rounds.
+/// Algorithm 2 with the certificate and resampling rounds; `warm` as in
+/// [`super::h::project`].
 pub fn project(
     disc: &mut Discretization,
+    warm: &mut WarmStart,
     g: &dyn ReferenceMap,
     bounds: &Bounds,
     solver: &dyn ConicSolver,
 ) -> Projection {
     let (mut p, zeros) = project_log_space(
         disc,
+        warm,
         g,
         bounds,
         Space::Lnu,
@@ -278,7 +281,7 @@ pub fn project(
         let refs = ReferenceSamples::new(disc, g);
         let arg = zeros.branch(disc, &refs);
         let imposed = super::tightened(bounds, p.margin);
-        let mut hint = std::mem::take(&mut disc.warm.nu_active);
+        let mut hint = std::mem::take(&mut warm.nu_active);
         let data = Data {
             disc,
             refs: &refs,
@@ -286,7 +289,7 @@ pub fn project(
             bounds: &imposed,
         };
         leave_chord_restart(data, &mut hint, solver, &mut p.solves);
-        disc.warm.nu_active = hint;
+        warm.nu_active = hint;
         let ms = started.elapsed().as_secs_f64() * 1e3;
         p.timings.solve += ms;
         p.timings.total += ms;
