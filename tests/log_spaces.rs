@@ -178,9 +178,9 @@ fn interior_subsample_barely_changes_the_optimum() {
     use bdh_core::conic::ConicSolver;
     use bdh_core::spaces::ReferenceSamples;
     let mut disc = discretize(&bar(), 30, 150, vec![c(3.0, 0.5)]);
-    let default_size = disc.interior_subsample.len();
+    let default_size = disc.interior_subsample().len();
     assert_eq!(default_size, 180);
-    let weights: f64 = disc.interior_weights.iter().sum();
+    let weights: f64 = disc.interior_weights().iter().sum();
     assert_eq!(weights, disc.b.len() as f64);
     let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
     let bounds = Bounds {
@@ -193,7 +193,7 @@ fn interior_subsample_barely_changes_the_optimum() {
     let full_objective = |disc: &Discretization, x: &[f64]| {
         // Re-evaluate E_ν over all of B at the solution, E_l from the problem's u, v.
         let prob = l_nu::problem(disc, &refs, &theta, &bounds);
-        let s = disc.interior_subsample.len();
+        let s = disc.interior_subsample().len();
         let e_l: f64 = prob
             .q
             .iter()

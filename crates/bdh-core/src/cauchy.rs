@@ -162,139 +162,330 @@ const ATAN_POLY: [f64; 11] = [
     -0.333_333_333_333_333_3,
 ];
 
-/// `atan2(y, x)` for finite `(y, x) ≠ (0, 0)`, to a few units in the last place of π, with no
-/// special cases: the angle an edge subtends, once per edge and point, is most of the cost of
-/// the Cauchy coordinates. `t = min/max(|x|, |y|)`, folded to `|u| <= tan(π/8)` by
-/// `atan t = π/4 + atan((t - 1)/(t + 1))`, then the octant's symmetries.
+/// `atan2(y, x)` for finite `(y, x) ≠ (0, 0)`, to a few units in the last place of π, without
+/// branches (so that the per-edge loop vectorises): the angle an edge subtends, once per edge
+/// and point, is most of the cost of the Cauchy coordinates. With `num/den = min/max(|x|, |y|)`,
+/// folded to `|u| <= tan(π/8)` by `atan t = π/4 + atan((t - 1)/(t + 1))` in one division
+/// `u = (num - f·den)/(den + f·num)`, `f ∈ {0, 1}`, then the octant's symmetries.
 #[inline(always)]
 pub(crate) fn atan2(y: f64, x: f64) -> f64 {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, SQRT_2};
     let (ax, ay) = (x.abs(), y.abs());
     let steep = ay > ax;
-    let t = if steep { ax / ay } else { ay / ax };
-    let folded = t > SQRT_2 - 1.0;
-    let u = if folded { (t - 1.0) / (t + 1.0) } else { t };
+    let (num, den) = if steep { (ax, ay) } else { (ay, ax) };
+    let f = if num > (SQRT_2 - 1.0) * den { 1.0 } else { 0.0 };
+    let u = (num - f * den) / (den + f * num);
     let s = u * u;
     let p = ATAN_POLY.iter().fold(0.0f64, |acc, c| acc * s + c);
-    let mut a = u * s * p + u;
-    if folded {
-        a += FRAC_PI_4;
-    }
-    if steep {
-        a = FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
+    let a = u * s * p + u + f * FRAC_PI_4;
+    let a = if steep { FRAC_PI_2 - a } else { a };
+    let a = if x < 0.0 { PI - a } else { a };
     a.copysign(y)
 }
+
+/// Coefficients (highest first) of `Q(s²) = Σ_k s^{2k}/(2k + 1)`, `k <= 9`, with
+/// `ln m = 2 atanh s = 2 s Q(s²)` for `s = (m - 1)/(m + 1)`: on `|s| <= 3 - 2√2` the series'
+/// remainder is under 3e-17 of `Q`.
+const ATANH_SERIES: [f64; 10] = [
+    1.0 / 19.0,
+    1.0 / 17.0,
+    1.0 / 15.0,
+    1.0 / 13.0,
+    1.0 / 11.0,
+    1.0 / 9.0,
+    1.0 / 7.0,
+    1.0 / 5.0,
+    1.0 / 3.0,
+    1.0,
+];
+
+/// `ln 2` in two parts, the first with trailing zero bits so that `e · LN_2_HI` is exact for
+/// any exponent `e` of an `f64`.
+const LN_2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN_2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+
+/// `ln x` for a normal, finite `x > 0` (anything else gives a meaningless value), to about an
+/// ulp and without branches, so that the per-vertex loop vectorises: `x = 2^e m` with
+/// `m ∈ [√½, √2)`, `ln x = e ln 2 + 2 s Q(s²)` ([`ATANH_SERIES`]). The exponent becomes a float
+/// by the `2^52` bias trick, which needs no integer conversion.
+#[inline(always)]
+fn ln_normal(x: f64) -> f64 {
+    use std::f64::consts::SQRT_2;
+    const MANTISSA: u64 = (1 << 52) - 1;
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let bits = x.to_bits();
+    let m = f64::from_bits((bits & MANTISSA) | 1.0f64.to_bits());
+    let e = f64::from_bits((bits >> 52) | TWO_52.to_bits()) - (TWO_52 + 1023.0);
+    let big = m > SQRT_2;
+    let m = if big { 0.5 * m } else { m };
+    let e = if big { e + 1.0 } else { e };
+    let s = (m - 1.0) / (m + 1.0);
+    let q = ATANH_SERIES.iter().fold(0.0f64, |acc, c| acc * (s * s) + c);
+    e * LN_2_HI + (e * LN_2_LO + 2.0 * s * q)
+}
+
+/// The squared distances whose logarithm [`ln_normal`] takes.
+const NORMAL: std::ops::RangeInclusive<f64> = f64::MIN_POSITIVE..=f64::MAX;
 
 /// Sets with at least this many matrix entries are split by points between two threads.
 const SPLIT_BUILD: usize = 20_000;
 
-/// The per-point quantities of the one-pass evaluation, in buffers padded cyclically by one
+/// The per-point quantities of the one-pass evaluation, as separate real and imaginary parts
+/// (so that the loops over vertices and edges vectorise), in buffers padded cyclically by one
 /// entry at each end (`b[k] = B_{k-1}`, `b[0] = B_{n-1}`, `b[n+1] = B_0`) so that the loops need
 /// no modular indices: `b` and `la[k] = L_{k-1}/A_{k-1}`, with `L_e = log(B_e/B_{e-1})` from
 /// one `ln|B_j|` per vertex and one `atan2` per edge (the angle the edge subtends, in `(-π, π)`,
 /// as the principal logarithm of the ratio gives it).
 struct EdgeLogs {
-    inv_a: Vec<Complex64>,
-    b: Vec<Complex64>,
+    cage_re: Vec<f64>,
+    cage_im: Vec<f64>,
+    /// `1/A_e`, `A_e = z_e - z_{e-1}`.
+    inv_a_re: Vec<f64>,
+    inv_a_im: Vec<f64>,
+    b_re: Vec<f64>,
+    b_im: Vec<f64>,
     ln_abs: Vec<f64>,
-    la: Vec<Complex64>,
+    la_re: Vec<f64>,
+    la_im: Vec<f64>,
 }
 
 impl EdgeLogs {
     fn new(cage: &[Complex64]) -> Self {
         let n = cage.len();
-        let zero = Complex64::new(0.0, 0.0);
+        let inv_a: Vec<Complex64> = (0..n)
+            .map(|e| 1.0 / (cage[e] - cage[(e + n - 1) % n]))
+            .collect();
         Self {
-            // 1/A_e, A_e = z_e - z_{e-1}.
-            inv_a: (0..n)
-                .map(|e| 1.0 / (cage[e] - cage[(e + n - 1) % n]))
-                .collect(),
-            b: vec![zero; n + 2],
+            cage_re: cage.iter().map(|c| c.re).collect(),
+            cage_im: cage.iter().map(|c| c.im).collect(),
+            inv_a_re: inv_a.iter().map(|c| c.re).collect(),
+            inv_a_im: inv_a.iter().map(|c| c.im).collect(),
+            b_re: vec![0.0; n + 2],
+            b_im: vec![0.0; n + 2],
             ln_abs: vec![0.0; n + 1],
-            la: vec![zero; n + 2],
+            la_re: vec![0.0; n + 2],
+            la_im: vec![0.0; n + 2],
         }
     }
 
-    fn at(&mut self, cage: &[Complex64], z: Complex64) {
-        let n = cage.len();
-        for ((b, l), c) in self.b[1..=n]
-            .iter_mut()
-            .zip(&mut self.ln_abs[1..])
-            .zip(cage)
-        {
-            *b = c - z;
-            *l = 0.5 * b.norm_sqr().ln();
+    /// `B`, `ln|B|` and `L/A` seen from `z` (inlined into the loops over points, which
+    /// [`vectorised`] compiles for AVX2 where the processor has it).
+    #[inline(always)]
+    fn at(&mut self, z: Complex64) {
+        let n = self.cage_re.len();
+        let (cage_re, cage_im) = (&self.cage_re[..n], &self.cage_im[..n]);
+        let (b_re, b_im) = (&mut self.b_re[1..n + 1], &mut self.b_im[1..n + 1]);
+        let ln_abs = &mut self.ln_abs[1..n + 1];
+        let mut abnormal = false;
+        for k in 0..n {
+            let (re, im) = (cage_re[k] - z.re, cage_im[k] - z.im);
+            let q = re * re + im * im;
+            abnormal |= !NORMAL.contains(&q);
+            (b_re[k], b_im[k], ln_abs[k]) = (re, im, 0.5 * ln_normal(q));
         }
-        (self.b[0], self.b[n + 1], self.ln_abs[0]) = (self.b[n], self.b[1], self.ln_abs[n]);
+        if abnormal {
+            // A point so near a vertex, or so far, that |B|² is subnormal, zero or infinite.
+            for k in 0..n {
+                let q = b_re[k] * b_re[k] + b_im[k] * b_im[k];
+                if !NORMAL.contains(&q) {
+                    ln_abs[k] = 0.5 * q.ln();
+                }
+            }
+        }
+        (self.b_re[0], self.b_re[n + 1]) = (self.b_re[n], self.b_re[1]);
+        (self.b_im[0], self.b_im[n + 1]) = (self.b_im[n], self.b_im[1]);
+        self.ln_abs[0] = self.ln_abs[n];
+        let (p_re, p_im) = (&self.b_re[..n], &self.b_im[..n]);
+        let (c_re, c_im) = (&self.b_re[1..n + 1], &self.b_im[1..n + 1]);
+        let (l_prev, l_next) = (&self.ln_abs[..n], &self.ln_abs[1..n + 1]);
+        let (ia_re, ia_im) = (&self.inv_a_re[..n], &self.inv_a_im[..n]);
+        let (la_re, la_im) = (&mut self.la_re[1..n + 1], &mut self.la_im[1..n + 1]);
         for e in 0..n {
-            let (p, c) = (self.b[e], self.b[e + 1]);
-            let angle = atan2(c.im * p.re - c.re * p.im, c.re * p.re + c.im * p.im);
-            self.la[e + 1] =
-                Complex64::new(self.ln_abs[e + 1] - self.ln_abs[e], angle) * self.inv_a[e];
+            let angle = atan2(
+                c_im[e] * p_re[e] - c_re[e] * p_im[e],
+                c_re[e] * p_re[e] + c_im[e] * p_im[e],
+            );
+            let l = l_next[e] - l_prev[e];
+            // (l + i angle) / A_e.
+            la_re[e] = l * ia_re[e] - angle * ia_im[e];
+            la_im[e] = l * ia_im[e] + angle * ia_re[e];
         }
-        (self.la[0], self.la[n + 1]) = (self.la[n], self.la[1]);
+        (self.la_re[0], self.la_re[n + 1]) = (self.la_re[n], self.la_re[1]);
+        (self.la_im[0], self.la_im[n + 1]) = (self.la_im[n], self.la_im[1]);
+    }
+
+    fn b(&self, k: usize) -> Complex64 {
+        Complex64::new(self.b_re[k], self.b_im[k])
+    }
+
+    fn la(&self, k: usize) -> Complex64 {
+        Complex64::new(self.la_re[k], self.la_im[k])
     }
 
     /// `C_j = 1/(2πi) [B_{j+1} L_{j+1}/A_{j+1} - B_{j-1} L_j/A_j]` for all j.
     fn values(&self, row: &mut [Complex64]) {
-        let n = row.len();
-        let (b, la) = (&self.b, &self.la);
         for (j, o) in row.iter_mut().enumerate() {
-            *o = INV_2PI_I * (b[j + 2] * la[j + 2] - b[j] * la[j + 1]);
+            *o = INV_2PI_I * (self.b(j + 2) * self.la(j + 2) - self.b(j) * self.la(j + 1));
         }
-        debug_assert_eq!(b.len(), n + 2);
     }
 
     /// `C'_j = 1/(2πi) [L_j/A_j - L_{j+1}/A_{j+1}]` for all j.
     fn firsts(&self, row: &mut [Complex64]) {
-        for (o, w) in row.iter_mut().zip(self.la[1..].windows(2)) {
-            *o = INV_2PI_I * (w[0] - w[1]);
+        for (j, o) in row.iter_mut().enumerate() {
+            *o = INV_2PI_I * (self.la(j + 1) - self.la(j + 2));
         }
     }
 
     /// `Σ_j C_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_{e-1} B_e - c_e B_{e-1})`.
-    fn value_sum(&self, c: &[Complex64]) -> Complex64 {
-        let n = c.len();
-        let (b, la) = (&self.b, &self.la);
-        let first = la[1] * (c[n - 1] * b[1] - c[0] * b[0]);
-        let rest: Complex64 = (1..n)
-            .map(|e| la[e + 1] * (c[e - 1] * b[e + 1] - c[e] * b[e]))
-            .sum();
-        INV_2PI_I * (first + rest)
+    #[inline(always)]
+    fn value_sum(&self, c: &SumCoefficients) -> Complex64 {
+        let n = c.re.len();
+        let (la_re, la_im) = (&self.la_re[1..n + 1], &self.la_im[1..n + 1]);
+        let (prev_re, prev_im) = (&self.b_re[..n], &self.b_im[..n]);
+        let (next_re, next_im) = (&self.b_re[1..n + 1], &self.b_im[1..n + 1]);
+        let (c_re, c_im) = (&c.re[..n], &c.im[..n]);
+        let (cp_re, cp_im) = (&c.prev_re[..n], &c.prev_im[..n]);
+        let (mut re, mut im) = ([0.0f64; LANES], [0.0f64; LANES]);
+        for e in 0..n {
+            // w = c_{e-1} B_e - c_e B_{e-1}, then (L_e/A_e) w.
+            let w_re = cp_re[e] * next_re[e]
+                - cp_im[e] * next_im[e]
+                - (c_re[e] * prev_re[e] - c_im[e] * prev_im[e]);
+            let w_im = cp_re[e] * next_im[e] + cp_im[e] * next_re[e]
+                - (c_re[e] * prev_im[e] + c_im[e] * prev_re[e]);
+            re[e % LANES] += la_re[e] * w_re - la_im[e] * w_im;
+            im[e % LANES] += la_re[e] * w_im + la_im[e] * w_re;
+        }
+        INV_2PI_I * Complex64::new(re.iter().sum(), im.iter().sum())
     }
 
     /// `Σ_j C'_j c_j = 1/(2πi) Σ_e (L_e/A_e)(c_e - c_{e-1})`.
-    fn first_sum(&self, c: &[Complex64]) -> Complex64 {
-        let n = c.len();
-        let la = &self.la;
-        let first = la[1] * (c[0] - c[n - 1]);
-        let rest: Complex64 = (1..n).map(|e| la[e + 1] * (c[e] - c[e - 1])).sum();
-        INV_2PI_I * (first + rest)
+    #[inline(always)]
+    fn first_sum(&self, c: &SumCoefficients) -> Complex64 {
+        let n = c.re.len();
+        let (la_re, la_im) = (&self.la_re[1..n + 1], &self.la_im[1..n + 1]);
+        let (d_re, d_im) = (&c.diff_re[..n], &c.diff_im[..n]);
+        let (mut re, mut im) = ([0.0f64; LANES], [0.0f64; LANES]);
+        for e in 0..n {
+            re[e % LANES] += la_re[e] * d_re[e] - la_im[e] * d_im[e];
+            im[e % LANES] += la_re[e] * d_im[e] + la_im[e] * d_re[e];
+        }
+        INV_2PI_I * Complex64::new(re.iter().sum(), im.iter().sum())
     }
 }
 
-/// `C_j` (when `value`) and `C'_j` (when `first`) at each point, written point by point into
-/// the row-major buffers (n entries a point), one logarithm per edge and point serving both
-/// ([`EdgeLogs`]).
-fn rows_into(
+/// Independent partial sums of [`EdgeLogs::value_sum`] and [`EdgeLogs::first_sum`]: floating
+/// point sums in one accumulator cannot be reordered, so four (by edge index modulo 4) let the
+/// loop run in vector lanes.
+const LANES: usize = 4;
+
+/// A coefficient vector `c` as [`EdgeLogs`]' sums read it, per edge `e` (from `z_{e-1}` to
+/// `z_e`): `c_e`, `c_{e-1}` and `c_e - c_{e-1}`, real and imaginary parts apart.
+struct SumCoefficients {
+    re: Vec<f64>,
+    im: Vec<f64>,
+    prev_re: Vec<f64>,
+    prev_im: Vec<f64>,
+    diff_re: Vec<f64>,
+    diff_im: Vec<f64>,
+}
+
+impl SumCoefficients {
+    fn new(c: &[Complex64]) -> Self {
+        let n = c.len();
+        let prev = |e: usize| c[(e + n - 1) % n];
+        Self {
+            re: c.iter().map(|c| c.re).collect(),
+            im: c.iter().map(|c| c.im).collect(),
+            prev_re: (0..n).map(|e| prev(e).re).collect(),
+            prev_im: (0..n).map(|e| prev(e).im).collect(),
+            diff_re: (0..n).map(|e| (c[e] - prev(e)).re).collect(),
+            diff_im: (0..n).map(|e| (c[e] - prev(e)).im).collect(),
+        }
+    }
+}
+
+/// Whether this processor runs the AVX2 builds of the loops over points ([`rows_into`],
+/// [`sums`]): the same operations in four lanes instead of two, so the results are the same bit
+/// for bit.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
+/// Defines `$name` to run the body `$body` (a function marked `#[inline(always)]` taking
+/// `$args`), compiled for AVX2 where [`has_avx2`], else for the baseline.
+macro_rules! vectorised {
+    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) -> $ret:ty = $body:ident) => {
+        $(#[$doc])*
+        fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                if has_avx2() {
+                    // SAFETY: the processor has AVX2.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+
+/// The columns (one per cage vertex) of a column-major matrix, each cut at row `at`: the upper
+/// parts and the lower parts, for two threads that fill the rows of their half of the points.
+fn split_columns(
+    buf: &mut [Complex64],
+    rows: usize,
+    at: usize,
+) -> (Vec<&mut [Complex64]>, Vec<&mut [Complex64]>) {
+    buf.chunks_mut(rows.max(1))
+        .map(|column| column.split_at_mut(at))
+        .unzip()
+}
+
+type Columns<'a> = Option<Vec<&'a mut [Complex64]>>;
+
+vectorised! {
+    /// `C_j` (when `value`) and `C'_j` (when `first`) at each point, written into the columns'
+    /// rows for these points (`value[j][i]` for point i), one logarithm per edge and point
+    /// serving both ([`EdgeLogs`]).
+    fn rows_into(
+        cage: &[Complex64],
+        points: &[Complex64],
+        value: Columns<'_>,
+        first: Columns<'_>
+    ) -> () = rows_into_body
+}
+
+#[inline(always)]
+fn rows_into_body(
     cage: &[Complex64],
     points: &[Complex64],
-    mut value: Option<&mut [Complex64]>,
-    mut first: Option<&mut [Complex64]>,
+    mut value: Columns<'_>,
+    mut first: Columns<'_>,
 ) {
     let n = cage.len();
     let mut logs = EdgeLogs::new(cage);
+    let mut row = vec![Complex64::new(0.0, 0.0); n];
     for (i, &z) in points.iter().enumerate() {
-        logs.at(cage, z);
-        if let Some(v) = value.as_deref_mut() {
-            logs.values(&mut v[i * n..(i + 1) * n]);
+        logs.at(z);
+        if let Some(columns) = value.as_mut() {
+            logs.values(&mut row);
+            for (column, v) in columns.iter_mut().zip(&row) {
+                column[i] = *v;
+            }
         }
-        if let Some(d) = first.as_deref_mut() {
-            logs.firsts(&mut d[i * n..(i + 1) * n]);
+        if let Some(columns) = first.as_mut() {
+            logs.firsts(&mut row);
+            for (column, v) in columns.iter_mut().zip(&row) {
+                column[i] = *v;
+            }
         }
     }
 }
@@ -307,28 +498,21 @@ fn build(
     value: bool,
     first: bool,
 ) -> (Option<DMatrix<Complex64>>, Option<DMatrix<Complex64>>) {
-    let n = cage.len();
+    let (n, rows) = (cage.len(), points.len());
     let zero = Complex64::new(0.0, 0.0);
-    let buffer = |on: bool| {
-        if on {
-            vec![zero; points.len() * n]
-        } else {
-            vec![]
-        }
-    };
+    let buffer = |on: bool| if on { vec![zero; rows * n] } else { vec![] };
     let (mut v, mut d) = (buffer(value), buffer(first));
-    let mid = points.len() / 2;
-    // Each buffer in the rows of the two halves of the points.
-    fn halves(buf: &mut [Complex64], at: usize, on: bool) -> [Option<&mut [Complex64]>; 2] {
-        if !on {
-            return [None, None];
+    let mid = rows / 2;
+    fn halves(buf: &mut [Complex64], rows: usize, mid: usize) -> (Columns<'_>, Columns<'_>) {
+        if buf.is_empty() {
+            return (None, None);
         }
-        let (a, b) = buf.split_at_mut(at);
-        [Some(a), Some(b)]
+        let (upper, lower) = split_columns(buf, rows, mid);
+        (Some(upper), Some(lower))
     }
-    let [v0, v1] = halves(&mut v, mid * n, value);
-    let [d0, d1] = halves(&mut d, mid * n, first);
-    let split = points.len() * n >= SPLIT_BUILD;
+    let (v0, v1) = halves(&mut v, rows, mid);
+    let (d0, d1) = halves(&mut d, rows, mid);
+    let split = rows * n >= SPLIT_BUILD;
     crate::parallel::install(|| {
         crate::parallel::join(
             split,
@@ -336,10 +520,7 @@ fn build(
             || rows_into(cage, &points[mid..], v1, d1),
         )
     });
-    // Row-major |points| × n is column-major n × |points|.
-    let matrix = |on: bool, buf: Vec<Complex64>| {
-        on.then(|| DMatrix::from_vec(n, points.len(), buf).transpose())
-    };
+    let matrix = |on: bool, buf: Vec<Complex64>| on.then(|| DMatrix::from_vec(rows, n, buf));
     (matrix(value, v), matrix(first, d))
 }
 
@@ -368,25 +549,11 @@ pub fn sums(
 ) -> (Vec<Vec<Complex64>>, Vec<Vec<Complex64>>) {
     let n = cage.len();
     assert!(coefficients.iter().all(|c| c.len() == n), "one per vertex");
-    // [set][point] for the points `part`.
-    let part = |part: &[Complex64]| {
-        let sets = coefficients.len();
-        let mut values = vec![Vec::with_capacity(if value { part.len() } else { 0 }); sets];
-        let mut firsts = vec![Vec::with_capacity(if first { part.len() } else { 0 }); sets];
-        let mut logs = EdgeLogs::new(cage);
-        for &z in part {
-            logs.at(cage, z);
-            for (k, c) in coefficients.iter().enumerate() {
-                if value {
-                    values[k].push(logs.value_sum(c));
-                }
-                if first {
-                    firsts[k].push(logs.first_sum(c));
-                }
-            }
-        }
-        (values, firsts)
-    };
+    let prepared: Vec<SumCoefficients> = coefficients
+        .iter()
+        .map(|c| SumCoefficients::new(c))
+        .collect();
+    let part = |part: &[Complex64]| sums_part(cage, &prepared, part, value, first);
     let mid = points.len() / 2;
     let split = points.len() * n >= SPLIT_BUILD;
     let ((mut values, mut firsts), (values_2, firsts_2)) = crate::parallel::install(|| {
@@ -397,6 +564,45 @@ pub fn sums(
     }
     for (a, b) in firsts.iter_mut().zip(firsts_2) {
         a.extend(b);
+    }
+    (values, firsts)
+}
+
+type SetsAtPoints = (Vec<Vec<Complex64>>, Vec<Vec<Complex64>>);
+
+vectorised! {
+    /// [`sums`] at the points `part`: `[set][point]` for each order asked for.
+    fn sums_part(
+        cage: &[Complex64],
+        coefficients: &[SumCoefficients],
+        part: &[Complex64],
+        value: bool,
+        first: bool
+    ) -> SetsAtPoints = sums_part_body
+}
+
+#[inline(always)]
+fn sums_part_body(
+    cage: &[Complex64],
+    coefficients: &[SumCoefficients],
+    part: &[Complex64],
+    value: bool,
+    first: bool,
+) -> SetsAtPoints {
+    let sets = coefficients.len();
+    let mut values = vec![Vec::with_capacity(if value { part.len() } else { 0 }); sets];
+    let mut firsts = vec![Vec::with_capacity(if first { part.len() } else { 0 }); sets];
+    let mut logs = EdgeLogs::new(cage);
+    for &z in part {
+        logs.at(z);
+        for (k, c) in coefficients.iter().enumerate() {
+            if value {
+                values[k].push(logs.value_sum(c));
+            }
+            if first {
+                firsts[k].push(logs.first_sum(c));
+            }
+        }
     }
     (values, firsts)
 }
@@ -413,6 +619,65 @@ mod tests {
     use super::*;
     use crate::c;
     use rand::{Rng, SeedableRng};
+
+    /// The branch-free logarithm agrees with the library's to within 2 ulp of the result (or
+    /// 1e-300 absolute near 1) over many decades, at powers of two, at the fold √2 and at the
+    /// ends of the normal range.
+    #[test]
+    fn ln_normal_agrees_with_the_library() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(12);
+        let mut xs: Vec<f64> = (0..200_000)
+            .map(|i| match i % 3 {
+                0 => rng.random_range(0.5..2.0),
+                1 => 10f64.powf(rng.random_range(-300.0..300.0)),
+                _ => 1.0 + rng.random_range(-1e-6..1e-6),
+            })
+            .collect();
+        let sqrt2 = std::f64::consts::SQRT_2;
+        xs.extend([
+            1.0,
+            2.0,
+            0.5,
+            sqrt2,
+            sqrt2.next_up(),
+            sqrt2.next_down(),
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            1.0f64.next_up(),
+            1.0f64.next_down(),
+        ]);
+        xs.extend((-1022..1024).map(|e| 2f64.powi(e)));
+        for x in xs {
+            let (ours, theirs) = (ln_normal(x), x.ln());
+            let tol = 2.0 * f64::EPSILON * theirs.abs() + 1e-300;
+            assert!(
+                (ours - theirs).abs() <= tol,
+                "ln {x:e}: {ours:e} vs {theirs:e}"
+            );
+        }
+    }
+
+    /// Points so near a cage vertex that `|B|²` underflows, and so far that it overflows, take
+    /// the library's logarithm: the coordinates stay those of the closed form.
+    #[test]
+    fn logarithms_outside_the_normal_range_take_the_library_path() {
+        let cage = [c(0.0, 0.0), c(1.0, 0.0), c(1.0, 1.0), c(0.0, 1.0)];
+        let mut logs = EdgeLogs::new(&cage);
+        for z in [c(1e-170, 0.0), c(1e160, 1e160)] {
+            logs.at(z);
+            for k in 1..=4 {
+                let q = logs.b(k).norm_sqr();
+                if !NORMAL.contains(&q) {
+                    assert_eq!(logs.ln_abs[k], 0.5 * q.ln(), "{z} vertex {k}");
+                }
+            }
+            assert!(
+                logs.ln_abs[1].is_infinite(),
+                "{z}: ln|B_0| = {}",
+                logs.ln_abs[1]
+            );
+        }
+    }
 
     #[test]
     fn atan2_agrees_with_the_library() {

@@ -24,8 +24,9 @@ pub const SUBINTERVAL_RATIO: f64 = 0.5;
 /// edges' logarithms) and are singular only at the cage vertices.
 pub fn distance_to_vertices(cage: &[Complex64], z: Complex64) -> f64 {
     cage.iter()
-        .map(|v| (v - z).norm())
+        .map(|v| (v - z).norm_sqr())
         .fold(f64::INFINITY, f64::min)
+        .sqrt()
 }
 
 /// How many equal pieces the segment `[a, b]` needs so that each is at most

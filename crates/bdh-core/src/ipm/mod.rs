@@ -63,7 +63,6 @@ mod structure;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use cholesky::lower_gram;
 pub use settings::{INTERACTIVE_TOL, Ipm};
 
 use iteration::{Solution, iterate};

@@ -39,54 +39,52 @@ pub(crate) fn real_rows(d: &DMatrix<Complex64>) -> (DMatrix<f64>, DMatrix<f64>) 
     (re, im)
 }
 
-/// The real form `R(Dᴴ D)` (2n × 2n) of a complex Gram matrix, through one real product of the
-/// |rows| × 2n matrix `[X, Y]`: with `Aᵢⱼ` its blocks, `Dᴴ D = (A₁₁ + A₂₂) + i(A₁₂ - A₂₁)`.
+/// The real form `R(Dᴴ D)` (2n × 2n) of a complex Gram matrix: the lower triangle of the
+/// Hermitian `H = Dᴴ D` by faer's complex product over the two halves of the rows of `D`, one
+/// per thread for large `D` (no real copy of `D` is made), and `R(H) = [Re H, -Im H; Im H, Re H]`.
 pub(crate) fn complex_gram_real(d: &DMatrix<Complex64>) -> DMatrix<f64> {
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
     let (m, n) = d.shape();
-    let mut xy = DMatrix::zeros(m, 2 * n);
-    for j in 0..n {
-        for i in 0..m {
-            xy[(i, j)] = d[(i, j)].re;
-            xy[(i, n + j)] = d[(i, j)].im;
-        }
-    }
-    let a = gram(&xy);
+    let df = faer::MatRef::from_column_major_slice(d.as_slice(), m, n);
+    let lower = |rows: std::ops::Range<usize>| {
+        let block = df.subrows(rows.start, rows.len());
+        let mut out = faer::Mat::<Complex64>::zeros(n, n);
+        matmul(
+            out.as_mut(),
+            BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            block.adjoint(),
+            BlockStructure::Rectangular,
+            block,
+            BlockStructure::Rectangular,
+            Complex64::new(1.0, 0.0),
+            faer::Par::Seq,
+        );
+        out
+    };
+    let mid = m / 2;
+    let (a, b) = crate::parallel::install(|| {
+        crate::parallel::join(m * 2 * n >= SPLIT_GRAM, || lower(0..mid), || lower(mid..m))
+    });
     let mut g = DMatrix::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        for j in 0..n {
-            let hr = a[(i, j)] + a[(n + i, n + j)];
-            let hi = a[(i, n + j)] - a[(n + i, j)];
-            g[(i, j)] = hr;
-            g[(n + i, n + j)] = hr;
-            g[(i, n + j)] = -hi;
-            g[(n + i, j)] = hi;
+    for j in 0..n {
+        for i in j..n {
+            let h = a[(i, j)] + b[(i, j)];
+            // H_ij and H_ji = conj(H_ij).
+            for (r, c, v) in [(i, j, h), (j, i, h.conj())] {
+                g[(r, c)] = v.re;
+                g[(n + r, n + c)] = v.re;
+                g[(r, n + c)] = -v.im;
+                g[(n + r, c)] = v.im;
+            }
         }
     }
     g
 }
 
-/// Products `XᵀX` with at least this many entries of `X` are split by rows between the two
-/// threads.
+/// Gram products `DᴴD` with at least this many real entries in `D` are split by rows between
+/// the two threads.
 pub(crate) const SPLIT_GRAM: usize = 100_000;
-
-/// `XᵀX` (symmetric), by faer's lower-triangular product over the two halves of the rows of
-/// `X`, one per thread for large `X`, summed.
-pub(crate) fn gram(x: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, k) = x.shape();
-    let xf = faer::MatRef::from_column_major_slice(x.as_slice(), m, k);
-    let lower = |rows: std::ops::Range<usize>| {
-        let block = xf.subrows(rows.start, rows.len());
-        crate::ipm::lower_gram(block.transpose(), block)
-    };
-    let mid = m / 2;
-    let (a, b) = crate::parallel::install(|| {
-        crate::parallel::join(m * k >= SPLIT_GRAM, || lower(0..mid), || lower(mid..m))
-    });
-    DMatrix::from_fn(k, k, |i, j| {
-        let (i, j) = if i >= j { (i, j) } else { (j, i) };
-        a[(i, j)] + b[(i, j)]
-    })
-}
 
 /// `x ∈ ℝ²ⁿ` back to `ψ ∈ ℂⁿ`.
 pub(crate) fn to_complex(x: &DVector<f64>) -> Vec<Complex64> {

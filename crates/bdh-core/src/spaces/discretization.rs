@@ -74,17 +74,18 @@ pub struct Discretization {
     /// `C_j` at B, built on first use (the zero search of a fitted `Γ`).
     pub(crate) c_b: std::sync::OnceLock<Arc<DMatrix<Complex64>>>,
     pub(crate) quadrature: Arc<TreeQuadrature>,
-    pub(crate) c_quadrature: Arc<DMatrix<Complex64>>,
+    /// `C_j` at the tree-quadrature nodes, built at their second evaluation
+    /// ([`Discretization::at_quadrature_nodes`]).
+    c_quadrature: std::sync::OnceLock<Arc<DMatrix<Complex64>>>,
+    /// How often maps were evaluated at the quadrature nodes (shared by clones).
+    quadrature_uses: Arc<std::sync::atomic::AtomicUsize>,
     pub(crate) psi_basis: PsiBasis,
     /// The basis of (15), built on first use (H only) and dropped when A changes.
     pub(crate) log_basis: std::sync::OnceLock<LogBasis>,
-    /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread:
-    /// [`INTERIOR_PER_DOF`] samples per real degree of freedom of ν, at most
-    /// [`INTERIOR_SUBSAMPLE_MAX`], unless set ([`Discretization::set_interior_subsample`]).
-    pub interior_subsample: Vec<usize>,
-    /// How many samples of B each sample of S stands for in E_ν (its Voronoi cell among B; the
-    /// weights sum to |B|).
-    pub interior_weights: Vec<f64>,
+    /// The size of Lν's interior subsample S ([`Discretization::interior_subsample`]).
+    interior_count: usize,
+    /// S and its weights, built on first use (Lν only).
+    interior: std::sync::OnceLock<(Vec<usize>, Vec<f64>)>,
     pub(crate) log_bases: LogSpaceBases,
     /// Names the current sample sets (A and the interior subsample S): a new value, unique in
     /// the process, whenever either changes, so that a [`working_set::WarmStart`] left on
@@ -129,10 +130,7 @@ impl Discretization {
         let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points, &z);
         let (c_a, d_a) = cauchy::value_and_first(&z, &a);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
-        let (interior_subsample, interior_weights) = farthest_points(
-            &b,
-            (INTERIOR_PER_DOF * 2 * z.len()).min(INTERIOR_SUBSAMPLE_MAX),
-        );
+        let interior_count = (INTERIOR_PER_DOF * 2 * z.len()).min(INTERIOR_SUBSAMPLE_MAX);
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
         let (c_vertices, d_vertices) = cauchy::value_and_first(&z, mesh.vertices());
@@ -143,7 +141,8 @@ impl Discretization {
             c_dense: Arc::new(c_dense),
             d_dense: Arc::new(d_dense),
             c_b: std::sync::OnceLock::new(),
-            c_quadrature: Arc::new(cauchy::matrix(&z, &quadrature.nodes, Order::Value)),
+            c_quadrature: std::sync::OnceLock::new(),
+            quadrature_uses: Arc::default(),
             quadrature: Arc::new(quadrature),
             polygon,
             cage,
@@ -164,8 +163,8 @@ impl Discretization {
             c_anchor,
             psi_basis,
             log_basis: std::sync::OnceLock::new(),
-            interior_subsample,
-            interior_weights,
+            interior_count,
+            interior: std::sync::OnceLock::new(),
             log_bases: LogSpaceBases::default(),
             samples_id: next_samples_id(),
             skip_tests: Default::default(),
@@ -302,14 +301,34 @@ impl Discretization {
     /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
     /// `count >= |B|`), each weighted by its Voronoi cell.
     pub fn set_interior_subsample(&mut self, count: usize) {
-        (self.interior_subsample, self.interior_weights) = if count >= self.b.len() {
-            ((0..self.b.len()).collect(), vec![1.0; self.b.len()])
-        } else {
-            farthest_points(&self.b, count)
-        };
+        self.interior_count = count;
+        self.interior = std::sync::OnceLock::new();
         self.log_bases = LogSpaceBases::default();
         // Lν's carried problem and restart point are of the old subsample.
         self.samples_id = next_samples_id();
+    }
+
+    /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread:
+    /// [`INTERIOR_PER_DOF`] samples per real degree of freedom of ν, at most
+    /// [`INTERIOR_SUBSAMPLE_MAX`], unless set ([`Discretization::set_interior_subsample`]).
+    pub fn interior_subsample(&self) -> &[usize] {
+        &self.interior().0
+    }
+
+    /// How many samples of B each sample of S stands for in E_ν (its Voronoi cell among B; the
+    /// weights sum to |B|).
+    pub fn interior_weights(&self) -> &[f64] {
+        &self.interior().1
+    }
+
+    fn interior(&self) -> &(Vec<usize>, Vec<f64>) {
+        self.interior.get_or_init(|| {
+            if self.interior_count >= self.b.len() {
+                ((0..self.b.len()).collect(), vec![1.0; self.b.len()])
+            } else {
+                farthest_points(&self.b, self.interior_count)
+            }
+        })
     }
 
     /// The basis of `l` in H's fit (15): `Re l(A) = u ξ` with orthonormal `u`.
@@ -339,7 +358,11 @@ impl Discretization {
     /// The basis for `ν` of Lν (values at A and at S) with its rows at S.
     pub(crate) fn nu_basis(&self) -> &(ValueBasis, DMatrix<f64>, DMatrix<f64>) {
         self.log_bases.nu.get_or_init(|| {
-            let s: Vec<Complex64> = self.interior_subsample.iter().map(|&i| self.b[i]).collect();
+            let s: Vec<Complex64> = self
+                .interior_subsample()
+                .iter()
+                .map(|&i| self.b[i])
+                .collect();
             let c_s = cauchy::matrix(self.cage.vertices(), &s, Order::Value);
             let basis = ValueBasis::new(&[&self.c_a, &c_s]);
             let (re, im) = basis.rows_at(&c_s);
@@ -405,16 +428,34 @@ impl Discretization {
         psi
     }
 
+    /// `Σ_j C_j c_j` at the tree-quadrature nodes for each coefficient vector `c`. The first
+    /// evaluation sums without a matrix (a projection from nothing integrates once or twice, and
+    /// the matrix of |nodes| × n entries costs more to write than to use); the second builds
+    /// the matrix, which every later evaluation (a drag's) multiplies.
+    pub(crate) fn at_quadrature_nodes(&self, coefficients: &[&[Complex64]]) -> Vec<Vec<Complex64>> {
+        let nodes = &self.quadrature.nodes;
+        let use_matrix = self.c_quadrature.get().is_some()
+            || self
+                .quadrature_uses
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+                >= 1;
+        if !use_matrix {
+            return cauchy::sums(self.cage.vertices(), coefficients, nodes, true, false).0;
+        }
+        let m = self
+            .c_quadrature
+            .get_or_init(|| Arc::new(cauchy::matrix(self.cage.vertices(), nodes, Order::Value)));
+        coefficients.iter().map(|c| matvec(m, c)).collect()
+    }
+
     /// `e^{l}` at the mesh vertices and at the tree-quadrature nodes.
     pub(crate) fn fz_at_quadrature(
         &self,
         map: &LogHarmonicMap,
     ) -> (Vec<Complex64>, Vec<Complex64>) {
         let exp = |l: Vec<Complex64>| l.into_iter().map(|l| l.exp()).collect();
-        (
-            exp(matvec(&self.c_vertices, &map.l)),
-            exp(matvec(&self.c_quadrature, &map.l)),
-        )
+        let at_nodes = self.at_quadrature_nodes(&[&map.l]).swap_remove(0);
+        (exp(matvec(&self.c_vertices, &map.l)), exp(at_nodes))
     }
 
     /// `Φ = ∫ e^{l}` at every vertex along the tree, shifted so that `Φ(vertex) = value`.
@@ -466,12 +507,18 @@ impl Discretization {
                 matvec(&self.c_vertices, psi),
             ),
             Antiholomorphic::Nu(nu) => {
-                let (fz_vertices, fz_nodes) = self.fz_at_quadrature(map);
+                let mut at_nodes = self.at_quadrature_nodes(&[&map.l, nu]);
+                let (nu_nodes, l_nodes) = (at_nodes.pop().unwrap(), at_nodes.pop().unwrap());
+                let fz_vertices: Vec<Complex64> = matvec(&self.c_vertices, &map.l)
+                    .into_iter()
+                    .map(|l| l.exp())
+                    .collect();
+                let fz_nodes: Vec<Complex64> = l_nodes.into_iter().map(|l| l.exp()).collect();
                 let times = |n: Vec<Complex64>, f: &[Complex64]| -> Vec<Complex64> {
                     n.iter().zip(f).map(|(n, f)| n * f).collect()
                 };
                 let nu_fz_vertices = times(matvec(&self.c_vertices, nu), &fz_vertices);
-                let nu_fz_nodes = times(matvec(&self.c_quadrature, nu), &fz_nodes);
+                let nu_fz_nodes = times(nu_nodes, &fz_nodes);
                 // The two walks along the tree, one per thread.
                 crate::parallel::install(|| {
                     crate::parallel::join(

@@ -126,7 +126,7 @@ pub(super) fn rhs_on(d: Data, set: &[usize], centres: Option<&[f64]>) -> (Vec<f6
         theta,
         bounds,
     } = d;
-    let s_idx = &disc.interior_subsample;
+    let s_idx = disc.interior_subsample();
     let (na, nw) = (disc.a.len(), set.len());
     let at = rows(na, nw, s_idx.len(), centres.is_some());
     let mut h = vec![0.0; at.total];
@@ -179,7 +179,7 @@ pub(super) fn build_on(
     let disc = d.disc;
     let lb = disc.l_basis();
     let (nb, s_re, s_im) = disc.nu_basis();
-    let s_idx = &disc.interior_subsample;
+    let s_idx = disc.interior_subsample();
     let (na, nw, ns) = (disc.a.len(), set.len(), s_idx.len());
     let lay = layout(lb.dim(), nb.dim(), na, nw, ns);
 
@@ -188,11 +188,11 @@ pub(super) fn build_on(
         *v = 1.0;
     }
     debug_assert_eq!(
-        disc.interior_weights.len(),
+        disc.interior_weights().len(),
         ns,
         "a weight per interior sample"
     );
-    for (v, &weight) in q[lay.w..].iter_mut().zip(&disc.interior_weights) {
+    for (v, &weight) in q[lay.w..].iter_mut().zip(disc.interior_weights()) {
         *v = LAMBDA_NU * weight;
     }
     for v in &mut q[lay.t..lay.w] {

@@ -34,7 +34,7 @@ pub(super) fn grown_start(
     let (lb, (nb, _, _)) = (disc.l_basis(), disc.nu_basis());
     let (na, ns, ml, mn) = (
         disc.a.len(),
-        disc.interior_subsample.len(),
+        disc.interior_subsample().len(),
         lb.dim(),
         nb.dim(),
     );
@@ -164,7 +164,7 @@ pub(super) fn leave_chord_restart(
     solver: &dyn ConicSolver,
     records: &mut Vec<SolveRecord>,
 ) {
-    let (na, ns) = (d.disc.a.len(), d.disc.interior_subsample.len());
+    let (na, ns) = (d.disc.a.len(), d.disc.interior_subsample().len());
     let marks = initial_set(d.refs, d.bounds, hint, na);
     let set: Vec<usize> = (0..na).filter(|&i| marks[i]).collect();
     let set = set.as_slice();

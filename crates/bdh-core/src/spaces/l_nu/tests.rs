@@ -71,11 +71,11 @@ fn the_working_set_solution_is_the_optimum_of_the_whole_problem() {
                 // The objective Σ(u + v) + λ_ν Σ weight_k w_k (and 1e-9 Σ t, negligible):
                 // read it off the working-set solution's u, v and w.
                 let (ml, mn) = (disc.l_basis().dim(), disc.nu_basis().0.dim());
-                let (na, ns) = (disc.a.len(), disc.interior_subsample.len());
+                let (na, ns) = (disc.a.len(), disc.interior_subsample().len());
                 let objective = x[ml + mn..ml + mn + 2 * na].iter().sum::<f64>()
                     + x[x.len() - ns..]
                         .iter()
-                        .zip(&disc.interior_weights)
+                        .zip(disc.interior_weights())
                         .map(|(w, weight)| LAMBDA_NU * weight * w)
                         .sum::<f64>();
                 let rel = (objective - whole.objective).abs() / whole.objective.abs().max(1.0);
@@ -118,12 +118,12 @@ fn reference_nu_is_clipped_to_the_unit_disk_as_the_problem_uses_it() {
     }
     let refs = ReferenceSamples::new(&disc, &g);
     let targets: Vec<Complex64> = disc
-        .interior_subsample
+        .interior_subsample()
         .iter()
         .map(|&b| reference_nu(refs.gz_b[b], refs.conj_gzbar_b[b]))
         .collect();
     let raw_max = disc
-        .interior_subsample
+        .interior_subsample()
         .iter()
         .map(|&b| (refs.conj_gzbar_b[b] / refs.gz_b[b]).norm())
         .fold(0.0, f64::max);
