@@ -437,19 +437,22 @@ macro_rules! vectorised {
     };
 }
 
+/// An entry of a matrix being built, written once.
+type Entry = std::mem::MaybeUninit<Complex64>;
+
 /// The columns (one per cage vertex) of a column-major matrix, each cut at row `at`: the upper
 /// parts and the lower parts, for two threads that fill the rows of their half of the points.
 fn split_columns(
-    buf: &mut [Complex64],
+    buf: &mut [Entry],
     rows: usize,
     at: usize,
-) -> (Vec<&mut [Complex64]>, Vec<&mut [Complex64]>) {
+) -> (Vec<&mut [Entry]>, Vec<&mut [Entry]>) {
     buf.chunks_mut(rows.max(1))
         .map(|column| column.split_at_mut(at))
         .unzip()
 }
 
-type Columns<'a> = Option<Vec<&'a mut [Complex64]>>;
+type Columns<'a> = Option<Vec<&'a mut [Entry]>>;
 
 vectorised! {
     /// `C_j` (when `value`) and `C'_j` (when `first`) at each point, written into the columns'
@@ -478,13 +481,13 @@ fn rows_into_body(
         if let Some(columns) = value.as_mut() {
             logs.values(&mut row);
             for (column, v) in columns.iter_mut().zip(&row) {
-                column[i] = *v;
+                column[i] = Entry::new(*v);
             }
         }
         if let Some(columns) = first.as_mut() {
             logs.firsts(&mut row);
             for (column, v) in columns.iter_mut().zip(&row) {
-                column[i] = *v;
+                column[i] = Entry::new(*v);
             }
         }
     }
@@ -499,19 +502,21 @@ fn build(
     first: bool,
 ) -> (Option<DMatrix<Complex64>>, Option<DMatrix<Complex64>>) {
     let (n, rows) = (cage.len(), points.len());
-    let zero = Complex64::new(0.0, 0.0);
-    let buffer = |on: bool| if on { vec![zero; rows * n] } else { vec![] };
+    // Left uninitialised: each thread's writes are the first touch of its half of the pages
+    // (a page fault costs more than computing the entries on it), and nothing writes twice.
+    let buffer = |on: bool| Vec::<Complex64>::with_capacity(if on { rows * n } else { 0 });
     let (mut v, mut d) = (buffer(value), buffer(first));
     let mid = rows / 2;
-    fn halves(buf: &mut [Complex64], rows: usize, mid: usize) -> (Columns<'_>, Columns<'_>) {
-        if buf.is_empty() {
+    fn halves(buf: &mut Vec<Complex64>, rows: usize, n: usize) -> (Columns<'_>, Columns<'_>) {
+        if buf.capacity() == 0 {
             return (None, None);
         }
-        let (upper, lower) = split_columns(buf, rows, mid);
+        let entries = &mut buf.spare_capacity_mut()[..rows * n];
+        let (upper, lower) = split_columns(entries, rows, rows / 2);
         (Some(upper), Some(lower))
     }
-    let (v0, v1) = halves(&mut v, rows, mid);
-    let (d0, d1) = halves(&mut d, rows, mid);
+    let (v0, v1) = halves(&mut v, rows, n);
+    let (d0, d1) = halves(&mut d, rows, n);
     let split = rows * n >= SPLIT_BUILD;
     crate::parallel::install(|| {
         crate::parallel::join(
@@ -520,7 +525,13 @@ fn build(
             || rows_into(cage, &points[mid..], v1, d1),
         )
     });
-    let matrix = |on: bool, buf: Vec<Complex64>| on.then(|| DMatrix::from_vec(rows, n, buf));
+    let matrix = |on: bool, mut buf: Vec<Complex64>| {
+        on.then(|| {
+            // SAFETY: `rows_into` wrote every entry: each point of each half, in every column.
+            unsafe { buf.set_len(rows * n) };
+            DMatrix::from_vec(rows, n, buf)
+        })
+    };
     (matrix(value, v), matrix(first, d))
 }
 
