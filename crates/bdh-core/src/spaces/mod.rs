@@ -107,7 +107,9 @@ pub struct ProjectionSettings {
     pub quadrature_points: usize,
     /// λ_H of Eq. (14).
     pub lambda: f64,
-    /// Rounds of adding violated dense samples to A and solving again.
+    /// Rounds of adding violated dense samples to A and solving again: a bound on the work of
+    /// a map whose distortion varies fast between samples, not a limit most projections meet
+    /// (docs/tuning.md).
     pub max_resampling_rounds: usize,
     /// The relative margin ([`tightened`]) by which a projection's first round imposes the
     /// bounds at the samples. A map that meets its bounds exactly at the samples exceeds them a
@@ -135,7 +137,7 @@ impl Default for ProjectionSettings {
             certificate_density: 10,
             quadrature_points: 3,
             lambda: 1.0,
-            max_resampling_rounds: 8,
+            max_resampling_rounds: 12,
             initial_margin: 0.01,
             tolerance: 1e-4,
             prepare_drag: true,
