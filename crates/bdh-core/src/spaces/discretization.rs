@@ -428,13 +428,15 @@ impl Discretization {
         psi
     }
 
-    /// `Σ_j C_j c_j` at the tree-quadrature nodes for each coefficient vector `c`. The first
-    /// evaluation sums without a matrix (a projection from nothing integrates once or twice, and
-    /// the matrix of |nodes| × n entries costs more to write than to use); the second builds
-    /// the matrix, which every later evaluation (a drag's) multiplies.
+    /// `Σ_j C_j c_j` at the tree-quadrature nodes for each coefficient vector `c`. Where no drag
+    /// follows ([`ProjectionSettings::prepare_drag`] off), the first evaluation sums without a
+    /// matrix (a projection from nothing integrates once or twice, and the matrix of
+    /// |nodes| × n entries costs more to write than to use) and the second builds it; else the
+    /// first builds the matrix, which every later evaluation (a drag's) multiplies.
     pub(crate) fn at_quadrature_nodes(&self, coefficients: &[&[Complex64]]) -> Vec<Vec<Complex64>> {
         let nodes = &self.quadrature.nodes;
-        let use_matrix = self.c_quadrature.get().is_some()
+        let use_matrix = self.settings.prepare_drag
+            || self.c_quadrature.get().is_some()
             || self
                 .quadrature_uses
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
