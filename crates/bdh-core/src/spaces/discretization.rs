@@ -450,6 +450,12 @@ impl Discretization {
         coefficients.iter().map(|c| matvec(m, c)).collect()
     }
 
+    /// The quadrature matrix, if it was built.
+    #[cfg(test)]
+    pub(crate) fn c_quadrature_built(&self) -> Option<&Arc<DMatrix<Complex64>>> {
+        self.c_quadrature.get()
+    }
+
     /// `e^{l}` at the mesh vertices and at the tree-quadrature nodes.
     pub(crate) fn fz_at_quadrature(
         &self,

@@ -274,6 +274,28 @@ mod tests {
         }
     }
 
+    /// Where no drag follows, the first evaluation at the quadrature nodes sums without the
+    /// matrix and the second builds it: both give the same values.
+    #[test]
+    fn the_quadrature_nodes_sum_first_and_multiply_after() {
+        let (disc, g) = test_bend::bent_with(
+            200.0,
+            ProjectionSettings {
+                boundary_samples: 200,
+                ..ProjectionSettings::one_shot()
+            },
+        );
+        let (l, psi) = (&g.phi, &g.psi);
+        let summed = disc.at_quadrature_nodes(&[l, psi]);
+        assert!(disc.c_quadrature_built().is_none());
+        let multiplied = disc.at_quadrature_nodes(&[l, psi]);
+        assert!(disc.c_quadrature_built().is_some());
+        for (a, b) in summed.iter().flatten().zip(multiplied.iter().flatten()) {
+            assert!((a - b).norm() <= 1e-11 * (1.0 + b.norm()), "{a} vs {b}");
+        }
+        assert_eq!(summed[0].len(), disc.quadrature_nodes());
+    }
+
     /// A round adds the violated dense samples with their neighbours within `reach` where few
     /// are violated (cyclically, corners alone), else an even spread of at most `cap` of them.
     #[test]
