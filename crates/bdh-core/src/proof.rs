@@ -144,13 +144,38 @@ impl BoundaryProof {
     }
 }
 
-/// `M₂(c)` and `M₃(c)` of the module documentation for distances `delta` (one per cage vertex).
-fn derivative_bounds(c: &[Complex64], delta: &[f64]) -> (f64, f64) {
+/// `|c_{e+1} - c_e|` for each cage edge `e` (cyclically): the part of [`derivative_bounds`]
+/// that depends on the map alone, the same on every segment.
+fn jumps(c: &[Complex64]) -> Vec<f64> {
     let n = c.len();
+    (0..n).map(|e| (c[(e + 1) % n] - c[e]).norm()).collect()
+}
+
+/// The coefficient jumps ([`jumps`]) of `map`'s `l` and of its `ψ` or `ν`.
+struct MapJumps {
+    l: Vec<f64>,
+    anti: Vec<f64>,
+}
+
+impl MapJumps {
+    fn new(map: &LogHarmonicMap) -> Self {
+        let anti = match &map.anti {
+            Antiholomorphic::Psi(c) | Antiholomorphic::Nu(c) => jumps(c),
+        };
+        Self {
+            l: jumps(&map.l),
+            anti,
+        }
+    }
+}
+
+/// `M₂(c)` and `M₃(c)` of the module documentation for distances `delta` (one per cage vertex),
+/// from the coefficients' [`jumps`].
+fn derivative_bounds(jumps: &[f64], delta: &[f64]) -> (f64, f64) {
+    let n = jumps.len();
     let (mut m2, mut m3) = (0.0, 0.0);
-    for e in 0..n {
+    for (e, &jump) in jumps.iter().enumerate() {
         let f = (e + 1) % n;
-        let jump = (c[f] - c[e]).norm();
         let (a, b) = (delta[e], delta[f]);
         m2 += jump / (a * b);
         m3 += jump * (a + b) / (a * a * b * b);
@@ -174,6 +199,18 @@ pub fn segment_bounds(
     at_p: Wirtinger,
     at_q: Wirtinger,
 ) -> SegmentBounds {
+    bounds_on_segment(map, &MapJumps::new(map), p, q, at_p, at_q)
+}
+
+/// [`segment_bounds`] with the map's coefficient jumps computed once for all its segments.
+fn bounds_on_segment(
+    map: &LogHarmonicMap,
+    jumps: &MapJumps,
+    p: Complex64,
+    q: Complex64,
+    at_p: Wirtinger,
+    at_q: Wirtinger,
+) -> SegmentBounds {
     let delta: Vec<f64> = map
         .cage
         .iter()
@@ -182,7 +219,7 @@ pub fn segment_bounds(
     let eta = (q - p).norm_sqr() / 8.0;
     let widen = |x: f64| x.abs() * ROUNDING_SLACK;
     let (l_p, l_q) = (at_p.fz.norm().ln(), at_q.fz.norm().ln());
-    let (m2_l, _) = derivative_bounds(&map.l, &delta);
+    let (m2_l, _) = derivative_bounds(&jumps.l, &delta);
     let lo = l_p.min(l_q) - m2_l * eta;
     let hi = l_p.max(l_q) + m2_l * eta;
     let (fz_min, fz_max) = (
@@ -190,14 +227,14 @@ pub fn segment_bounds(
         (hi + widen(hi) + ROUNDING_SLACK).exp(),
     );
     let (fzbar_max, k_max) = match &map.anti {
-        Antiholomorphic::Psi(psi) => {
-            let (_, m3) = derivative_bounds(psi, &delta);
+        Antiholomorphic::Psi(_) => {
+            let (_, m3) = derivative_bounds(&jumps.anti, &delta);
             let b = at_p.fzbar.norm().max(at_q.fzbar.norm()) + m3 * eta;
             let b = b * (1.0 + ROUNDING_SLACK);
             (b, b / fz_min)
         }
-        Antiholomorphic::Nu(nu) => {
-            let (m2, _) = derivative_bounds(nu, &delta);
+        Antiholomorphic::Nu(_) => {
+            let (m2, _) = derivative_bounds(&jumps.anti, &delta);
             let ratio = |w: Wirtinger| w.fzbar.norm() / w.fz.norm();
             let n = (ratio(at_p).max(ratio(at_q)) + m2 * eta) * (1.0 + ROUNDING_SLACK);
             (n * fz_max, n)
@@ -294,12 +331,13 @@ pub fn prove(
             refuted_at = Some(points[i]);
         }
     }
+    let jumps = MapJumps::new(map);
     let mut queue = initial_segments(points, at);
     let mut spent = 0;
     while !queue.is_empty() {
         let mut split = Vec::new();
         for s in queue.drain(..) {
-            let b = segment_bounds(map, s.p, s.q, s.at_p, s.at_q);
+            let b = bounds_on_segment(map, &jumps, s.p, s.q, s.at_p, s.at_q);
             let (m_sigma, m_big, m_k) = (
                 b.sigma_min() / bounds.sigma - 1.0,
                 1.0 - b.sigma_max() / bounds.big_sigma,
