@@ -30,6 +30,28 @@ fn affine(src: [Complex64; 3], dst: [Complex64; 3]) -> (f64, f64, f64, f64) {
     (small, big, (big - small) / (big + small), det)
 }
 
+/// Asserts that every triangle of `out` keeps its orientation and the bounds within `tol` (by
+/// [`affine`]); returns the source mesh's area.
+fn assert_every_triangle_holds(
+    out: &export::ExportedMesh,
+    bounds: &bdh_core::distortion::Bounds,
+    tol: f64,
+    case: &dyn std::fmt::Debug,
+) -> f64 {
+    let mut area = 0.0;
+    for t in &out.triangles {
+        let src = t.map(|i| out.source[i as usize]);
+        let dst = t.map(|i| out.deformed[i as usize]);
+        area += 0.5 * ((src[1] - src[0]).conj() * (src[2] - src[0])).im;
+        let (small, big, k, det) = affine(src, dst);
+        assert!(det > 0.0, "{case:?}: a flipped triangle");
+        assert!(small >= bounds.sigma * (1.0 - tol), "{case:?}: σ {small}");
+        assert!(big <= bounds.big_sigma * (1.0 + tol), "{case:?}: Σ {big}");
+        assert!(k <= bounds.k + tol, "{case:?}: k {k}");
+    }
+    area
+}
+
 #[test]
 fn the_exported_mesh_holds_conformal_bounds_in_every_space() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/star_cage_pull.json");
@@ -82,18 +104,7 @@ fn the_exported_mesh_holds_conformal_bounds_in_every_space() {
             out.certificate.describe()
         );
         assert!(out.added_vertices > 0 && !out.budget_spent);
-        let tol = settings.tolerance;
-        let mut area = 0.0;
-        for t in &out.triangles {
-            let src = t.map(|i| out.source[i as usize]);
-            let dst = t.map(|i| out.deformed[i as usize]);
-            area += 0.5 * ((src[1] - src[0]).conj() * (src[2] - src[0])).im;
-            let (small, big, k, det) = affine(src, dst);
-            assert!(det > 0.0, "{space:?}: a flipped triangle");
-            assert!(small >= bounds.sigma * (1.0 - tol), "{space:?}: σ {small}");
-            assert!(big <= bounds.big_sigma * (1.0 + tol), "{space:?}: Σ {big}");
-            assert!(k <= bounds.k + tol, "{space:?}: k {k}");
-        }
+        let area = assert_every_triangle_holds(&out, &bounds, settings.tolerance, &space);
         let polygon = &setup.discretization.polygon;
         assert!((area - polygon.area()).abs() < 1e-9 * polygon.area());
         // The old vertices keep their images; the new ones lie inside the polygon.
@@ -104,6 +115,50 @@ fn the_exported_mesh_holds_conformal_bounds_in_every_space() {
         eprintln!(
             "{space:?}: k_max {:.3} -> {:.3}, {} vertices added in {} rounds",
             before.triangles.k_max, out.certificate.triangles.k_max, out.added_vertices, out.rounds
+        );
+    }
+}
+
+/// Two cases of `bdh corpus generate --seed 1` (0344 and 0406, blobs under a harmonic-ARAP
+/// reference in Lν, their scenes kept in `tests/scenes/`): the smooth maps are certified and
+/// proved, and the exported meshes, which missed the bounds after 12 rounds of splitting (each
+/// round fixed its failing triangles and the re-triangulation left a few new ones beside
+/// them), hold them on every triangle by our own affine computation.
+#[test]
+fn meshes_that_need_many_rounds_of_splitting_hold_the_bounds() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes");
+    let settings = ExportSettings::default();
+    for name in ["corpus_seed1_0344.json", "corpus_seed1_0406.json"] {
+        let scene = Scene::from_file(&dir.join(name)).unwrap();
+        let mut setup = scene.setup(&dir, ProjectionSettings::one_shot()).unwrap();
+        let bounds = setup.bounds;
+        let handles = scene.positional_constraints(&setup.handle_vertices);
+        let p = spaces::project(
+            scene.space,
+            &mut setup.discretization,
+            setup.reference.as_ref(),
+            &handles,
+            &bounds,
+            &Ipm::default(),
+        )
+        .unwrap();
+        let r = p.result.as_ref().unwrap();
+        assert!(
+            r.certificate.bounds_hold,
+            "{name}: {}",
+            r.certificate.describe()
+        );
+        let mesh = &setup.discretization.mesh;
+        let out = export::export(&r.map, mesh, &r.vertices, &bounds, true, &settings);
+        assert!(
+            out.certificate.holds,
+            "{name}: {}",
+            out.certificate.describe()
+        );
+        assert_every_triangle_holds(&out, &bounds, settings.tolerance, &name);
+        eprintln!(
+            "{name}: {} vertices added in {} rounds",
+            out.added_vertices, out.rounds
         );
     }
 }

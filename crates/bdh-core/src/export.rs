@@ -38,7 +38,10 @@ pub struct ExportSettings {
     pub tolerance: f64,
     /// The most vertices the refinement may add.
     pub max_added_vertices: usize,
-    /// The most rounds of splitting.
+    /// The most rounds of splitting. A round re-triangulates, and where the map's distortion
+    /// varies fast near the boundary the triangles next to the split ones can take over the
+    /// failure, so a round may fix few triangles; the vertex budget is the real bound
+    /// (docs/tuning.md).
     pub max_rounds: usize,
 }
 
@@ -47,7 +50,7 @@ impl Default for ExportSettings {
         Self {
             tolerance: MESH_TOLERANCE,
             max_added_vertices: 20_000,
-            max_rounds: 12,
+            max_rounds: 40,
         }
     }
 }
