@@ -474,11 +474,6 @@ fn solve(
     };
     let setup_ms = setup_start.elapsed().as_secs_f64() * 1e3;
     let mut disc = discretization;
-    // What the last projection of the drag left; a fresh request starts from nothing.
-    let mut warm = match cache.as_mut() {
-        Some(kept) if !req.fresh => std::mem::take(&mut kept.warm),
-        _ => WarmStart::default(),
-    };
     if req.fresh {
         disc.reset_samples();
     }
@@ -500,6 +495,12 @@ fn solve(
             start,
         );
     }
+    // What the last projection of the drag left (a baseline's request, above, leaves it for
+    // the next); a fresh request starts from nothing.
+    let mut warm = match cache.as_mut() {
+        Some(kept) if !req.fresh => std::mem::take(&mut kept.warm),
+        _ => WarmStart::default(),
+    };
     let projection = spaces::project_warm(
         req.scene.space,
         &mut disc,

@@ -70,6 +70,8 @@ pub(crate) fn complex_gram_real(d: &DMatrix<Complex64>) -> DMatrix<f64> {
     for j in 0..n {
         for i in j..n {
             let h = a[(i, j)] + b[(i, j)];
+            // H is Hermitian: its diagonal is real, whatever the product's rounding left.
+            let h = if i == j { Complex64::new(h.re, 0.0) } else { h };
             // H_ij and H_ji = conj(H_ij).
             for (r, c, v) in [(i, j, h), (j, i, h.conj())] {
                 g[(r, c)] = v.re;

@@ -34,6 +34,19 @@ pub const INTERIOR_SUBSAMPLE_MAX: usize = 500;
 /// (rounds of adding samples then chase violations from one gap to the next).
 pub const MIN_SAMPLES_PER_CAGE_VERTEX: usize = 3;
 
+/// A counter that a clone copies (rather than shares), so that what one clone does does not
+/// change how another evaluates.
+#[derive(Debug, Default)]
+struct UseCount(std::sync::atomic::AtomicUsize);
+
+impl Clone for UseCount {
+    fn clone(&self) -> Self {
+        Self(std::sync::atomic::AtomicUsize::new(
+            self.0.load(std::sync::atomic::Ordering::Relaxed),
+        ))
+    }
+}
+
 /// A [`Discretization::samples_id`] no discretization has had before in this process.
 fn next_samples_id() -> u64 {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -77,20 +90,19 @@ pub struct Discretization {
     /// `C_j` at the tree-quadrature nodes, built at their second evaluation
     /// ([`Discretization::at_quadrature_nodes`]).
     c_quadrature: std::sync::OnceLock<Arc<DMatrix<Complex64>>>,
-    /// How often maps were evaluated at the quadrature nodes (shared by clones).
-    quadrature_uses: Arc<std::sync::atomic::AtomicUsize>,
+    /// How often maps were evaluated at the quadrature nodes (a clone starts from the count).
+    quadrature_uses: UseCount,
     pub(crate) psi_basis: PsiBasis,
     /// The basis of (15), built on first use (H only) and dropped when A changes.
     pub(crate) log_basis: std::sync::OnceLock<LogBasis>,
-    /// The size of Lν's interior subsample S ([`Discretization::interior_subsample`]).
-    interior_count: usize,
+    /// The size of Lν's interior subsample S ([`Discretization::interior_subsample`]) where
+    /// set; else the default count.
+    interior_count: Option<usize>,
     /// S and its weights, built on first use (Lν only).
     interior: std::sync::OnceLock<(Vec<usize>, Vec<f64>)>,
     pub(crate) log_bases: LogSpaceBases,
-    /// Names the current sample sets (A and the interior subsample S): a new value, unique in
-    /// the process, whenever either changes, so that a [`working_set::WarmStart`] left on
-    /// other samples is not taken for these.
-    pub samples_id: u64,
+    /// See [`Discretization::samples_id`].
+    pub(crate) samples_id: u64,
     /// The skip tests of the zero search for `Γ` of order `Value` and `First`, built on first
     /// use (they depend on mesh and cage only).
     pub(crate) skip_tests: [std::sync::OnceLock<Arc<crate::argument::SkipTest>>; 2],
@@ -130,7 +142,6 @@ impl Discretization {
         let quadrature = TreeQuadrature::new(&mesh, &tree, settings.quadrature_points, &z);
         let (c_a, d_a) = cauchy::value_and_first(&z, &a);
         let psi_basis = PsiBasis::new(&d_a, &gram_b, b.len());
-        let interior_count = (INTERIOR_PER_DOF * 2 * z.len()).min(INTERIOR_SUBSAMPLE_MAX);
         let mut c_anchor = vec![Complex64::new(0.0, 0.0); z.len()];
         cauchy::row(&z, anchor, Order::Value, &mut c_anchor);
         let (c_vertices, d_vertices) = cauchy::value_and_first(&z, mesh.vertices());
@@ -142,7 +153,7 @@ impl Discretization {
             d_dense: Arc::new(d_dense),
             c_b: std::sync::OnceLock::new(),
             c_quadrature: std::sync::OnceLock::new(),
-            quadrature_uses: Arc::default(),
+            quadrature_uses: UseCount::default(),
             quadrature: Arc::new(quadrature),
             polygon,
             cage,
@@ -163,7 +174,7 @@ impl Discretization {
             c_anchor,
             psi_basis,
             log_basis: std::sync::OnceLock::new(),
-            interior_count,
+            interior_count: None,
             interior: std::sync::OnceLock::new(),
             log_bases: LogSpaceBases::default(),
             samples_id: next_samples_id(),
@@ -301,11 +312,18 @@ impl Discretization {
     /// Uses a farthest-point subsample of `count` interior samples for Lν's E_ν (all of B when
     /// `count >= |B|`), each weighted by its Voronoi cell.
     pub fn set_interior_subsample(&mut self, count: usize) {
-        self.interior_count = count;
+        self.interior_count = Some(count);
         self.interior = std::sync::OnceLock::new();
         self.log_bases = LogSpaceBases::default();
         // Lν's carried problem and restart point are of the old subsample.
         self.samples_id = next_samples_id();
+    }
+
+    /// Names the current sample sets (A and the interior subsample S): a new value, unique in
+    /// the process, whenever either changes, so that a [`working_set::WarmStart`] left on
+    /// other samples is not taken for these.
+    pub fn samples_id(&self) -> u64 {
+        self.samples_id
     }
 
     /// The interior subsample S ⊂ B of Lν's E_ν (indices into B), farthest-point spread:
@@ -322,12 +340,15 @@ impl Discretization {
     }
 
     fn interior(&self) -> &(Vec<usize>, Vec<f64>) {
-        self.interior.get_or_init(|| {
-            if self.interior_count >= self.b.len() {
+        self.interior.get_or_init(|| match self.interior_count {
+            Some(count) if count >= self.b.len() => {
                 ((0..self.b.len()).collect(), vec![1.0; self.b.len()])
-            } else {
-                farthest_points(&self.b, self.interior_count)
             }
+            Some(count) => farthest_points(&self.b, count),
+            None => farthest_points(
+                &self.b,
+                (INTERIOR_PER_DOF * 2 * self.cage.len()).min(INTERIOR_SUBSAMPLE_MAX),
+            ),
         })
     }
 
@@ -439,6 +460,7 @@ impl Discretization {
             || self.c_quadrature.get().is_some()
             || self
                 .quadrature_uses
+                .0
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
                 >= 1;
         if !use_matrix {
