@@ -158,18 +158,22 @@ pub fn affine_wirtinger(src: [Complex64; 3], dst: [Complex64; 3]) -> Wirtinger {
 
 /// The vertices (of `n`) on an edge that only one of `triangles` has.
 pub fn boundary_vertices(triangles: &[[u32; 3]], n: usize) -> Vec<bool> {
-    let mut edge_balance: std::collections::HashMap<(u32, u32), i32> = Default::default();
-    for tri in triangles {
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            *edge_balance.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
+    // Every edge as `min << 32 | max`, sorted: an edge that appears once is on the boundary.
+    let mut edges: Vec<u64> = triangles
+        .iter()
+        .flat_map(|tri| {
+            (0..3).map(move |k| {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                (u64::from(a.min(b)) << 32) | u64::from(a.max(b))
+            })
+        })
+        .collect();
+    edges.sort_unstable();
     let mut boundary = vec![false; n];
-    for (&(a, b), &count) in &edge_balance {
-        if count == 1 {
-            boundary[a as usize] = true;
-            boundary[b as usize] = true;
+    for run in edges.chunk_by(|x, y| x == y) {
+        if run.len() == 1 {
+            boundary[(run[0] >> 32) as usize] = true;
+            boundary[(run[0] & 0xffff_ffff) as usize] = true;
         }
     }
     boundary
