@@ -136,6 +136,12 @@ pub fn log_lp_piecewise<'a>(
     }
 }
 
+/// The simplex's pivots from a vertex near the interior-point method's optimum of (28): such a
+/// start takes a few pivots (0-9 on the corpus); one that takes many is cycling on a degenerate
+/// vertex, and the conic optimum, optimal to the solver's tolerance, is used instead
+/// (docs/tuning.md).
+const NEAR_OPTIMUM_PIVOTS: u32 = 500;
+
 /// The LP (28) by the simplex of [`crate::piecewise_linear`], from the last optimal vertex in
 /// `warm` when there is one, else from the vertex of the rows nearest their kinks at `near`
 /// (an approximate optimum) or at the least-squares fit to the clamped data; the penalty weight
@@ -151,6 +157,7 @@ fn vertex_log_fit(
     let basis = disc.l_basis();
     let na = ln_gz.len();
     let (lo, hi) = (bounds.sigma.ln(), bounds.big_sigma.ln());
+    let from_optimum = warm.lp_vertex.is_none() && near.is_some();
     let start = near.unwrap_or_else(|| {
         let clamped: Vec<f64> = ln_gz.iter().map(|a| a.clamp(lo, hi)).collect();
         (basis.re.tr_mul(&DVector::from_column_slice(&clamped))
@@ -165,7 +172,11 @@ fn vertex_log_fit(
     let mut pivots = 0;
     loop {
         let problem = log_lp_piecewise(disc, ln_gz, theta, bounds, penalty);
-        let max_pivots = 20 * problem.g.nrows() as u32 + 1000;
+        let max_pivots = if from_optimum {
+            NEAR_OPTIMUM_PIVOTS
+        } else {
+            20 * problem.g.nrows() as u32 + 1000
+        };
         let sol = problem.minimise(warm.lp_vertex.as_ref(), &start, max_pivots);
         let sol = match sol {
             Ok(sol) => sol,
