@@ -27,6 +27,19 @@ fn holds(p: &Projection) -> &ProjectedMap {
     r
 }
 
+/// `g` projected from nothing through Lν and through Lψ (no handles), each on its own copy of
+/// `disc`.
+fn both_log_spaces(
+    disc: &Discretization,
+    g: &bdh_core::harmonic_map::HarmonicMap,
+    bounds: &Bounds,
+    solver: &dyn bdh_core::conic::ConicSolver,
+) -> [Projection; 2] {
+    [Space::Lnu, Space::Lpsi].map(|space| {
+        spaces::project(space, &mut disc.clone(), g, &[], bounds, solver).expect("a log space")
+    })
+}
+
 /// Turning number of the closed polygon `pts`: total exterior angle / 2π.
 fn turning_number(pts: &[Complex64]) -> f64 {
     let n = pts.len();
@@ -44,25 +57,14 @@ fn square_with_a_zero_on_the_disk() {
     for (_backend, solver) in common::solvers() {
         let solver = solver.as_ref();
         let poly = disk(64);
-        let mut disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
+        let disc = discretize(&poly, 64, 400, vec![c(0.5, 0.0)]);
         let g = square_with_a_zero(disc.cage.vertices());
         let bounds = PAPER_BOUNDS;
         let boundary: Vec<usize> = disc.mesh.boundary().iter().map(|&v| v as usize).collect();
         let image = g.eval_many(disc.mesh.vertices());
         let input_turns = turning_number(&boundary.iter().map(|&v| image[v]).collect::<Vec<_>>());
         assert!((input_turns - 2.0).abs() < 1e-6, "{input_turns}");
-        let mut disc2 = disc.clone();
-        for p in [
-            l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
-            l_psi::project(
-                &mut disc2,
-                &mut WarmStart::default(),
-                &g,
-                &[],
-                &bounds,
-                solver,
-            ),
-        ] {
+        for p in both_log_spaces(&disc, &g, &bounds, solver) {
             assert_eq!(p.diagnostics.zeros.len(), 1, "{:?}", p.diagnostics);
             assert!(
                 (p.diagnostics.zeros[0] - c(0.05, 0.0)).norm() < 1e-3,
@@ -87,7 +89,7 @@ fn bent_bar_keeps_its_rotation() {
     for (_backend, solver) in common::solvers() {
         let solver = solver.as_ref();
         let far = [c(5.5, 0.5), c(6.0, 0.5)];
-        let mut disc = discretize(&bar(), 50, 300, vec![c(0.5, 0.5), far[0], far[1]]);
+        let disc = discretize(&bar(), 50, 300, vec![c(0.5, 0.5), far[0], far[1]]);
         let g = bent_bar(disc.cage.vertices(), 270.0, 0.3);
         let bounds = Bounds {
             sigma: 0.2,
@@ -100,18 +102,7 @@ fn bent_bar_keeps_its_rotation() {
             disc.mesh.extra_vertices()[2] as usize,
         );
         let gdir = (g.eval(far[1]) - g.eval(far[0])).arg();
-        let mut disc2 = disc.clone();
-        for p in [
-            l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
-            l_psi::project(
-                &mut disc2,
-                &mut WarmStart::default(),
-                &g,
-                &[],
-                &bounds,
-                solver,
-            ),
-        ] {
+        for p in both_log_spaces(&disc, &g, &bounds, solver) {
             let r = holds(&p);
             let fdir = (r.vertices[b] - r.vertices[a]).arg();
             let diff = ((fdir - gdir + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
@@ -297,19 +288,7 @@ mod feasibility {
             k,
         };
         for (backend, solver) in common::solvers() {
-            let (mut disc, mut disc2) = (disc.clone(), disc.clone());
-            let solver = solver.as_ref();
-            for p in [
-                l_nu::project(&mut disc, &mut WarmStart::default(), &g, &bounds, solver),
-                l_psi::project(
-                    &mut disc2,
-                    &mut WarmStart::default(),
-                    &g,
-                    &[],
-                    &bounds,
-                    solver,
-                ),
-            ] {
+            for p in both_log_spaces(&disc, &g, &bounds, solver.as_ref()) {
                 let r = p.result.as_ref().unwrap_or_else(|| {
                     panic!("{backend} {:?} {bounds:?}: {:?}", p.space, p.status)
                 });
